@@ -1,0 +1,1 @@
+"""Continuity metrics and plots of wrapping episodes."""

@@ -1,0 +1,1 @@
+"""Discrete operators (cotan Laplacian, mass, gradient, divergence) and the heat-method solver."""

@@ -1,0 +1,1 @@
+"""MCAP logs of wrapping episodes: schemas, writer, reader and validator."""

@@ -1,0 +1,47 @@
+"""Every numerical tolerance and default of wrapsim, in one place.
+
+Lengths are relative to a surface's mean edge length ``h`` or its length scale
+``ell`` (see :attr:`wrapsim.Surface.length_scale`) so that results are
+scale-covariant: a mesh scaled by ``s`` gives lengths scaled by ``s``.
+"""
+
+from __future__ import annotations
+
+# --- mesh validation -------------------------------------------------------
+#: A face is degenerate when its area is below this fraction of h**2.
+ZERO_AREA_RTOL = 1e-12
+#: Vertices closer than this fraction of the bounding-box diagonal are merged by repair.
+MERGE_RTOL = 1e-9
+#: How many offending indices an error message lists.
+MAX_REPORTED = 5
+
+# --- heat method -----------------------------------------------------------
+#: Heat time t = HEAT_TIME_FACTOR * h**2.  Crane et al. (2013) use 1; 2 measured best over the
+#: unit spheres and the femur as shipped and subdivided (docs/results.md, benchmarks/bench_heat.py).
+HEAT_TIME_FACTOR = 2.0
+#: Shift of the Poisson system, L + eps*M, with eps = POISSON_SHIFT / total area.
+POISSON_SHIFT = 1e-8
+#: The heat right-hand side is scaled so that u starts near this value (float64 max ~1e308),
+#: which doubles the range left for the kernel's exp(-d/sqrt(t)) decay.
+HEAT_SCALE = 1e250
+#: Faces with a corner's heat below this (or not positive) get X from a larger t.
+HEAT_FLOOR = 1e-290
+#: Each underflow fallback multiplies t by this (the kernel's decay length doubles) ...
+HEAT_FALLBACK_GROWTH = 4.0
+#: ... at most this many times.
+HEAT_MAX_FALLBACKS = 12
+#: Default cap on the all-pairs distance matrix, in bytes (refuse above).
+DISTANCE_MATRIX_MAX_BYTES = 2 * 1024**3
+#: distance_mode='auto' uses the matrix up to this size, the row cache above (8192 vertices).
+DISTANCE_MATRIX_AUTO_BYTES = 256 * 1024**2
+#: Default number of distance rows kept by the on-demand row cache.
+ROW_CACHE_SIZE = 4096
+
+# --- wrapping solver -------------------------------------------------------
+NEWTON_TOL = 1e-8
+NEWTON_MAX_ITERATIONS = 100
+MARCHING_STEP = 0.2
+MARCHING_TOL = 0.05
+MARCHING_MAX_ITERATIONS = 200
+#: An endpoint closer to the surface than this fraction of h counts as on the surface.
+ON_SURFACE_RTOL = 1e-6
