@@ -1,6 +1,6 @@
 """Write the VTP fixtures of tests/mesh/test_vtp.py with VTK's own writer.
 
-The fixtures are the tibia of ../shared/data/meshes written by
+The fixtures are the tibia of tests/data/meshes written by
 ``vtkXMLPolyDataWriter`` in every encoding wrapsim reads, so the reader is
 checked against an independent implementation of the format.  VTK is not a
 test dependency; this script is run by hand (``pip install vtk``) and its
@@ -14,7 +14,7 @@ import pathlib
 import vtk
 
 HERE = pathlib.Path(__file__).parent
-SOURCE = HERE.parents[2] / "shared" / "data" / "meshes" / "tibia_r.vtp"
+SOURCE = HERE / "meshes" / "tibia_r.vtp"
 
 reader = vtk.vtkXMLPolyDataReader()
 reader.SetFileName(str(SOURCE))

@@ -1,0 +1,48 @@
+"""Shared fixtures: built-in surfaces, the OpenSim bone meshes and a subdivided femur."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wrapsim
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+MESH_DIR = DATA_DIR / "meshes"  # copies of ../shared/data/meshes, see its README
+BONES = ["femur_r", "tibia_r", "humerus_rv", "pelvis_rv", "scapula_rv"]
+
+
+def bone_path(name: str) -> Path:
+    return MESH_DIR / f"{name}.vtp"
+
+
+def subdivided(surface: wrapsim.Surface, levels: int) -> wrapsim.Surface:
+    """Midpoint (flat) subdivision: the same polyhedron with 4**levels times the faces."""
+    import trimesh
+
+    V, F = surface.vertices, surface.faces
+    for _ in range(levels):
+        V, F = trimesh.remesh.subdivide(V, F)
+    return wrapsim.Surface(np.asarray(V), np.asarray(F), name=f"{surface.name}-x{4**levels}")
+
+
+@pytest.fixture(scope="session")
+def sphere_2562() -> wrapsim.Surface:
+    return wrapsim.load_surface("sphere-2562")
+
+
+@pytest.fixture(scope="session")
+def ellipsoid() -> wrapsim.Surface:
+    return wrapsim.load_surface("ellipsoid")
+
+
+@pytest.fixture(scope="session")
+def femur() -> wrapsim.Surface:
+    return wrapsim.load_surface(bone_path("femur_r"))
+
+
+@pytest.fixture(scope="session")
+def femur_30k(femur) -> wrapsim.Surface:
+    return subdivided(femur, 3)
