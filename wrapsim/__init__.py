@@ -11,6 +11,7 @@ Public API::
 from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, MeshError, WrapsimError
 from .mesh import ELLIPSOID_RADII, RepairReport, Surface, SurfacePoint, load_surface, repair_mesh
 from .wrap.result import ContactPoint, Status, WrapResult
+from . import analytic
 
 __version__ = "0.1.0"
 

@@ -45,3 +45,24 @@ MARCHING_TOL = 0.05
 MARCHING_MAX_ITERATIONS = 200
 #: An endpoint closer to the surface than this fraction of h counts as on the surface.
 ON_SURFACE_RTOL = 1e-6
+
+# --- analytic surfaces -------------------------------------------------------
+#: A rotation matrix is accepted when max |R^T R - I| is below this (round-off of a float64 product).
+ANALYTIC_ROTATION_TOL = 1e-9
+#: Newton on the analytic shapes stops when max |f_i| (paper eq. 2, dimensionless) is below this.
+#: Length errors are second order in f, rate errors first order: 1e-10 keeps both far below 1e-7.
+ANALYTIC_NEWTON_TOL = 1e-10
+ANALYTIC_NEWTON_MAX_ITERATIONS = 40
+#: Local error per step of the geodesic integrator (Dormand-Prince 5(4)), on positions relative
+#: to the shape's length scale and on the unit tangent.  1e-10 gives about 1e-9 global error on the
+#: ellipsoid and torus benchmarks (tests/analytic/test_geodesics.py measures it).
+ANALYTIC_GEODESIC_TOL = 1e-10
+#: An endpoint is inside the shape when its value is below -this (relative to the length scale).
+ANALYTIC_INSIDE_RTOL = 1e-12
+#: O, I and the centre count as collinear (the shortest side is not unique) below this
+#: distance of the centre from the line O-I, relative to the length scale.
+ANALYTIC_COLLINEAR_RTOL = 1e-9
+#: Cold start by continuation: the initial shift of the segment is cut in at most this many steps ...
+ANALYTIC_CONTINUATION_MAX_STEPS = 200
+#: ... starting from this many equal steps.
+ANALYTIC_CONTINUATION_STEPS = 8
