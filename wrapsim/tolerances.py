@@ -43,6 +43,9 @@ NEWTON_MAX_ITERATIONS = 100
 MARCHING_STEP = 0.2
 MARCHING_TOL = 0.05
 MARCHING_MAX_ITERATIONS = 200
+#: Geodesics shorter than SHORT_GEODESIC[0] mean edge lengths take their tangents and length
+#: from the chord P-Q, longer than SHORT_GEODESIC[1] from the distance fields; smoothstep between.
+SHORT_GEODESIC = (1.0, 3.0)
 #: An endpoint closer to the surface than this fraction of h counts as on the surface.
 ON_SURFACE_RTOL = 1e-6
 
@@ -66,3 +69,6 @@ ANALYTIC_COLLINEAR_RTOL = 1e-9
 ANALYTIC_CONTINUATION_MAX_STEPS = 200
 #: ... starting from this many equal steps.
 ANALYTIC_CONTINUATION_STEPS = 8
+#: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
+#: and the closed-form comparison asks for 1e-12.
+ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14

@@ -75,6 +75,12 @@ class DistanceTable:
         out.setflags(write=False)
         return out
 
+    def block(self, rows, cols) -> np.ndarray:
+        """Distances (len(rows), len(cols)) float64 from the vertices ``rows`` to ``cols``."""
+        if self.matrix is not None:
+            return self.matrix[np.asarray(rows)[:, None], np.asarray(cols)].astype(np.float64)
+        return self.rows(rows)[:, cols].astype(np.float64)
+
     def rows(self, vertices) -> np.ndarray:
         """Distance rows (k, n) float32 from each vertex in ``vertices``."""
         idx = np.asarray(vertices, dtype=np.int64)

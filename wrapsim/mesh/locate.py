@@ -127,19 +127,22 @@ class PointLocator:
             As in :func:`closest_on_triangles`.
         """
         k = min(8, len(self.F))
-        _, cand = self.tree.query(x, k=k)
-        cand = np.atleast_1d(cand)
+        dk, cand = self.tree.query(x, k=k)
+        cand, dk = np.atleast_1d(cand), np.atleast_1d(dk)
         bary, region, d2 = closest_on_triangles(x, *(self.V[self.F[cand]].transpose(1, 0, 2)))
         best = float(np.sqrt(d2.min()))
-        # Any face whose bounding sphere reaches within `best` of x must be checked.
-        more = self.tree.query_ball_point(x, best + self.max_radius)
-        more = np.setdiff1d(np.asarray(more, dtype=np.int64), cand)
-        if len(more):
-            more = more[np.linalg.norm(self.centroids[more] - x, axis=1) - self.radii[more] <= best]
-        if len(more):
-            b2, r2, e2 = closest_on_triangles(x, *(self.V[self.F[more]].transpose(1, 0, 2)))
-            cand = np.concatenate([cand, more])
-            bary, region, d2 = np.concatenate([bary, b2]), np.concatenate([region, r2]), np.concatenate([d2, e2])
+        # Faces not among the k candidates have centroids at least dk[-1] away, so none can be
+        # closer than dk[-1] - max_radius; otherwise check every face whose bounding sphere
+        # reaches within `best` of x.
+        if dk[-1] - self.max_radius <= best and k < len(self.F):
+            more = self.tree.query_ball_point(x, best + self.max_radius)
+            more = np.setdiff1d(np.asarray(more, dtype=np.int64), cand)
+            if len(more):
+                more = more[np.linalg.norm(self.centroids[more] - x, axis=1) - self.radii[more] <= best]
+            if len(more):
+                b2, r2, e2 = closest_on_triangles(x, *(self.V[self.F[more]].transpose(1, 0, 2)))
+                cand = np.concatenate([cand, more])
+                bary, region, d2 = np.concatenate([bary, b2]), np.concatenate([region, r2]), np.concatenate([d2, e2])
         i = int(np.argmin(d2))
         f = int(cand[i])
         b = bary[i]
@@ -164,17 +167,34 @@ class PointLocator:
         return sign * d, p
 
     def segment_hits(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """True when the closed segment a-b touches the surface (Möller-Trumbore)."""
+        """True when the closed segment a-b touches the surface."""
+        return self.segment_hit_face(a, b) >= 0
+
+    def segment_hit_face(self, a: np.ndarray, b: np.ndarray, first_try=None) -> int:
+        """A face the closed segment a-b touches, or -1 (Möller-Trumbore).
+
+        ``first_try`` (faces) are tested first, e.g. the faces the segment hit
+        at the previous step; only if none is hit is the whole mesh searched.
+        Candidates come from the k-d tree: sample points every ``2 r`` along
+        the segment (r the largest face bounding radius); a face the segment
+        crosses has its centroid within ``2 r`` of one of them.
+        """
         d = b - a
-        length = float(np.linalg.norm(d))
+        length = float(np.sqrt(d @ d))
         if length == 0.0:
-            return False
-        # Cull by bounding spheres: distance from each centroid to the segment.
-        s = np.clip((self.centroids - a) @ d / (length * length), 0.0, 1.0)
-        near = np.linalg.norm(self.centroids - (a + s[:, None] * d), axis=1) <= self.radii
-        faces = np.flatnonzero(near)
-        if len(faces) == 0:
-            return False
+            return -1
+        if first_try is not None:
+            hit = self._hits(a, d, np.asarray(first_try, dtype=np.int64))
+            if hit >= 0:
+                return hit
+        spacing = 2.0 * self.max_radius
+        count = int(np.ceil(length / spacing)) + 1
+        samples = a + np.linspace(0.0, 1.0, count)[:, None] * d
+        lists = self.tree.query_ball_point(samples, spacing, return_sorted=False)
+        faces = np.unique(np.concatenate([np.asarray(x, dtype=np.int64) for x in lists]))
+        return self._hits(a, d, faces) if len(faces) else -1
+
+    def _hits(self, a: np.ndarray, d: np.ndarray, faces: np.ndarray) -> int:
         tri = self.V[self.F[faces]]
         e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
         p = np.cross(d, e2)
@@ -186,5 +206,5 @@ class PointLocator:
             q = np.cross(tv, e1)
             v = (q @ d) * inv
             t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
-        return bool(hit.any())
+        hit = np.flatnonzero((det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1))
+        return int(faces[hit[0]]) if len(hit) else -1

@@ -1,0 +1,278 @@
+"""Wrapping a cable over a triangle mesh: the paper's Newton method (§2.1) with
+Marching initialization (§2.3) and warm starts.
+
+Pipeline of :func:`wrap_mesh`:
+
+1. check the endpoints (shape, finite, outside the surface);
+2. if O and I coincide or the segment O-I misses the surface, the path is
+   that segment (status ``no_contact``);
+3. seed P and Q from the warm start, or else run Marching from the surface
+   points closest to O and I;
+4. Newton on f(P, Q) = 0 with the exact Jacobian of the discrete residual and
+   a backtracking line search on |f|; points move by walking the surface;
+5. accept only a valid, tangent-continuous path: f = 0 also holds when the
+   cable folds back (D = -T), which is rejected as ``invalid_path``;
+6. on failure retry once from Marching (from a warm start) or with a Marching
+   step halved (from a cold start), then report the status with the last
+   valid path kept in ``diagnostics["last_valid"]``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import numpy as np
+
+from .. import tolerances
+from ..errors import ConvergenceError, InputError
+from ..mesh.surface import Surface
+from .geodesic_path import trace_geodesic
+from .marching import march
+from .residual import Evaluation, WrapModel, model_of
+from .result import ContactPoint, Status, WrapResult
+
+#: Backtracking halves the Newton step at most this many times.
+_MAX_BACKTRACKS = 8
+
+
+@dataclass(frozen=True)
+class MeshOptions:
+    """Validated options of the mesh solver (names as accepted by :func:`wrap_mesh`)."""
+
+    tol: float = tolerances.NEWTON_TOL
+    max_iterations: int = tolerances.NEWTON_MAX_ITERATIONS
+    marching_step: float = tolerances.MARCHING_STEP
+    marching_tol: float = tolerances.MARCHING_TOL
+    marching_max_iterations: int = tolerances.MARCHING_MAX_ITERATIONS
+    raise_on_failure: bool = False
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.tol) and self.tol > 0):
+            raise InputError(f"tol must be a positive finite number; got {self.tol!r}")
+        if self.tol < 1e-14:
+            raise InputError(f"tol too small: {self.tol!r} is below the residual's round-off (1e-14)")
+        for name in ("max_iterations", "marching_max_iterations"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise InputError(f"{name} must be a positive integer; got {value!r}")
+        for name in ("marching_step", "marching_tol"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be a positive finite number; got {value!r}")
+
+
+def _endpoint(name: str, x: Any) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (3,):
+        raise InputError(f"{name} must have shape (3,); got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} must be finite; got {a.tolist()}")
+    return a
+
+
+def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | None = None) -> float:
+    """Raise :class:`InputError` if ``x`` is inside or on the surface; return a lower
+    bound on its distance to the surface.
+
+    ``previous`` = (point, clearance) from the last step: the distance to a
+    surface is 1-Lipschitz, so while the point has moved less than its old
+    clearance it is still outside, and the exact query is skipped.
+    """
+    margin = tolerances.ON_SURFACE_RTOL * surface.mean_edge_length
+    if previous is not None:
+        bound = previous[1] - float(np.linalg.norm(x - previous[0]))
+        if bound > max(margin, 0.25 * previous[1]):
+            return bound
+    d = surface.signed_distance(x)
+    if d <= margin:
+        where = "inside" if d < 0 else "on"
+        raise InputError(
+            f"{name} {np.round(x, 9).tolist()} is {where} the surface {surface.name!r} "
+            f"(signed distance {d:.6g} m); endpoints must lie outside the obstacle"
+        )
+    return d
+
+
+def straight_result(O: np.ndarray, I: np.ndarray, diagnostics: dict | None = None) -> WrapResult:
+    """The path without contact: the segment O-I."""
+    L = float(np.linalg.norm(I - O))
+    return WrapResult(O, I, Status.NO_CONTACT, None, None, L, (L, 0.0), 0.0, np.zeros(4), 0, True,
+                      diagnostics or {})
+
+
+def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None,
+              hint: Any = None, **options: Any) -> WrapResult:
+    """Wrap a cable O -> P ~ Q -> I over a triangle-mesh surface.
+
+    Parameters
+    ----------
+    surface : Surface
+    origin, insertion : (3,) array_like
+        Endpoints in metres, outside the surface.
+    warm_start : WrapResult, optional
+        A previous result on the same surface; its P and Q seed Newton and
+        Marching is skipped.  A result without contact seeds nothing.
+    hint : None
+        Not used on meshes (Marching finds the side); must be None.
+    tol : float
+        Newton tolerance on |f| (default 1e-8).
+    max_iterations : int
+        Newton iteration limit (default 100).
+    marching_step, marching_tol, marching_max_iterations
+        Marching step k (0.2), tolerance on |e| (0.05) and limit (200).
+    raise_on_failure : bool
+        Raise :class:`~wrapsim.ConvergenceError` instead of returning a
+        failed status.
+
+    Returns
+    -------
+    WrapResult
+        ``diagnostics`` holds ``marching_iterations``, ``marching_converged``,
+        ``newton_iterations`` (per attempt), ``fallbacks`` (list of what was
+        retried), ``seconds`` and, after a failure, ``last_valid``.
+
+    Raises
+    ------
+    InputError
+        Bad endpoints (wrong shape, non-finite, inside or on the surface),
+        bad options, a hint, or a warm start from another surface.
+    """
+    start = time.perf_counter()
+    opts = MeshOptions(**options)
+    O = _endpoint("origin", origin)
+    I = _endpoint("insertion", insertion)
+    if hint is not None:
+        raise InputError("hint is only used by analytic shapes; on meshes Marching starts from the closest points")
+    seed = _warm_seed(surface, warm_start)
+    previous = warm_start.diagnostics.get("clearance") if seed is not None or warm_start is not None else None
+    if previous is not None and previous[0] != surface.content_hash:
+        previous = None
+    clearance = (
+        surface.content_hash,
+        check_outside(surface, "origin", O, previous and (warm_start.origin, previous[1])),
+        check_outside(surface, "insertion", I, previous and (warm_start.insertion, previous[2])),
+    )
+    hit = -1
+    if not np.array_equal(O, I):
+        last_hit = warm_start.diagnostics.get("segment_hit") if previous is not None else None
+        near = None if last_hit is None else np.concatenate([[last_hit], surface.face_adjacency[last_hit]])
+        hit = surface.locator.segment_hit_face(O, I, first_try=near)
+    if hit < 0:
+        return straight_result(O, I, {"clearance": clearance, "seconds": time.perf_counter() - start})
+
+    model = model_of(surface)
+    diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [], "clearance": clearance,
+                                   "segment_hit": hit}
+    attempts = []
+    if seed is not None:
+        attempts.append(("warm_start", seed, None))
+    attempts.append(("marching", None, opts.marching_step))
+    if seed is None:
+        attempts.append(("marching_half_step", None, 0.5 * opts.marching_step))
+    attempts = attempts[:2]
+
+    best = None
+    for label, init, step in attempts:
+        if best is not None:
+            diagnostics["fallbacks"].append(label)
+        if init is None:
+            init = _marching_start(surface, model, O, I, step, opts, diagnostics)
+        outcome = _newton(model, O, I, init[0], init[1], opts)
+        diagnostics["newton_iterations"].append(outcome.iterations)
+        best = outcome
+        if outcome.status is Status.CONVERGED:
+            break
+
+    status = best.status
+    if status is Status.NEWTON_FAILED and not diagnostics.get("marching_converged", True):
+        status = Status.INIT_FAILED
+    diagnostics["heat_weight"] = best.ev.heat_weight
+    if status is not Status.CONVERGED and warm_start is not None and warm_start.status.ok:
+        diagnostics["last_valid"] = warm_start
+    diagnostics["seconds"] = time.perf_counter() - start
+    result = _result(surface, O, I, best.ev, status, sum(diagnostics["newton_iterations"]), diagnostics)
+    if opts.raise_on_failure and not status.ok:
+        raise ConvergenceError(
+            f"wrapping over {surface.name!r} ended with status {status.value} "
+            f"(|f| = {np.linalg.norm(best.ev.f):.3g} after {result.iterations} iterations)"
+        )
+    return result
+
+
+def _warm_seed(surface: Surface, warm_start: WrapResult | None):
+    if warm_start is None:
+        return None
+    if not isinstance(warm_start, WrapResult):
+        raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
+    if not warm_start.in_contact:
+        return None
+    P, Q = warm_start.entry, warm_start.exit
+    if P.face is None or not (0 <= P.face < surface.n_faces and 0 <= Q.face < surface.n_faces):
+        raise InputError("warm_start does not come from this mesh surface (its contact points have no valid faces)")
+    return (P.face, np.array(P.bary)), (Q.face, np.array(Q.bary))
+
+
+def _marching_start(surface, model, O, I, step, opts, diagnostics):
+    P0 = surface.closest_point(O)
+    Q0 = surface.closest_point(I)
+    m = march(model, O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=step, tol=opts.marching_tol,
+              max_iterations=opts.marching_max_iterations)
+    diagnostics["marching_iterations"] = diagnostics.get("marching_iterations", 0) + m.iterations
+    diagnostics["marching_converged"] = m.converged
+    return m.P, m.Q
+
+
+@dataclass
+class _Outcome:
+    ev: Evaluation
+    status: Status
+    iterations: int
+
+
+def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions) -> _Outcome:
+    frames = model.frames
+    ev = model.evaluate(P, Q, O, I, jacobian=False)
+    r = float(np.linalg.norm(ev.f))
+    for iteration in range(opts.max_iterations + 1):
+        if r < opts.tol:
+            valid = ev.P.D @ ev.P.T > 0 and ev.Q.D @ ev.Q.T > 0
+            return _Outcome(ev, Status.CONVERGED if valid else Status.INVALID_PATH, iteration)
+        if iteration == opts.max_iterations:
+            break
+        J = model.jacobian(ev)
+        try:
+            delta = np.linalg.solve(J, -ev.f)
+        except np.linalg.LinAlgError:
+            delta = np.linalg.lstsq(J, -ev.f, rcond=None)[0]
+        # Never step further than the surface is large; then backtrack on |f|.
+        longest = np.abs(delta).max()
+        limit = 0.5 * model.surface.length_scale
+        if longest > limit:
+            delta *= limit / longest
+        alpha = 1.0
+        for _ in range(_MAX_BACKTRACKS + 1):
+            fP, bP, _ = frames.walk(P[0], P[1], alpha * (delta[0] * ev.P.Zu + delta[1] * ev.P.Zv))
+            fQ, bQ, _ = frames.walk(Q[0], Q[1], alpha * (delta[2] * ev.Q.Zu + delta[3] * ev.Q.Zv))
+            trial = model.evaluate((fP, bP), (fQ, bQ), O, I, jacobian=False)
+            r_trial = float(np.linalg.norm(trial.f))
+            if r_trial < (1.0 - 1e-4 * alpha) * r:
+                break
+            alpha *= 0.5
+        else:
+            return _Outcome(ev, Status.NEWTON_FAILED, iteration)
+        P, Q, ev, r = (fP, bP), (fQ, bQ), trial, r_trial
+    return _Outcome(ev, Status.NEWTON_FAILED, opts.max_iterations)
+
+
+def _result(surface, O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict) -> WrapResult:
+    P, Q = ev.P, ev.Q
+    lo, li = float(np.linalg.norm(P.x - O)), float(np.linalg.norm(I - Q.x))
+    g = ev.geodesic_length
+    entry = ContactPoint(P.x, P.N, P.T, P.face, P.bary)
+    exit_ = ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary)
+    draw = partial(trace_geodesic, surface, (P.face, P.bary), (Q.face, Q.bary))
+    return WrapResult(O, I, status, entry, exit_, lo + g + li, (lo, li), g, ev.f, iterations,
+                      status is Status.CONVERGED, diagnostics, draw)
