@@ -72,3 +72,6 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+#: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
+#: and the closed-form comparison asks for 1e-12.
+ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14

@@ -161,6 +161,8 @@ class Shape:
 
     #: True when :meth:`value` is a signed distance (metres), False for the ellipsoid's quadric.
     _value_is_distance = True
+    #: True for sphere and cylinder, whose geodesics are closed forms (no integration error).
+    _closed_form_geodesics = False
 
     def _inside_tolerance(self) -> float:
         return tol.ANALYTIC_INSIDE_RTOL
@@ -207,6 +209,7 @@ class Sphere(Shape):
     def __init__(self, radius: float, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         self.radius = _checks.positive("radius", radius)
         super().__init__(centre, rotation)
+        self._closed_form_geodesics = True
 
     def _params(self):
         return (self.radius,)
@@ -256,6 +259,7 @@ class Cylinder(Shape):
     def __init__(self, radius: float, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         self.radius = _checks.positive("radius", radius)
         super().__init__(centre, rotation)
+        self._closed_form_geodesics = True
 
     def _params(self):
         return (self.radius,)

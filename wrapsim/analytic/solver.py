@@ -87,7 +87,8 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     hint : (3,) float, optional
         A point (world frame) near the side to wrap on, used for a cold start.
     tol_newton : float
-        Stop when max |f_i| is below this.
+        Stop when max |f_i| is below this (at most ``ANALYTIC_CLOSED_FORM_NEWTON_TOL``
+        on sphere and cylinder, whose geodesics are exact).
     max_iterations : int
         Newton iterations per attempt.
     geodesic_tol : float
@@ -110,6 +111,8 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     """
     O, I, o, i = check_endpoints(shape, origin, insertion)
     tol_newton = _checks.option("tol_newton", tol_newton)
+    if shape._closed_form_geodesics:
+        tol_newton = min(tol_newton, tol.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
     max_iterations = _checks.option("max_iterations", max_iterations, integer=True)
     geodesic_tol = _checks.option("geodesic_tol", geodesic_tol)
     if warm_start is not None and not isinstance(warm_start, WrapResult):
