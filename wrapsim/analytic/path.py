@@ -73,6 +73,13 @@ class PathEval:
         return float(np.max(np.abs(self.f)))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ~10 us of dispatch on this path)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
 def evaluate(shape, o: np.ndarray, i: np.ndarray, P: np.ndarray, t: np.ndarray, length: float,
              geodesic_tol: float, h0: float | None = None) -> PathEval:
     """Shoot the geodesic (P, t, length) and evaluate the residual f of eq. (2)."""
@@ -89,9 +96,9 @@ def evaluate(shape, o: np.ndarray, i: np.ndarray, P: np.ndarray, t: np.ndarray, 
     d_Q = math.sqrt(vQ @ vQ)
     D_P = vP / d_P
     D_Q = vQ / d_Q
-    B_P = np.cross(t, n_P)
+    B_P = _cross(t, n_P)
     T_Q = -te
-    B_Q = np.cross(T_Q, n_Q)
+    B_Q = _cross(T_Q, n_Q)
     f = np.array([D_P @ n_P, D_P @ B_P, D_Q @ n_Q, D_Q @ B_Q])
     return PathEval(P, t, float(length), Q, te, (j1, dj1, j2, dj2), n_P, S_P, n_Q, S_Q, D_P, D_Q, d_P, d_Q, f, info)
 
@@ -99,7 +106,7 @@ def evaluate(shape, o: np.ndarray, i: np.ndarray, P: np.ndarray, t: np.ndarray, 
 def _end_derivative(T, N, S, D, d, dX, dtheta) -> tuple[float, float]:
     dD = (dX - D * (D @ dX)) / d
     dN = S @ dX
-    B = np.cross(T, N)
+    B = _cross(T, N)
     dB = -dtheta * T - (B @ dN) * N
     return dD @ N + D @ dN, dD @ B + D @ dB
 
@@ -108,9 +115,9 @@ def jacobian(ev: PathEval) -> np.ndarray:
     """(4, 4) Jacobian of f with respect to the four natural variations (module docstring)."""
     j1, dj1, j2, dj2 = ev.jacobi
     t, n_P = ev.t, ev.n_P
-    b = np.cross(t, n_P)
+    b = _cross(t, n_P)
     te, n_Q = ev.t_end, ev.n_Q
-    b_end = np.cross(te, n_Q)
+    b_end = _cross(te, n_Q)
     T_Q = -te
     zero = np.zeros(3)
     at_P = [(t, 0.0), (b, 0.0), (zero, 1.0), (zero, 0.0)]
@@ -125,7 +132,7 @@ def jacobian(ev: PathEval) -> np.ndarray:
 def update(shape, P: np.ndarray, t: np.ndarray, length: float, delta: np.ndarray):
     """Apply a step of the natural variations: new (P, t, length) on the surface."""
     n, _ = shape._frame_local(P)
-    b = np.cross(t, n)
+    b = _cross(t, n)
     P_new = shape._project_local(P + delta[0] * t + delta[1] * b)
     t_new = t + delta[2] * b
     return P_new, tangent_at(shape, P_new, t_new), float(length + delta[3])

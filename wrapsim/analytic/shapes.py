@@ -156,7 +156,7 @@ class Shape:
         H = self._hessian_local(p)[0]
         gn = math.sqrt(g @ g)
         n = g / gn
-        Pt = np.eye(3) - np.outer(n, n)
+        Pt = _EYE - n[:, None] * n[None, :]
         return n, Pt @ H @ Pt / gn
 
     #: True when :meth:`value` is a signed distance (metres), False for the ellipsoid's quadric.
@@ -347,7 +347,7 @@ class Ellipsoid(Shape):
         return p / self.radii**2
 
     def _hessian_local(self, p):
-        return np.broadcast_to(np.diag(1.0 / self.radii**2), (len(p), 3, 3)).copy()
+        return np.repeat(np.diag(1.0 / self.radii**2)[None], len(p), axis=0)
 
     def _project_local(self, p):
         # Newton on the level set along the gradient, then a radial polish in
@@ -462,6 +462,9 @@ class Torus(Shape):
     def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
         return geodesics.numeric_shot(geodesics.torus_rhs, self._rhs_params, P, t, length, tol_geodesic,
                                       self.length_scale, h0)
+
+
+_EYE = np.eye(3)
 
 
 def _deepest_sphere(o: np.ndarray, i: np.ndarray, radius: float) -> tuple[float, float]:
