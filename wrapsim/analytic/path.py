@@ -103,12 +103,17 @@ def evaluate(shape, o: np.ndarray, i: np.ndarray, P: np.ndarray, t: np.ndarray, 
     return PathEval(P, t, float(length), Q, te, (j1, dj1, j2, dj2), n_P, S_P, n_Q, S_Q, D_P, D_Q, d_P, d_Q, f, info)
 
 
-def _end_derivative(T, N, S, D, d, dX, dtheta) -> tuple[float, float]:
-    dD = (dX - D * (D @ dX)) / d
-    dN = S @ dX
+def _end_rows(T, N, S, D, d, dX, dtheta) -> np.ndarray:
+    """(2, 4) derivatives of (D.N, D.B) at one end for the four variations (rows of dX, dtheta)."""
     B = _cross(T, N)
-    dB = -dtheta * T - (B @ dN) * N
-    return dD @ N + D @ dN, dD @ B + D @ dB
+    dD = (dX - np.outer(dX @ D, D)) / d
+    dN = dX @ S.T
+    DT, DN = D @ T, D @ N
+    rows = np.empty((2, 4))
+    rows[0] = dD @ N + dN @ D
+    # D . dB with dB = -dtheta T - (B . dN) N
+    rows[1] = dD @ B - dtheta * DT - (dN @ B) * DN
+    return rows
 
 
 def jacobian(ev: PathEval) -> np.ndarray:
@@ -118,14 +123,11 @@ def jacobian(ev: PathEval) -> np.ndarray:
     b = _cross(t, n_P)
     te, n_Q = ev.t_end, ev.n_Q
     b_end = _cross(te, n_Q)
-    T_Q = -te
     zero = np.zeros(3)
-    at_P = [(t, 0.0), (b, 0.0), (zero, 1.0), (zero, 0.0)]
-    at_Q = [(te, 0.0), (j1 * b_end, dj1), (j2 * b_end, dj2), (te, 0.0)]
     J = np.empty((4, 4))
-    for k in range(4):
-        J[0:2, k] = _end_derivative(t, n_P, ev.S_P, ev.D_P, ev.d_P, *at_P[k])
-        J[2:4, k] = _end_derivative(T_Q, n_Q, ev.S_Q, ev.D_Q, ev.d_Q, *at_Q[k])
+    J[0:2] = _end_rows(t, n_P, ev.S_P, ev.D_P, ev.d_P, np.array([t, b, zero, zero]), np.array([0.0, 0.0, 1.0, 0.0]))
+    J[2:4] = _end_rows(-te, n_Q, ev.S_Q, ev.D_Q, ev.d_Q, np.array([te, j1 * b_end, j2 * b_end, te]),
+                       np.array([0.0, dj1, dj2, 0.0]))
     return J
 
 
