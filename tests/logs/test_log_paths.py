@@ -1,0 +1,63 @@
+"""episode_path: names that never collide, across calls and concurrent processes."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import re
+
+import pytest
+
+from wrapsim.errors import InputError
+from wrapsim.logs import episode_path
+
+NAME = re.compile(r"(?P<stem>.+)_\d{8}-\d{6}\.\d{6}Z_p(?P<pid>\d+)_\d{4}_[0-9a-f]{6}\.mcap")
+
+
+def test_names_are_unique_reserved_and_sortable(tmp_path):
+    paths = [episode_path(tmp_path / "logs", "tangent") for _ in range(300)]
+    assert len(set(paths)) == 300
+    assert all(p.exists() and p.stat().st_size == 0 for p in paths)
+    match = NAME.fullmatch(paths[0].name)
+    assert match and match["stem"] == "tangent" and int(match["pid"]) == os.getpid()
+    assert sorted(p.name.split("_p")[0] for p in paths) == [p.name.split("_p")[0] for p in paths]
+
+
+def test_a_taken_name_is_skipped_never_reused(tmp_path, monkeypatch):
+    import wrapsim.logs.paths as paths
+
+    first = episode_path(tmp_path, "x")
+    first.write_bytes(b"someone's log")
+    names = iter([first.name, first.name, "x_fresh.mcap"])
+    monkeypatch.setattr(paths, "_candidate_name", lambda stem: next(names))
+    second = episode_path(tmp_path, "x")
+    assert second.name == "x_fresh.mcap"
+    assert first.read_bytes() == b"someone's log"
+    monkeypatch.setattr(paths, "_candidate_name", lambda stem: first.name)
+    with pytest.raises(FileExistsError, match="after 100 attempts"):
+        episode_path(tmp_path, "x")
+
+
+def _reserve_many(directory: str, n: int, queue) -> None:
+    queue.put([str(episode_path(directory, "vec")) for _ in range(n)])
+
+
+def test_concurrent_processes_never_collide(tmp_path):
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    workers = [ctx.Process(target=_reserve_many, args=(str(tmp_path), 100, queue)) for _ in range(4)]
+    for w in workers:
+        w.start()
+    names = [name for _ in workers for name in queue.get(timeout=60)]
+    for w in workers:
+        w.join(timeout=60)
+        assert w.exitcode == 0
+    assert len(names) == len(set(names)) == 400
+    assert len(list(tmp_path.iterdir())) == 400
+    assert len({NAME.fullmatch(os.path.basename(n))["pid"] for n in names}) == 4
+
+
+@pytest.mark.parametrize("stem", ["", "a/b", "../x", "with space", ".hidden", "-x", "é", None])
+def test_bad_stems_are_refused(tmp_path, stem):
+    with pytest.raises(InputError, match="stem must match"):
+        episode_path(tmp_path, stem)

@@ -1,0 +1,336 @@
+"""Read every record of an MCAP file in order, noting what is wrong instead of failing.
+
+The reader and the validator both start here.  :func:`scan_mcap` frames the
+file itself (opcode, length, body; MCAP spec "Records"), parses each body with
+the record classes of the ``mcap`` package and opens the chunks, so that
+
+- a file cut anywhere (a killed writer) yields every record before the cut
+  and one ``truncated`` problem, never an exception;
+- any other damage becomes a :class:`~wrapsim.logs.problem.Problem` with the
+  byte offset of the record concerned;
+- nothing from the ``mcap`` package's internals escapes as an exception.
+
+The whole file is read into memory; episode logs are small (kilobytes per
+step, plus the mesh once).
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message,
+                          MessageIndex, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
+
+from .problem import Problem
+
+MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
+_RECORD_HEADER = 9  # opcode (1) + length (8)
+#: A chunk may not claim to decompress to more than this (guards against corrupt sizes).
+MAX_CHUNK_BYTES = 1 << 31
+
+_PARSERS = {
+    Opcode.HEADER: Header.read, Opcode.FOOTER: Footer.read, Opcode.SCHEMA: Schema.read,
+    Opcode.CHANNEL: Channel.read, Opcode.CHUNK: Chunk.read, Opcode.MESSAGE_INDEX: MessageIndex.read,
+    Opcode.CHUNK_INDEX: ChunkIndex.read, Opcode.ATTACHMENT: Attachment.read,
+    Opcode.ATTACHMENT_INDEX: AttachmentIndex.read, Opcode.STATISTICS: Statistics.read,
+    Opcode.METADATA: Metadata.read, Opcode.METADATA_INDEX: MetadataIndex.read,
+    Opcode.SUMMARY_OFFSET: SummaryOffset.read, Opcode.DATA_END: DataEnd.read,
+}
+_DATA_ONLY = {Opcode.HEADER, Opcode.CHUNK, Opcode.MESSAGE, Opcode.MESSAGE_INDEX, Opcode.ATTACHMENT,
+              Opcode.METADATA, Opcode.DATA_END}
+_IN_CHUNK = {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE}
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """A message record as found in the file.
+
+    Attributes
+    ----------
+    channel_id, sequence, log_time, publish_time : int
+        The record's fields (times in ns).
+    data : bytes
+        The payload.
+    offset : int
+        Byte offset of the record, or of the chunk that holds it.
+    """
+
+    channel_id: int
+    sequence: int
+    log_time: int
+    publish_time: int
+    data: bytes
+    offset: int
+
+
+@dataclass
+class ChunkInfo:
+    """A chunk as found in the file, for checking the indexes against it.
+
+    ``messages`` holds (channel id, log time, offset inside the uncompressed
+    chunk) of each message; ``message_indexes`` maps a channel id to the file
+    offset and (log time, offset) entries of the MessageIndex records that follow the chunk.
+    """
+
+    offset: int
+    length: int
+    record: Chunk
+    messages: list[tuple[int, int, int]] = field(default_factory=list)
+    message_indexes: dict[int, tuple[int, list[tuple[int, int]]]] = field(default_factory=dict)
+    message_index_length: int = 0
+
+
+@dataclass
+class McapScan:
+    """Everything :func:`scan_mcap` found, in file order.
+
+    ``schemas`` and ``channels`` are those of the data section (by id),
+    ``summary_*`` those repeated in the summary section.  ``complete`` is True
+    when the file ends with a footer and the closing magic.
+    """
+
+    path: Path
+    size: int = 0
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    messages: list[RawMessage] = field(default_factory=list)
+    metadata: list[tuple[int, Metadata]] = field(default_factory=list)
+    chunks: list[ChunkInfo] = field(default_factory=list)
+    data_end: DataEnd | None = None
+    summary_schemas: dict[int, Schema] = field(default_factory=dict)
+    summary_channels: dict[int, Channel] = field(default_factory=dict)
+    statistics: Statistics | None = None
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    metadata_indexes: list[MetadataIndex] = field(default_factory=list)
+    footer: Footer | None = None
+    complete: bool = False
+    fatal: bool = False
+    problems: list[Problem] = field(default_factory=list)
+
+    def add(self, code: str, message: str, offset: int | None = None) -> None:
+        self.problems.append(Problem(code, message, offset))
+
+
+def _name(opcode: int) -> str:
+    try:
+        return Opcode(opcode).name
+    except ValueError:
+        return f"opcode 0x{opcode:02x}"
+
+
+def _parse(opcode: int, body: bytes) -> Any:
+    stream = ReadDataStream(io.BytesIO(body))
+    if opcode == Opcode.MESSAGE:
+        if len(body) < 22:
+            raise ValueError(f"a message record needs at least 22 bytes; has {len(body)}")
+        return Message.read(stream, len(body))
+    return _PARSERS[opcode](stream)
+
+
+def _frames(data: bytes, start: int, end: int):
+    """Yield (offset, opcode, body) of each record in data[start:end]; stop with (offset, None, reason)."""
+    pos = start
+    while pos < end:
+        if end - pos < _RECORD_HEADER:
+            yield pos, None, f"{end - pos} bytes left where a record header needs {_RECORD_HEADER}"
+            return
+        opcode = data[pos]
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        body_start = pos + _RECORD_HEADER
+        if length > end - body_start:
+            yield pos, None, (f"{_name(opcode)} record declares {length} bytes but only {end - body_start} "
+                              "remain")
+            return
+        yield pos, opcode, data[body_start:body_start + length]
+        pos = body_start + length
+
+
+def _open_chunk(scan: McapScan, info: ChunkInfo) -> None:
+    """Decompress a chunk and add its schemas, channels and messages to ``scan``."""
+    offset, chunk = info.offset, info.record
+    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
+        scan.add("bad_chunk", f"chunk claims {chunk.uncompressed_size} uncompressed bytes", offset)
+        return
+    try:
+        if chunk.compression == "":
+            raw = chunk.data
+        elif chunk.compression == "zstd":
+            import zstandard
+            raw = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        elif chunk.compression == "lz4":
+            import lz4.frame
+            raw = lz4.frame.decompress(chunk.data)
+        else:
+            scan.add("bad_chunk", f"unsupported chunk compression {chunk.compression!r}", offset)
+            return
+    except Exception as e:  # any decompressor failure means damaged bytes
+        scan.add("bad_chunk", f"{chunk.compression} chunk does not decompress: {e}", offset)
+        return
+    if len(raw) != chunk.uncompressed_size:
+        scan.add("bad_chunk", f"chunk holds {len(raw)} bytes but declares {chunk.uncompressed_size}", offset)
+        return
+    if chunk.uncompressed_crc != 0 and zlib.crc32(raw) != chunk.uncompressed_crc:
+        scan.add("crc", f"chunk CRC is {zlib.crc32(raw):#010x}, expected {chunk.uncompressed_crc:#010x}", offset)
+        return
+    for inner, opcode, body in _frames(raw, 0, len(raw)):
+        if opcode is None:
+            scan.add("malformed", f"chunk contents end inside a record: {body}", offset)
+            return
+        if opcode not in _IN_CHUNK:
+            if opcode < 0x80:
+                scan.add("malformed", f"{_name(opcode)} record inside a chunk (at chunk byte {inner})", offset)
+            continue
+        try:
+            record = _parse(opcode, body)
+        except Exception as e:  # damaged record bytes
+            scan.add("malformed", f"{_name(opcode)} record at chunk byte {inner} cannot be parsed: {e!r}", offset)
+            continue
+        if isinstance(record, Message):
+            info.messages.append((record.channel_id, record.log_time, inner))
+        _add_definition_or_message(scan, record, offset)
+
+
+def _add_definition_or_message(scan: McapScan, record: Any, offset: int) -> None:
+    if isinstance(record, Message):
+        scan.messages.append(RawMessage(record.channel_id, record.sequence, record.log_time, record.publish_time,
+                                        record.data, offset))
+        return
+    table, kind = (scan.schemas, "schema") if isinstance(record, Schema) else (scan.channels, "channel")
+    previous = table.get(record.id)
+    if previous is not None and previous != record:
+        scan.add("malformed", f"{kind} id {record.id} is defined twice, differently", offset)
+    elif isinstance(record, Schema) and record.id == 0:
+        scan.add("malformed", "schema id 0 is reserved for 'no schema'", offset)
+    table[record.id] = record
+
+
+def scan_bytes(data: bytes, path: Path) -> McapScan:
+    """Scan an MCAP file held in memory (see :func:`scan_mcap`)."""
+    scan = McapScan(path=path, size=len(data))
+    if not data:
+        scan.add("empty", "the file is empty")
+        scan.fatal = True
+        return scan
+    if not data.startswith(MAGIC):
+        scan.add("not_mcap", f"the file does not start with the MCAP magic; it starts with {data[:8]!r}", 0)
+        scan.fatal = True
+        return scan
+    in_summary = False
+    summary_start: int | None = None
+    for offset, opcode, body in _frames(data, len(MAGIC), len(data)):
+        if opcode is None:
+            scan.add("truncated", f"the file ends inside a record: {body}; it was not closed cleanly", offset)
+            return scan
+        if offset == len(MAGIC) and opcode != Opcode.HEADER:
+            scan.add("malformed", f"the first record is {_name(opcode)}, not HEADER", offset)
+        if opcode not in _PARSERS:
+            if opcode < 0x80:  # 0x80-0xff are user records, which readers skip
+                scan.add("malformed", f"{_name(opcode)} is not an MCAP record type", offset)
+            continue
+        if in_summary and opcode in _DATA_ONLY:
+            scan.add("malformed", f"{_name(opcode)} record in the summary section", offset)
+        try:
+            record = _parse(opcode, body)
+        except Exception as e:  # damaged record bytes
+            scan.add("malformed", f"{_name(opcode)} record cannot be parsed: {e!r}", offset)
+            continue
+        if isinstance(record, Header):
+            if scan.header is not None:
+                scan.add("malformed", "second HEADER record", offset)
+            scan.header = record
+        elif isinstance(record, Chunk):
+            scan.chunks.append(ChunkInfo(offset, _RECORD_HEADER + len(body), record))
+            _open_chunk(scan, scan.chunks[-1])
+        elif isinstance(record, MessageIndex):
+            if not scan.chunks or record.channel_id in scan.chunks[-1].message_indexes:
+                scan.add("malformed", f"MESSAGE_INDEX record for channel {record.channel_id} does not follow a chunk",
+                         offset)
+            else:
+                scan.chunks[-1].message_indexes[record.channel_id] = (offset, record.records)
+                scan.chunks[-1].message_index_length += _RECORD_HEADER + len(body)
+        elif isinstance(record, (Schema, Channel)):
+            if in_summary:
+                (scan.summary_schemas if isinstance(record, Schema) else scan.summary_channels)[record.id] = record
+            else:
+                _add_definition_or_message(scan, record, offset)
+        elif isinstance(record, Metadata):
+            scan.metadata.append((offset, record))
+        elif isinstance(record, DataEnd):
+            scan.data_end = record
+            in_summary = True
+            if record.data_section_crc != 0:
+                actual = zlib.crc32(data[:offset])
+                if actual != record.data_section_crc:
+                    scan.add("crc", f"data section CRC is {actual:#010x}, expected {record.data_section_crc:#010x}",
+                             offset)
+        elif isinstance(record, Statistics):
+            scan.statistics = record
+        elif isinstance(record, ChunkIndex):
+            scan.chunk_indexes.append(record)
+        elif isinstance(record, MetadataIndex):
+            scan.metadata_indexes.append(record)
+        elif isinstance(record, Footer):
+            scan.footer = record
+            _check_footer(scan, data, offset, body, summary_start)
+            return scan
+        if in_summary and summary_start is None and not isinstance(record, DataEnd):
+            summary_start = offset
+    scan.add("truncated", f"the file ends after {len(data)} bytes without a footer; it was not closed cleanly",
+             len(data))
+    return scan
+
+
+def _check_footer(scan: McapScan, data: bytes, offset: int, body: bytes, summary_start: int | None) -> None:
+    footer = scan.footer
+    end = offset + _RECORD_HEADER + len(body)
+    tail = data[end:]
+    if len(tail) < 8 and MAGIC.startswith(tail):
+        scan.add("truncated", f"the file ends inside the closing magic ({len(tail)} of 8 bytes)", end)
+        return
+    if tail[:8] != MAGIC:
+        scan.add("bad_footer", f"the footer is not followed by the closing MCAP magic; found {tail[:8]!r}", end)
+        return
+    if len(tail) > 8:
+        scan.add("bad_footer", f"{len(tail) - 8} unexpected bytes after the closing magic", end + 8)
+    scan.complete = True
+    if scan.data_end is None:
+        scan.add("malformed", "the file has a footer but no DATA_END record", offset)
+    if footer.summary_start != (summary_start or 0):
+        scan.add("bad_footer", f"footer says the summary starts at byte {footer.summary_start}; it starts at "
+                               f"{summary_start or 0}", offset)
+    elif footer.summary_crc != 0:
+        start = footer.summary_start or offset
+        actual = zlib.crc32(data[start:offset + _RECORD_HEADER + 16])
+        if actual != footer.summary_crc:
+            scan.add("crc", f"summary CRC is {actual:#010x}, expected {footer.summary_crc:#010x}", offset)
+
+
+def scan_mcap(path: str | Path) -> McapScan:
+    """Scan the MCAP file at ``path``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+
+    Returns
+    -------
+    McapScan
+        Records found and problems noted; ``fatal`` is True when nothing could
+        be read (empty file, not MCAP).
+
+    Raises
+    ------
+    OSError
+        When the file cannot be read (missing, a directory, no permission).
+    """
+    path = Path(path)
+    return scan_bytes(path.read_bytes(), path)
