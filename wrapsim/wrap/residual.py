@@ -13,6 +13,17 @@ phi_Y is the distance field from the point Y, the barycentric blend of the
 distance rows of Y's corners (precomputed, see
 :class:`~wrapsim.geometry.distance_table.DistanceTable`).
 
+Geodesic length.  The distance between P and Q is the symmetrized blend of
+the distance rows, (phi_P(Q) + phi_Q(P)) / 2, interpolated at each end with a
+gradient correction: ``sum_k beta_k (phi_k + g_k . (x - x_k) / 2)``, g_k the
+vertex gradients that also give the tangents.  Plain barycentric
+interpolation (the paper's eq. 4, kept as ``linear_length``) is exact only
+for linear fields and its slope inside a face is the chord slope between
+corners, which disagrees with the interpolated tangents; the corrected
+interpolant is exact for quadratic fields and its slope follows the
+interpolated gradients, so the length's rate matches the analytic
+first-variation rate of Scholz et al. (2016) far more closely (docs/results.md).
+
 Short geodesics.  Within a couple of edges of its source a distance field's
 gradient means little (the heat method smooths the cone at the source), so
 when P and Q come closer than ``SHORT_GEODESIC`` mean edge lengths the
@@ -91,7 +102,8 @@ class Evaluation:
     J: np.ndarray | None
     P: Side
     Q: Side
-    geodesic_length: float
+    geodesic_length: float  # gradient-corrected interpolation (see WrapModel.evaluate)
+    linear_length: float    # plain barycentric interpolation of the distance rows (the paper's eq. 4)
     heat_weight: float  # 1: tangents from the distance fields; 0: from the chord
     _state: tuple | None = None  # intermediate values for WrapModel.jacobian
 
@@ -143,19 +155,6 @@ class WrapModel:
         s = min(max((heat - self._blend_lo) / self._blend_width, 0.0), 1.0)
         return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / self._blend_width
 
-    def geodesic_length(self, fP: int, bP: np.ndarray, fQ: int, bQ: np.ndarray) -> float:
-        """Length of the surface segment P-Q.
-
-        The heat-method distance, symmetrized as (phi_P(Q) + phi_Q(P)) / 2 and
-        blended with the chord for short geodesics (module docstring).
-        """
-        cP, cQ = self.F[fP], self.F[fQ]
-        S = 0.5 * (self.table.block(cP, cQ) + self.table.block(cQ, cP).T)
-        heat = float(bP @ S @ bQ)
-        w, _ = self._blend(heat)
-        chord = float(np.linalg.norm(bQ @ self.V[cQ] - bP @ self.V[cP]))
-        return w * heat + (1.0 - w) * chord
-
     def evaluate(self, P: tuple[int, np.ndarray], Q: tuple[int, np.ndarray], O: np.ndarray, I: np.ndarray,
                  jacobian: bool = True) -> Evaluation:
         """Residual of eq. (2) at (P, Q) and, if asked, its exact Jacobian in the
@@ -179,6 +178,7 @@ class WrapModel:
         # Tangent fields: at side s the field of the other side's point.
         field = np.zeros((2, 3))
         stencil = [None, None]
+        correction = 0.0
         if w > 0.0:
             for s in (0, 1):
                 cols, W = self.stencils[faces[s]]
@@ -189,6 +189,8 @@ class WrapModel:
                 tau = -g / np.where(ok, gn, 1.0)[:, None] * ok[:, None]
                 field[s] = bary[s] @ tau
                 stencil[s] = (W, Phi, g, gn, ok, tau)
+                # Gradient-corrected interpolation at this end: sum_k beta_k (phi_k + g_k.(x - x_k)/2).
+                correction += 0.5 * float(bary[s] @ _dot(g, X[s] - self.V[corners[s]]))
         Tt = w * field + (1.0 - w) * chord_dir
         Tp = Tt - _dot(Tt, N)[:, None] * N
         Tn = np.sqrt(_dot(Tp, Tp))
@@ -206,10 +208,11 @@ class WrapModel:
         Zv = B - _dot(B, nf)[:, None] * nf
         f = np.array([D[0] @ N[0], D[0] @ B[0], D[1] @ N[1], D[1] @ B[1]])
         sides = [Side(faces[s], bary[s], X[s], N[s], T[s], B[s], D[s], Zu[s], Zv[s]) for s in (0, 1)]
-        length = w * heat + (1.0 - w) * chord
+        length = w * (heat + correction) + (1.0 - w) * chord
+        linear = w * heat + (1.0 - w) * chord
         state = (faces, bary, S, chord_vec, chord, w, dw_dheat, chord_dir, n_k, Nt, N, field, stencil,
                  Tt, Tp, T, B, D, dist, Zu, Zv)
-        ev = Evaluation(f, None, sides[0], sides[1], length, w, state)
+        ev = Evaluation(f, None, sides[0], sides[1], length, linear, w, state)
         if jacobian:
             ev.J = self.jacobian(ev)
         return ev

@@ -47,9 +47,12 @@ class MeshOptions:
     marching_step: float = tolerances.MARCHING_STEP
     marching_tol: float = tolerances.MARCHING_TOL
     marching_max_iterations: int = tolerances.MARCHING_MAX_ITERATIONS
+    length_interpolation: str = "hermite"
     raise_on_failure: bool = False
 
     def __post_init__(self) -> None:
+        if self.length_interpolation not in ("hermite", "linear"):
+            raise InputError(f"length_interpolation must be 'hermite' or 'linear'; got {self.length_interpolation!r}")
         if not (np.isfinite(self.tol) and self.tol > 0):
             raise InputError(f"tol must be a positive finite number; got {self.tol!r}")
         if self.tol < 1e-14:
@@ -123,6 +126,10 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
         Newton iteration limit (default 100).
     marching_step, marching_tol, marching_max_iterations
         Marching step k (0.2), tolerance on |e| (0.05) and limit (200).
+    length_interpolation : {"hermite", "linear"}
+        How the geodesic length is interpolated between vertices: with the
+        gradient correction (default, see :mod:`wrapsim.wrap.residual`) or
+        barycentrically as in the paper.
     raise_on_failure : bool
         Raise :class:`~wrapsim.ConvergenceError` instead of returning a
         failed status.
@@ -193,7 +200,8 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     if status is not Status.CONVERGED and warm_start is not None and warm_start.status.ok:
         diagnostics["last_valid"] = warm_start
     diagnostics["seconds"] = time.perf_counter() - start
-    result = _result(surface, O, I, best.ev, status, sum(diagnostics["newton_iterations"]), diagnostics)
+    result = _result(surface, O, I, best.ev, status, sum(diagnostics["newton_iterations"]), diagnostics,
+                     opts.length_interpolation)
     if opts.raise_on_failure and not status.ok:
         raise ConvergenceError(
             f"wrapping over {surface.name!r} ended with status {status.value} "
@@ -267,10 +275,11 @@ def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions) -> _Outcome:
     return _Outcome(ev, Status.NEWTON_FAILED, opts.max_iterations)
 
 
-def _result(surface, O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict) -> WrapResult:
+def _result(surface, O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict,
+            length_interpolation: str) -> WrapResult:
     P, Q = ev.P, ev.Q
     lo, li = float(np.linalg.norm(P.x - O)), float(np.linalg.norm(I - Q.x))
-    g = ev.geodesic_length
+    g = ev.geodesic_length if length_interpolation == "hermite" else ev.linear_length
     entry = ContactPoint(P.x, P.N, P.T, P.face, P.bary)
     exit_ = ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary)
     draw = partial(trace_geodesic, surface, (P.face, P.bary), (Q.face, Q.bary))
