@@ -94,3 +94,10 @@ def state_json(k: int, seed: int = 0, **changes) -> dict:
         else:
             out[key] = value
     return out
+
+
+def steps(seed: int, n: int):
+    """n deterministic (state, v_origin, v_insertion, path_points) steps."""
+    rng = np.random.default_rng(seed)
+    for k in range(n):
+        yield make_state(rng, k), rng.normal(size=3), rng.normal(size=3), rng.normal(size=(8, 3))

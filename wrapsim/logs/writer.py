@@ -8,11 +8,9 @@ Usage::
     meta = {"surface": {"name": "ellipsoid", "n_vertices": 2562, "n_faces": 5120, "content_hash": "..."},
             "solver": {"tol": 1e-10}, "dt": 0.02, "motion": {"kind": "tangent", "speed": 0.1}, "seed": 7}
     with LogWriter(path, meta) as log:
-        log.write_state(state0)                            # after reset: no action yet
-        log.write_scene(0.0, path_points=P0, entry=state0["entry"], exit=state0["exit"], mesh=(V, F))
-        log.flush()
+        log.write_step(state0, path_points=P0, mesh=(V, F))   # after reset: no action, the mesh once
         for k in range(1, 51):
-            ...
+            ...                                             # step the environment
             log.write_step(state, v_origin=vo, v_insertion=vi, path_points=result.path_points())
 
 ``state`` is a dict with the fields of :data:`wrapsim.logs.schemas.STATE_SCHEMA`

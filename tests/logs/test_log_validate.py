@@ -1,0 +1,247 @@
+"""validate_log on good and bad files; read_log on damaged files gives LogError, never reader internals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from log_helpers import METADATA, craft, state_json, write_episode
+
+from wrapsim.errors import LogError
+from wrapsim.logs import CODES, Problem, read_log, validate_log
+from wrapsim.logs.mcap_scan import scan_mcap
+from wrapsim.logs.metadata import encode_metadata
+from wrapsim.logs.schemas import CHANNELS, schema_bytes
+
+S, A, SC = "/wrap/state", "/wrap/action", "/wrap/scene"
+
+
+def ns(t: float) -> int:
+    return int(round(t * 1e9))
+
+
+def good_messages(n: int = 3) -> list:
+    out = []
+    for k in range(n):
+        t = 0.02 * k
+        out.append((S, ns(t), state_json(k)))
+        out.append((A, ns(t), {"t": t, "v_origin": [0.0, 0.0, 1.0], "v_insertion": [0.0, 0.0, 0.0]}))
+    return out
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory):
+    path = tmp_path_factory.mktemp("good") / "good.mcap"
+    write_episode(path, 12, seed=9)
+    return path
+
+
+def test_a_good_file(good):
+    report = validate_log(good)
+    assert report.ok and report.problems == () and report.complete
+    assert report.counts == {S: 13, A: 12, SC: 13}
+    assert "valid wrapsim log" in str(report)
+    report.raise_if_invalid()
+
+
+def test_a_crafted_good_file_is_good(tmp_path):
+    """The crafting helper itself makes valid files, so each bad case below differs by its defect only."""
+    assert validate_log(craft(tmp_path / "a.mcap", good_messages())).ok
+
+
+@pytest.mark.parametrize("name, messages, options, codes, fragment", [
+    ("backwards", [(S, ns(0.04), state_json(2, t=0.04)), (S, ns(0.02), state_json(1, t=0.02))], {},
+     {"time_backwards"}, "/wrap/state message #1 has log time 20000000 ns, earlier than the previous message's"),
+    ("schema", [(S, 0, state_json(0, t=0.0)), (S, ns(0.02), state_json(1, origin=[1.0, 2.0]))], {},
+     {"schema"}, "/wrap/state message #1: /wrap/state.origin: expected at least 3 items; got 2"),
+    ("schema_status", [(S, 0, state_json(0, t=0.0, status="fine"))], {}, {"schema"}, "expected one of"),
+    ("schema_scene", [(SC, 0, {"entities": [{"id": "path"}], "deletions": []})], {}, {"schema"},
+     "missing required field 'timestamp'"),
+    ("not_json", [(A, 0, b"{not json")], {}, {"decode"}, "/wrap/action message #0 is not JSON"),
+    ("nan_token", [(A, 0, b'{"t": NaN, "v_origin": [0,0,0], "v_insertion": [0,0,0]}')], {}, {"decode"},
+     "NaN is not valid JSON"),
+    ("not_utf8", [(A, 0, b'{"t": "\xff"}')], {}, {"decode"}, "is not JSON"),
+    ("count", good_messages(), {"message_count_delta": 1}, {"count_mismatch"},
+     "summary statistics give message count 7; the file has 6"),
+    ("no_metadata", good_messages(), {"metadata": None}, {"missing_metadata"}, "no 'wrapsim' metadata record"),
+    ("metadata_key", good_messages(), {"metadata": {k: v for k, v in METADATA.items() if k != "seed"}},
+     {"missing_metadata"}, "lacks required key(s) ['seed']"),
+    ("time_mismatch", [(S, ns(0.02) + 5, state_json(1, t=0.02))], {}, {"time_mismatch"},
+     "has t = 0.02 s but log/publish time 20000005/20000005 ns"),
+])
+def test_each_defect_is_reported_alone(tmp_path, name, messages, options, codes, fragment):
+    path = craft(tmp_path / f"{name}.mcap", messages, **options)
+    report = validate_log(path)
+    assert report.codes == codes, str(report)
+    assert fragment in str(report)
+    assert all(p.code in CODES for p in report.problems)
+    with pytest.raises(LogError, match=str(path).replace("\\", "\\\\")):
+        report.raise_if_invalid()
+
+
+def test_read_log_refuses_what_it_cannot_trust(tmp_path):
+    cases = {
+        "no_metadata": (good_messages(), {"metadata": None}, "no 'wrapsim' metadata record"),
+        "schema": ([(S, 0, state_json(0, t=0.0, length="long"))], {}, r"\[schema\].*state\.length: expected number"),
+        "not_json": ([(A, 0, b"[1,")], {}, r"\[decode\]"),
+    }
+    for name, (messages, options, message) in cases.items():
+        path = craft(tmp_path / f"{name}.mcap", messages, **options)
+        with pytest.raises(LogError, match=message) as info:
+            read_log(path)
+        assert str(path) in str(info.value)
+
+
+def test_schema_stored_in_the_file_is_what_messages_are_checked_against(tmp_path):
+    from log_helpers import McapFileWriter
+    from wrapsim.logs.metadata import METADATA_NAME
+
+    path = tmp_path / "ref.mcap"
+    with open(path, "xb") as f:
+        w = McapFileWriter(f, library="test")
+        w.add_metadata(METADATA_NAME, encode_metadata({"wrapsim_version": "x", **METADATA}))
+        for topic, (name, schema) in CHANNELS.items():
+            body = {"$ref": "#/other"} if topic == S else schema
+            w.add_channel(topic, "json" if topic != A else "cbor", w.add_schema(name, "jsonschema", schema_bytes(body)))
+        w.add_channel("/extra", "json", 0)  # no schema: allowed, messages only need to be JSON
+        w.add_message(4, 0, 0, 0, b'{"anything": [1, 2]}')
+        w.finish()
+    report = validate_log(path)
+    assert report.codes == {"bad_schema", "bad_channel", "unknown_channel"}, str(report)
+    text = str(report)
+    assert "uses unsupported keyword(s) ['$ref']" in text
+    assert "message encoding 'cbor'" in text
+    assert "'/extra' refers to undefined schema 0" in text
+
+
+def test_a_file_from_the_mcap_package_writer_validates(tmp_path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "mcap.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, chunk_size=200)
+        w.start()
+        w.add_metadata("wrapsim", encode_metadata({"wrapsim_version": "x", **METADATA}))
+        ids = {topic: w.register_channel(topic, "json", w.register_schema(name, "jsonschema", schema_bytes(schema)))
+               for topic, (name, schema) in CHANNELS.items()}
+        for topic, t_ns, payload in good_messages(5):
+            w.add_message(ids[topic], log_time=t_ns, data=json.dumps(payload).encode(), publish_time=t_ns)
+        w.finish()
+    report = validate_log(path)
+    assert report.ok, str(report)
+    assert len(read_log(path)) == 5
+
+
+@pytest.mark.parametrize("content, code", [
+    (b"", "empty"),
+    (b"hello, this is a text file\n" * 3, "not_mcap"),
+    (b"\x89PNG\r\n\x1a\n" + bytes(100), "not_mcap"),
+    (json.dumps({"t": 0}).encode(), "not_mcap"),
+    (b"\x89MCAP0\r", "not_mcap"),
+])
+def test_empty_and_non_mcap_files(tmp_path, content, code):
+    path = tmp_path / "x.mcap"
+    path.write_bytes(content)
+    report = validate_log(path)
+    assert report.codes == {code} and not report.complete
+    with pytest.raises(LogError, match=rf"{path.name}.*\[{code}\]"):
+        read_log(path)
+
+
+def test_random_garbage(tmp_path):
+    rng = np.random.default_rng(4)
+    magic = bytes([137, 77, 67, 65, 80, 48, 13, 10])
+    for i in range(40):
+        body = rng.bytes(int(rng.integers(1, 3000)))
+        path = tmp_path / f"g{i}.mcap"
+        path.write_bytes(magic + body if i % 2 else body)
+        report = validate_log(path)
+        assert not report.ok
+        with pytest.raises(LogError):
+            read_log(path)
+
+
+def test_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        validate_log(tmp_path / "nope.mcap")
+    with pytest.raises(FileNotFoundError):
+        read_log(tmp_path / "nope.mcap")
+
+
+def _cut(good, tmp_path, n):
+    path = tmp_path / f"cut{n}.mcap"
+    path.write_bytes(good.read_bytes()[:n])
+    return path
+
+
+def test_truncated_files_read_what_precedes_the_cut(good, tmp_path):
+    data = good.read_bytes()
+    full = read_log(good)
+    metadata_end = data.index(b"log_format") + 40  # the metadata record ends shortly after its last key
+    first_chunk = scan_mcap(good).chunks[0].offset  # schemas and channels come before it
+    cuts = [8, 9, 20, metadata_end + 300, first_chunk + 5, len(data) // 3, len(data) // 2, len(data) - 200, len(data) - 30,
+            len(data) - 9, len(data) - 1]
+    previous = -1
+    for n in cuts:
+        path = _cut(good, tmp_path, n)
+        report = validate_log(path)
+        assert "truncated" in report.codes and not report.complete, (n, str(report))
+        allowed = ({"truncated"} | ({"bad_channel"} if n < first_chunk else set())
+                   | ({"missing_metadata"} if n < metadata_end else set()))
+        assert report.codes <= allowed, (n, str(report))
+        if n < metadata_end:
+            with pytest.raises(LogError, match="no 'wrapsim' metadata record"):
+                read_log(path)
+            continue
+        log = read_log(path)
+        assert not log.complete and [p.code for p in log.problems] == ["truncated"]
+        k = len(log)
+        assert previous <= k <= len(full)
+        previous = k
+        np.testing.assert_array_equal(log.state["length"], full.state["length"][:k])
+        assert log.metadata == full.metadata
+    assert previous == len(full)  # cut inside the summary: every message is still there
+
+
+def test_every_cut_gives_a_report_or_a_log_error(good, tmp_path):
+    data = good.read_bytes()
+    path = tmp_path / "cut.mcap"
+    for n in range(0, len(data), 97):
+        path.write_bytes(data[:n])
+        assert not validate_log(path).ok
+        try:
+            read_log(path)
+        except LogError:
+            pass
+
+
+def test_every_single_byte_flip_is_detected(good, tmp_path):
+    data = good.read_bytes()
+    path = tmp_path / "flip.mcap"
+    rng = np.random.default_rng(0)
+    positions = sorted(set(rng.integers(0, len(data), 300).tolist()) | {0, 8, 9, len(data) - 1, len(data) - 9})
+    for i in positions:
+        damaged = bytearray(data)
+        damaged[i] ^= 1 << int(rng.integers(0, 8))
+        path.write_bytes(bytes(damaged))
+        report = validate_log(path)
+        assert not report.ok, f"flip at byte {i} went unnoticed"
+        try:
+            log = read_log(path)
+        except LogError:
+            continue
+        assert not log.complete  # only a flip that makes the file look cut short can be read
+
+
+def test_problem_codes_are_checked():
+    with pytest.raises(ValueError, match="unknown problem code"):
+        Problem("oops", "x")
+    assert str(Problem("crc", "bad", 12)) == "[crc] (byte 12) bad"
+
+
+def test_reports_cap_repeated_problems(tmp_path):
+    messages = [(A, 0, b"nope") for _ in range(25)]
+    report = validate_log(craft(tmp_path / "many.mcap", messages))
+    decode = [p for p in report.problems if p.code == "decode"]
+    assert len(decode) == 11 and "and 15 more 'decode' problems" in decode[-1].message
