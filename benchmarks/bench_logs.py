@@ -56,6 +56,10 @@ def measure(directory: Path, compression: str, steps: int, repeats: int, n_path:
     with LogWriter(episode_path(directory, "bench"), METADATA, compression=compression, flush_every=None) as w:
         out["write_scene"] = _per_call(lambda k: w.write_scene(0.02 * k, path_points=P, entry=P[1], exit=P[-2]),
                                        steps, repeats)
+    P18 = P[:18]
+    with LogWriter(episode_path(directory, "bench"), METADATA, compression=compression, flush_every=None) as w:
+        out["write_scene (18-point path)"] = _per_call(
+            lambda k: w.write_scene(0.02 * k, path_points=P18, entry=P18[1], exit=P18[-2]), steps, repeats)
     with LogWriter(episode_path(directory, "bench"), METADATA, compression=compression, flush_every=None) as w:
         def step_then_flush(k):
             w.write_step(states[k], v_origin=vo, v_insertion=vi, path_points=P)
@@ -106,12 +110,18 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
-        results = {c: measure(directory, c, args.steps, args.repeats) for c in ("none", "lz4", "zstd")}
+        # one repeat at a time, the compressions interleaved, so that load from other processes on a
+        # shared machine spreads over all columns; each cell keeps its best repeat
+        results: dict[str, dict[str, float]] = {}
+        for _ in range(args.repeats):
+            for c in ("none", "lz4", "zstd"):
+                one = measure(directory, c, args.steps, 1)
+                results[c] = {k: min(v, results.get(c, {}).get(k, v)) for k, v in one.items()}
         once = mesh_and_read(directory)
     names = list(results["none"])
     lines = ["## Logging cost per step (benchmarks/bench_logs.py)", "",
              f"µs per call, best of {args.repeats} x {args.steps} calls; synthetic steps with a 66-point path "
-             "polyline, contact points and a reference; `flush` is the median of one flush after each step.", "",
+             "polyline, contact points and a reference; `flush` is the best repeat's median of one flush after each step.  Chunks of one step (~5 kB) are below `MIN_COMPRESSED_CHUNK` (8 KiB) and stored uncompressed whatever the option, so the columns differ by noise except for the mesh.", "",
              "| call | " + " | ".join(results) + " |", "|---|" + "---|" * len(results)]
     lines += [f"| {n} | " + " | ".join(f"{results[c][n]:.1f}" for c in results) + " |" for n in names]
     lines += ["", "| one-off | value |", "|---|---|"]

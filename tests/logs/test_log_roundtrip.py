@@ -164,3 +164,19 @@ def test_optional_fields_missing_in_some_records(tmp_path):
     assert log.state["step"].dtype == np.float64 and np.isnan(log.state["step"][0]) and log.state["step"][1] == 1
     assert log.state["fallbacks"].tolist() == [None, ("restart",)]
     assert log.state["reference_status"].tolist() == [None, "converged"]
+
+
+def test_every_written_message_matches_its_stored_schema_per_jsonschema(episode, tmp_path, ellipsoid):
+    import jsonschema
+
+    path, _, _ = episode
+    with_mesh = tmp_path / "mesh.mcap"
+    with LogWriter(with_mesh, METADATA) as w:
+        w.write_scene(0.0, path_points=np.zeros((2, 3)), mesh=ellipsoid)
+    checked = 0
+    for file in (path, with_mesh):
+        with open(file, "rb") as f:
+            for schema, _, message in SeekingReader(f).iter_messages():
+                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+                checked += 1
+    assert checked == 93

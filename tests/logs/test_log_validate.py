@@ -115,12 +115,13 @@ def test_schema_stored_in_the_file_is_what_messages_are_checked_against(tmp_path
     assert "'/extra' refers to undefined schema 0" in text
 
 
-def test_a_file_from_the_mcap_package_writer_validates(tmp_path):
+@pytest.mark.parametrize("chunked", [True, False])
+def test_a_file_from_the_mcap_package_writer_validates(tmp_path, chunked):
     from mcap.writer import Writer
 
     path = tmp_path / "mcap.mcap"
     with open(path, "wb") as f:
-        w = Writer(f, chunk_size=200)
+        w = Writer(f, chunk_size=200, use_chunking=chunked, enable_data_crcs=True)
         w.start()
         w.add_metadata("wrapsim", encode_metadata({"wrapsim_version": "x", **METADATA}))
         ids = {topic: w.register_channel(topic, "json", w.register_schema(name, "jsonschema", schema_bytes(schema)))

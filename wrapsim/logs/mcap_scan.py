@@ -231,7 +231,7 @@ def scan_bytes(data: bytes, path: Path) -> McapScan:
             return scan
         if offset == len(MAGIC) and opcode != Opcode.HEADER:
             scan.add("malformed", f"the first record is {_name(opcode)}, not HEADER", offset)
-        if opcode not in _PARSERS:
+        if opcode not in _PARSERS and opcode != Opcode.MESSAGE:
             if opcode < 0x80:  # 0x80-0xff are user records, which readers skip
                 scan.add("malformed", f"{_name(opcode)} is not an MCAP record type", offset)
             continue
@@ -256,6 +256,8 @@ def scan_bytes(data: bytes, path: Path) -> McapScan:
             else:
                 scan.chunks[-1].message_indexes[record.channel_id] = (offset, record.records)
                 scan.chunks[-1].message_index_length += _RECORD_HEADER + len(body)
+        elif isinstance(record, Message):  # an unchunked file
+            _add_definition_or_message(scan, record, offset)
         elif isinstance(record, (Schema, Channel)):
             if in_summary:
                 (scan.summary_schemas if isinstance(record, Schema) else scan.summary_channels)[record.id] = record
