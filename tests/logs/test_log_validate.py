@@ -246,3 +246,64 @@ def test_reports_cap_repeated_problems(tmp_path):
     report = validate_log(craft(tmp_path / "many.mcap", messages))
     decode = [p for p in report.problems if p.code == "decode"]
     assert len(decode) == 11 and "and 15 more 'decode' problems" in decode[-1].message
+
+
+def _refresh_summary_crc(data: bytearray) -> None:
+    import struct
+    import zlib
+
+    footer = len(data) - 8 - 29
+    summary_start = struct.unpack_from("<Q", data, footer + 9)[0]
+    struct.pack_into("<I", data, footer + 25, zlib.crc32(bytes(data[summary_start:footer + 25])))
+
+
+def test_summary_offsets_and_footer_pointers_are_checked(tmp_path):
+    import struct
+
+    from wrapsim.logs.mcap_scan import scan_bytes
+
+    good = bytearray(craft(tmp_path / "a.mcap", good_messages()).read_bytes())
+    footer = len(good) - 8 - 29
+    offsets_start = struct.unpack_from("<Q", good, footer + 17)[0]
+    assert validate_log(tmp_path / "a.mcap").ok
+    damaged = bytearray(good)
+    struct.pack_into("<Q", damaged, offsets_start + 9 + 1 + 8, 3)  # first group's length
+    _refresh_summary_crc(damaged)
+    (tmp_path / "b.mcap").write_bytes(bytes(damaged))
+    report = validate_log(tmp_path / "b.mcap")
+    assert report.codes == {"bad_footer"} and "does not span exactly those records" in str(report)
+    damaged = bytearray(good)
+    struct.pack_into("<Q", damaged, footer + 17, offsets_start + 1)  # footer -> summary offsets
+    _refresh_summary_crc(damaged)
+    scan = scan_bytes(bytes(damaged), tmp_path / "c.mcap")
+    assert {p.code for p in scan.problems} == {"bad_footer"}
+    assert "summary offsets start at byte" in scan.problems[0].message
+
+
+def test_chunk_and_message_indexes_are_checked(tmp_path, monkeypatch):
+    from wrapsim.logs.mcap_write import McapFileWriter
+
+    original = McapFileWriter.close_chunk
+
+    def drop_first_entry(self):  # the message index then lists one message fewer than the chunk holds
+        first = min(self._indexes)
+        self._indexes[first] = self._indexes[first][2:]
+        original(self)
+
+    monkeypatch.setattr(McapFileWriter, "close_chunk", drop_first_entry)
+    report = validate_log(craft(tmp_path / "a.mcap", good_messages()))
+    assert report.codes == {"count_mismatch"} and "message index of channel 1 lists 2 messages" in str(report)
+    monkeypatch.setattr(McapFileWriter, "close_chunk", original)
+
+    original_finish = McapFileWriter.finish
+
+    def forget_a_chunk(self):
+        self.close_chunk()
+        del self._chunk_indexes[0]
+        original_finish(self)
+
+    monkeypatch.setattr(McapFileWriter, "finish", forget_a_chunk)
+    report = validate_log(craft(tmp_path / "b.mcap", good_messages()))
+    assert report.codes == {"count_mismatch"}
+    assert "the chunk index does not list this chunk" in str(report)
+    assert "chunk count 0; the file has 1" in str(report)

@@ -15,6 +15,7 @@ Modules, in the order data flows: :mod:`~wrapsim.logs.schemas` (channel
 schemas), :mod:`~wrapsim.logs.encode` (checked values -> JSON),
 :mod:`~wrapsim.logs.scene` (Foxglove scene messages),
 :mod:`~wrapsim.logs.metadata`, :mod:`~wrapsim.logs.paths`,
+:mod:`~wrapsim.logs.mcap_write` (chunked MCAP file writer),
 :mod:`~wrapsim.logs.writer`; then :mod:`~wrapsim.logs.mcap_scan` (tolerant
 record scanner), :mod:`~wrapsim.logs.reader`, :mod:`~wrapsim.logs.validate`,
 with :mod:`~wrapsim.logs.jsonschema_lite` checking messages against schemas.

@@ -110,6 +110,9 @@ class McapScan:
     statistics: Statistics | None = None
     chunk_indexes: list[ChunkIndex] = field(default_factory=list)
     metadata_indexes: list[MetadataIndex] = field(default_factory=list)
+    summary_offsets: list[SummaryOffset] = field(default_factory=list)
+    #: (offset, opcode, total length) of every record after DATA_END, the footer excluded
+    summary_records: list[tuple[int, int, int]] = field(default_factory=list)
     footer: Footer | None = None
     complete: bool = False
     fatal: bool = False
@@ -235,6 +238,8 @@ def scan_bytes(data: bytes, path: Path) -> McapScan:
             if opcode < 0x80:  # 0x80-0xff are user records, which readers skip
                 scan.add("malformed", f"{_name(opcode)} is not an MCAP record type", offset)
             continue
+        if in_summary and opcode != Opcode.FOOTER:
+            scan.summary_records.append((offset, opcode, _RECORD_HEADER + len(body)))
         if in_summary and opcode in _DATA_ONLY:
             scan.add("malformed", f"{_name(opcode)} record in the summary section", offset)
         try:
@@ -279,6 +284,8 @@ def scan_bytes(data: bytes, path: Path) -> McapScan:
             scan.chunk_indexes.append(record)
         elif isinstance(record, MetadataIndex):
             scan.metadata_indexes.append(record)
+        elif isinstance(record, SummaryOffset):
+            scan.summary_offsets.append(record)
         elif isinstance(record, Footer):
             scan.footer = record
             _check_footer(scan, data, offset, body, summary_start)
@@ -313,6 +320,27 @@ def _check_footer(scan: McapScan, data: bytes, offset: int, body: bytes, summary
         actual = zlib.crc32(data[start:offset + _RECORD_HEADER + 16])
         if actual != footer.summary_crc:
             scan.add("crc", f"summary CRC is {actual:#010x}, expected {footer.summary_crc:#010x}", offset)
+    _check_summary_offsets(scan, offset)
+
+
+def _check_summary_offsets(scan: McapScan, footer_offset: int) -> None:
+    """Each SummaryOffset must span exactly the summary records of its opcode, and the footer must point at them."""
+    first = next((o for o, opcode, _ in scan.summary_records if opcode == Opcode.SUMMARY_OFFSET), 0)
+    if scan.footer.summary_offset_start != first:
+        scan.add("bad_footer", f"footer says the summary offsets start at byte {scan.footer.summary_offset_start}; "
+                               f"they start at {first}", footer_offset)
+    for group in scan.summary_offsets:
+        inside = [(o, op, n) for o, op, n in scan.summary_records
+                  if group.group_start <= o < group.group_start + group.group_length]
+        of_kind = [(o, op, n) for o, op, n in scan.summary_records if op == group.group_opcode]
+        if group.group_length == 0:  # an empty group, as the mcap package writes for absent record kinds
+            spans = True
+        else:
+            spans = bool(inside) and inside[0][0] == group.group_start and \
+                inside[-1][0] + inside[-1][2] == group.group_start + group.group_length
+        if inside != of_kind or not spans:
+            scan.add("bad_footer", f"the summary offset of {_name(group.group_opcode)} records (bytes "
+                                   f"{group.group_start}+{group.group_length}) does not span exactly those records")
 
 
 def scan_mcap(path: str | Path) -> McapScan:

@@ -126,9 +126,11 @@ class LogWriter:
         None: only explicit :meth:`flush` calls and chunks reaching
         ``chunk_size`` reach the file before :meth:`close`.
     compression : {"zstd", "lz4", "none"}
-        Chunk compression.
+        Compression of chunks of at least 8 KiB (the mesh message, or many
+        steps per flush); the few-kilobyte chunk of a single step is stored
+        uncompressed, see :data:`wrapsim.logs.mcap_write.MIN_COMPRESSED_CHUNK`.
     chunk_size : int
-        A chunk is also closed when it grows beyond this many bytes.
+        A chunk is also closed when it reaches this many bytes.
     frame_id : str
         Frame of the scene entities.
     contact_diameter : float, optional
