@@ -6,16 +6,16 @@ import copy
 import json
 
 import jsonschema
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from log_helpers import state_json
 
 from wrapsim.errors import LogError
-from wrapsim.logs import ACTION_SCHEMA, CHANNELS, SCENE_UPDATE_SCHEMA, STATE_SCHEMA, check_supported, is_valid, schema_errors
+from wrapsim.logs import (ACTION_SCHEMA, CHANNELS, SCENE_UPDATE_SCHEMA, STATE_SCHEMA, check_supported, is_valid,
+                          schema_errors)
 from wrapsim.logs import scene as sc
-
-import numpy as np
 
 SCHEMAS = {name: schema for name, schema in CHANNELS.values()}
 

@@ -55,6 +55,17 @@ def test_caller_may_set_the_version(tmp_path):
     assert read_log(path).metadata["wrapsim_version"] == "0.0.dev"
 
 
+def test_numpy_values_are_stored_as_python_numbers_and_lists():
+    import numpy as np
+
+    decoded = decode_metadata(encode_metadata({"seed": np.int64(7), "radii": np.array([0.1, 0.2]),
+                                               "dt": np.float32(0.5), "flag": np.bool_(True)}))
+    assert decoded == {"seed": 7, "radii": [0.1, 0.2], "dt": 0.5, "flag": True}
+    assert type(decoded["seed"]) is int
+    with pytest.raises(InputError, match="finite"):
+        encode_metadata({"radii": np.array([0.1, np.nan])})
+
+
 @pytest.mark.parametrize("metadata, message", [
     ({"x": math.nan}, r"metadata\['x'\] must be JSON-able with finite numbers"),
     ({"x": [1.0, math.inf]}, r"metadata\['x'\]"),

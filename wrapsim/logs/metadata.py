@@ -14,6 +14,8 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from ..errors import InputError, LogError
 
 #: Name of the MCAP Metadata record wrapsim writes.
@@ -33,7 +35,8 @@ def encode_metadata(metadata: Mapping[str, Any]) -> dict[str, str]:
     Parameters
     ----------
     metadata : mapping of str to JSON-able values
-        Strings, numbers, booleans, None, and lists/dicts of those.  Numbers
+        Strings, numbers, booleans, None, and lists/dicts of those; numpy
+        scalars and arrays are stored as Python numbers and lists.  Numbers
         must be finite.
 
     Returns
@@ -61,7 +64,7 @@ def encode_metadata(metadata: Mapping[str, Any]) -> dict[str, str]:
             out[key] = value
             continue
         try:
-            out[key] = json.dumps(value, allow_nan=False, separators=(",", ":"), sort_keys=False)
+            out[key] = json.dumps(value, allow_nan=False, separators=(",", ":"), default=_numpy_to_json)
         except (TypeError, ValueError) as e:
             raise InputError(f"metadata[{key!r}] must be JSON-able with finite numbers; got {value!r} ({e})") from None
         json_keys.append(key)
@@ -73,6 +76,13 @@ def encode_metadata(metadata: Mapping[str, Any]) -> dict[str, str]:
     out[JSON_KEYS_KEY] = json.dumps(json_keys, separators=(",", ":"))
     out[FORMAT_KEY] = FORMAT
     return out
+
+
+def _numpy_to_json(value: Any) -> Any:
+    """numpy scalars and arrays as Python numbers and lists (anything else is not JSON-able)."""
+    if isinstance(value, (np.generic, np.ndarray)):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON-able")
 
 
 def decode_metadata(record: Mapping[str, str], source: str = "metadata") -> dict[str, Any]:
