@@ -6,17 +6,28 @@ Public API::
     d = surface.distance(0)                             # heat-method geodesic distance
     result = wrapsim.wrap(surface, origin, insertion)  # O -> P ~ Q -> I
     result.length, result.rate(v_origin, v_insertion)
-"""
+    shape = wrapsim.Ellipsoid((1.0, 0.75, 0.5))         # smooth shapes: Scholz et al. (2016)
+    wrapsim.wrap(shape, origin, insertion)
+    env = gymnasium.make("wrapsim:wrapsim/Wrap-v0")     # registered on import
 
-from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, MeshError, WrapsimError
-from .mesh import ELLIPSOID_RADII, RepairReport, Surface, SurfacePoint, load_surface, repair_mesh
-from .wrap.result import ContactPoint, Status, WrapResult
-from . import analytic
+Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
+(operators, heat method), :mod:`wrapsim.wrap` (the mesh solver),
+:mod:`wrapsim.analytic` (smooth shapes), :mod:`wrapsim.logs` (MCAP),
+:mod:`wrapsim.analysis` (continuity metrics), :mod:`wrapsim.envs` (Gymnasium).
+"""
 
 __version__ = "0.1.0"
 
+from . import analytic, logs
+from .analytic import Cylinder, Ellipsoid, Shape, Sphere, Torus, sphere_wrap
+from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, MeshError, WrapsimError
+from .mesh import ELLIPSOID_RADII, RepairReport, Surface, SurfacePoint, load_surface, repair_mesh
+from .wrap.api import wrap
+from .wrap.result import ContactPoint, Status, WrapResult
+
 __all__ = [
-    "ConvergenceError", "ContactPoint", "ELLIPSOID_RADII", "InputError", "LogError", "MemoryLimitError",
-    "MeshError", "RepairReport", "Status", "Surface", "SurfacePoint", "WrapResult", "WrapsimError",
-    "__version__", "load_surface", "repair_mesh",
+    "ConvergenceError", "ContactPoint", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",
+    "MemoryLimitError", "MeshError", "RepairReport", "Shape", "Sphere", "Status", "Surface", "SurfacePoint",
+    "Torus", "WrapResult", "WrapsimError", "__version__", "analytic", "load_surface", "logs", "repair_mesh",
+    "sphere_wrap", "wrap",
 ]

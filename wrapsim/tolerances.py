@@ -45,7 +45,9 @@ MARCHING_TOL = 0.05
 MARCHING_MAX_ITERATIONS = 200
 #: Geodesics shorter than SHORT_GEODESIC[0] mean edge lengths take their tangents and length
 #: from the chord P-Q, longer than SHORT_GEODESIC[1] from the distance fields; smoothstep between.
-SHORT_GEODESIC = (1.0, 3.0)
+#: A heat field is smoothed over ~sqrt(t) = 1.4 h around its source; (2, 5) measured best on the
+#: ellipsoid and the spheres (docs/results.md).
+SHORT_GEODESIC = (2.0, 5.0)
 #: An endpoint closer to the surface than this fraction of h counts as on the surface.
 ON_SURFACE_RTOL = 1e-6
 
@@ -69,9 +71,6 @@ ANALYTIC_COLLINEAR_RTOL = 1e-9
 ANALYTIC_CONTINUATION_MAX_STEPS = 200
 #: ... starting from this many equal steps.
 ANALYTIC_CONTINUATION_STEPS = 8
-#: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
-#: and the closed-form comparison asks for 1e-12.
-ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14

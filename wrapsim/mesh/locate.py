@@ -187,14 +187,27 @@ class PointLocator:
             hit = self._hits(a, d, np.asarray(first_try, dtype=np.int64))
             if hit >= 0:
                 return hit
+        hits = self.segment_crossings(a, b)
+        return int(hits[0]) if len(hits) else -1
+
+    def segment_crossings(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Every face the closed segment a-b touches, (k,) int64."""
+        d = b - a
+        length = float(np.sqrt(d @ d))
+        if length == 0.0:
+            return np.zeros(0, np.int64)
         spacing = 2.0 * self.max_radius
         count = int(np.ceil(length / spacing)) + 1
         samples = a + np.linspace(0.0, 1.0, count)[:, None] * d
         lists = self.tree.query_ball_point(samples, spacing, return_sorted=False)
         faces = np.unique(np.concatenate([np.asarray(x, dtype=np.int64) for x in lists]))
-        return self._hits(a, d, faces) if len(faces) else -1
+        return self._hit_faces(a, d, faces) if len(faces) else faces
 
     def _hits(self, a: np.ndarray, d: np.ndarray, faces: np.ndarray) -> int:
+        hit = self._hit_faces(a, d, faces)
+        return int(hit[0]) if len(hit) else -1
+
+    def _hit_faces(self, a: np.ndarray, d: np.ndarray, faces: np.ndarray) -> np.ndarray:
         tri = self.V[self.F[faces]]
         e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
         p = np.cross(d, e2)
@@ -206,5 +219,5 @@ class PointLocator:
             q = np.cross(tv, e1)
             v = (q @ d) * inv
             t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = np.flatnonzero((det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1))
-        return int(faces[hit[0]]) if len(hit) else -1
+        hit = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+        return faces[hit]

@@ -141,6 +141,33 @@ class Surface:
         return float(np.sqrt(np.mean(np.sum((self.vertices - c) ** 2, axis=1))))
 
     @cached_property
+    def max_curvature(self) -> np.ndarray:
+        """Largest absolute normal curvature at each vertex, (n,) in 1/m.
+
+        Estimated along every edge from the vertex normals,
+        ``kappa_ij = (n_j - n_i) . (x_j - x_i) / |x_j - x_i|**2``
+        (1/r on a sphere of radius r), maximized over the edges at the vertex.
+        """
+        e = self.edges
+        d = self.vertices[e[:, 1]] - self.vertices[e[:, 0]]
+        k = np.abs(np.einsum("ij,ij->i", self.vertex_normals[e[:, 1]] - self.vertex_normals[e[:, 0]], d))
+        k /= np.einsum("ij,ij->i", d, d)
+        out = np.zeros(self.n_vertices)
+        np.maximum.at(out, e[:, 0], k)
+        np.maximum.at(out, e[:, 1], k)
+        return _readonly(out)
+
+    @cached_property
+    def is_convex(self) -> bool:
+        """True when every edge is convex: the far corner of each face lies on or
+        below the plane of its neighbour across every edge (to 1e-9 of h)."""
+        adj = self.face_adjacency
+        V, F, N = self.vertices, self.faces, self.face_normals
+        far = V[F]  # corner k of face f is opposite the edge shared with adj[f, k]
+        height = np.einsum("fkc,fkc->fk", far - V[F[adj, 0]], N[adj])
+        return bool(np.all(height <= 1e-9 * self.mean_edge_length))
+
+    @cached_property
     def _topology(self) -> tuple[np.ndarray, np.ndarray]:
         edges, face_edge, _ = edge_topology(self.faces)
         return edges, face_edge

@@ -12,9 +12,10 @@ Pipeline of :func:`wrap_mesh`:
    a backtracking line search on |f|; points move by walking the surface;
 5. accept only a valid, tangent-continuous path: f = 0 also holds when the
    cable folds back (D = -T), which is rejected as ``invalid_path``;
-6. on failure retry once from Marching (from a warm start) or with a Marching
-   step halved (from a cold start), then report the status with the last
-   valid path kept in ``diagnostics["last_valid"]``.
+6. on failure retry: from Marching (after a failed warm start), then from the
+   shortest silhouette pair (see :mod:`wrapsim.wrap.silhouette`); then report
+   the status of the best attempt, with the last valid path kept in
+   ``diagnostics["last_valid"]``.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from ..mesh.surface import Surface
 from .geodesic_path import trace_geodesic
 from .marching import march
 from .residual import Evaluation, WrapModel, model_of
+from .silhouette import silhouette_start
 from .result import ContactPoint, Status, WrapResult
 
 #: Backtracking halves the Newton step at most this many times.
@@ -173,23 +175,21 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     model = model_of(surface)
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [], "clearance": clearance,
                                    "segment_hit": hit}
-    attempts = []
-    if seed is not None:
-        attempts.append(("warm_start", seed, None))
-    attempts.append(("marching", None, opts.marching_step))
-    if seed is None:
-        attempts.append(("marching_half_step", None, 0.5 * opts.marching_step))
-    attempts = attempts[:2]
-
+    attempts: list[tuple[str, Any]] = [("warm_start", seed)] if seed is not None else []
+    attempts += [("marching", "closest"), ("silhouette", "silhouette")]
     best = None
-    for label, init, step in attempts:
+    for label, init in attempts:
         if best is not None:
             diagnostics["fallbacks"].append(label)
-        if init is None:
-            init = _marching_start(surface, model, O, I, step, opts, diagnostics)
+        if isinstance(init, str):
+            init = _marching_start(surface, model, O, I, init, opts, diagnostics)
+            if init is None:  # no visible silhouette pair
+                continue
         outcome = _newton(model, O, I, init[0], init[1], opts)
         diagnostics["newton_iterations"].append(outcome.iterations)
-        best = outcome
+        if best is None or outcome.status is Status.CONVERGED or (
+                best.status is not Status.CONVERGED and np.linalg.norm(outcome.ev.f) < np.linalg.norm(best.ev.f)):
+            best = outcome
         if outcome.status is Status.CONVERGED:
             break
 
@@ -223,10 +223,14 @@ def _warm_seed(surface: Surface, warm_start: WrapResult | None):
     return (P.face, np.array(P.bary)), (Q.face, np.array(Q.bary))
 
 
-def _marching_start(surface, model, O, I, step, opts, diagnostics):
-    P0 = surface.closest_point(O)
-    Q0 = surface.closest_point(I)
-    m = march(model, O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=step, tol=opts.marching_tol,
+def _marching_start(surface, model, O, I, start, opts, diagnostics):
+    """Marching from the closest points (the paper's start), or the silhouette pair as it is."""
+    if start == "silhouette":
+        # Already tangent at both ends (D.N = 0) and near the shortest path: Newton takes it from here.
+        return silhouette_start(surface, O, I)
+    P0, Q0 = surface.closest_point(O), surface.closest_point(I)
+    P, Q = (P0.face, P0.bary), (Q0.face, Q0.bary)
+    m = march(model, O, I, P, Q, step=opts.marching_step, tol=opts.marching_tol,
               max_iterations=opts.marching_max_iterations)
     diagnostics["marching_iterations"] = diagnostics.get("marching_iterations", 0) + m.iterations
     diagnostics["marching_converged"] = m.converged
@@ -241,38 +245,84 @@ class _Outcome:
 
 
 def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions) -> _Outcome:
+    """Newton with backtracking on |f|.
+
+    The residual is only piecewise smooth (barycentric interpolation changes
+    formula across mesh edges), so a Newton direction computed on one side of
+    an edge can fail to descend.  When backtracking fails, the Jacobian is
+    taken once more just across the edge, a short way along the failed
+    direction, and that direction is tried from the current point (its
+    motion vectors Zu, Zv differ from the current ones only by that probe).
+    """
     frames = model.frames
+    h = model.surface.mean_edge_length
     ev = model.evaluate(P, Q, O, I, jacobian=False)
     r = float(np.linalg.norm(ev.f))
+
+    def step(ev_at, delta, alpha):
+        fP, bP, _ = frames.walk(P[0], P[1], alpha * (delta[0] * ev_at.P.Zu + delta[1] * ev_at.P.Zv))
+        fQ, bQ, _ = frames.walk(Q[0], Q[1], alpha * (delta[2] * ev_at.Q.Zu + delta[3] * ev_at.Q.Zv))
+        return (fP, bP), (fQ, bQ)
+
     for iteration in range(opts.max_iterations + 1):
         if r < opts.tol:
-            valid = ev.P.D @ ev.P.T > 0 and ev.Q.D @ ev.Q.T > 0
+            valid = ev.P.D @ ev.P.T > 0 and ev.Q.D @ ev.Q.T > 0 and _segments_clear(model.surface, ev, O, I)
             return _Outcome(ev, Status.CONVERGED if valid else Status.INVALID_PATH, iteration)
         if iteration == opts.max_iterations:
             break
-        J = model.jacobian(ev)
-        try:
-            delta = np.linalg.solve(J, -ev.f)
-        except np.linalg.LinAlgError:
-            delta = np.linalg.lstsq(J, -ev.f, rcond=None)[0]
-        # Never step further than the surface is large; then backtrack on |f|.
-        longest = np.abs(delta).max()
-        limit = 0.5 * model.surface.length_scale
-        if longest > limit:
-            delta *= limit / longest
-        alpha = 1.0
-        for _ in range(_MAX_BACKTRACKS + 1):
-            fP, bP, _ = frames.walk(P[0], P[1], alpha * (delta[0] * ev.P.Zu + delta[1] * ev.P.Zv))
-            fQ, bQ, _ = frames.walk(Q[0], Q[1], alpha * (delta[2] * ev.Q.Zu + delta[3] * ev.Q.Zv))
-            trial = model.evaluate((fP, bP), (fQ, bQ), O, I, jacobian=False)
-            r_trial = float(np.linalg.norm(trial.f))
-            if r_trial < (1.0 - 1e-4 * alpha) * r:
+        found = None
+        frame = ev
+        limit = 0.5 * model.surface.length_scale  # never step further than the surface is large
+        for attempt in range(2):
+            delta = _newton_direction(model.jacobian(frame), ev.f)
+            longest = np.abs(delta).max()
+            if longest > limit:
+                delta *= limit / longest
+            alpha = 1.0
+            for _ in range(_MAX_BACKTRACKS + 1):
+                Pn, Qn = step(frame, delta, alpha)
+                trial = model.evaluate(Pn, Qn, O, I, jacobian=False)
+                r_trial = float(np.linalg.norm(trial.f))
+                if r_trial < (1.0 - 1e-4 * alpha) * r:
+                    found = (Pn, Qn, trial, r_trial)
+                    break
+                alpha *= 0.5
+            if found is not None or attempt == 1:
                 break
-            alpha *= 0.5
-        else:
+            # Across the kink: the Jacobian a tenth of an edge along the failed direction.
+            probe = min(1.0, 0.1 * h / max(longest, 1e-300))
+            Pp, Qp = step(frame, delta, probe)
+            frame = model.evaluate(Pp, Qp, O, I, jacobian=False)
+        if found is None:
             return _Outcome(ev, Status.NEWTON_FAILED, iteration)
-        P, Q, ev, r = (fP, bP), (fQ, bQ), trial, r_trial
+        P, Q, ev, r = found
     return _Outcome(ev, Status.NEWTON_FAILED, opts.max_iterations)
+
+
+def _segments_clear(surface: Surface, ev: Evaluation, O: np.ndarray, I: np.ndarray) -> bool:
+    """True when neither straight segment, O-P nor Q-I, passes through the surface.
+
+    The last half edge length before the contact point does not count: there
+    the segment is tangent to the interpolated normal, not to the flat faces,
+    and may clip them.  On a convex surface a tangent segment cannot cross
+    it, and the test is skipped.
+    """
+    if surface.is_convex:
+        return True
+    margin = 0.5 * surface.mean_edge_length
+    for end, point in ((O, ev.P.x), (I, ev.Q.x)):
+        d = point - end
+        n = float(np.linalg.norm(d))
+        if n > margin and surface.locator.segment_hits(end, point - margin * d / n):
+            return False
+    return True
+
+
+def _newton_direction(J: np.ndarray, f: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(J, -f)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(J, -f, rcond=None)[0]
 
 
 def _result(surface, O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict,

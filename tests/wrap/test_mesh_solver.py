@@ -163,20 +163,33 @@ def test_warm_start_skips_marching_and_converges_fast(sphere, solved):
     assert r.length == pytest.approx(cold.length, rel=1e-9)
 
 
-def test_newton_failure_falls_back_once_then_reports(sphere, solved):
-    # One Newton iteration is not enough from Marching; the half-step retry fails too.
+def test_newton_failure_falls_back_then_reports(sphere, solved):
+    # One Newton iteration is not enough from Marching; the silhouette start fails too.
     r = wrap_mesh(sphere, O0, I0, max_iterations=1)
     assert r.status is Status.NEWTON_FAILED and not r.converged
-    assert r.diagnostics["fallbacks"] == ["marching_half_step"]
+    assert r.diagnostics["fallbacks"] == ["silhouette"]
     assert len(r.diagnostics["newton_iterations"]) == 2
     assert np.isfinite(r.length) and np.all(np.isfinite(r.residual))
-    # From a warm start the retry is a Marching solve, and the warm start is kept as the last valid path.
+    # From a warm start the retries are Marching, then the silhouette; the warm start is kept
+    # as the last valid path.
     far = O0 + [0.0, 0.9, 0.9]
     r = wrap_mesh(sphere, far, I0, warm_start=solved, max_iterations=1)
-    assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"] == ["marching"]
+    assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"] == ["marching", "silhouette"]
     assert r.diagnostics["last_valid"] is solved
     with pytest.raises(wrapsim.ConvergenceError, match="status newton_failed"):
         wrap_mesh(sphere, O0, I0, max_iterations=1, raise_on_failure=True)
+
+
+def test_silhouette_start_is_tangent_and_visible(sphere):
+    from wrapsim.wrap.silhouette import silhouette_start
+
+    (fP, bP), (fQ, bQ) = silhouette_start(sphere, O0, I0)
+    P, Q = sphere.point_xyz(fP, bP), sphere.point_xyz(fQ, bQ)
+    ref = sphere_wrap(np.zeros(3), 1.0, O0, I0)
+    # On the silhouette edges seen from O and I, near the exact tangent points.
+    assert np.linalg.norm(P - ref.entry.xyz) < 0.1 and np.linalg.norm(Q - ref.exit.xyz) < 0.1
+    r = wrap_mesh(sphere, O0, I0)
+    assert r.status is Status.CONVERGED
 
 
 def test_marching_failure_is_init_failed(sphere):

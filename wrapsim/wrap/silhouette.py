@@ -1,0 +1,83 @@
+"""A global starting guess for P and Q: the shortest path through silhouette points.
+
+At a valid wrap the straight segment O-P is tangent to the surface, so P lies
+on the silhouette of the surface seen from O: where ``(x - O) . n`` changes
+sign.  Sampling that curve on the mesh edges (and likewise Q on I's
+silhouette) and picking the pair that minimizes
+
+    |P - O| + d(P, Q) + |I - Q|
+
+with d read from the distance table gives a guess near the globally shortest
+path, whose straight segments are also checked not to pass through the
+surface.  Marching started there converges in a few steps.  It is the
+fallback when Marching from the closest points fails (thin, non-convex
+bones); the paper's closest-point start stays the default.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..mesh.surface import Surface
+
+#: How many of the shortest candidate pairs are checked for visibility.
+_MAX_CHECKS = 16
+
+
+def _silhouette(surface: Surface, eye: np.ndarray):
+    """Points (face, bary, xyz) where the silhouette seen from ``eye`` crosses mesh edges."""
+    V, N = surface.vertices, surface.vertex_normals
+    s = np.einsum("ij,ij->i", V - eye, N)
+    e = surface.edges
+    cross = np.flatnonzero(s[e[:, 0]] * s[e[:, 1]] < 0)
+    i, j = e[cross, 0], e[cross, 1]
+    t = s[i] / (s[i] - s[j])
+    xyz = V[i] + t[:, None] * (V[j] - V[i])
+    return i, j, t, xyz
+
+
+def silhouette_start(surface: Surface, O: np.ndarray, I: np.ndarray):
+    """Starting points (face, bary) for P and Q, or None when no silhouette pair is visible."""
+    iP, jP, tP, xP = _silhouette(surface, O)
+    iQ, jQ, tQ, xQ = _silhouette(surface, I)
+    if len(tP) == 0 or len(tQ) == 0:
+        return None
+    table = surface.distance_table
+    rows = np.concatenate([iP, jP])
+    cols = np.concatenate([iQ, jQ])
+    block = table.block(np.unique(rows), np.unique(cols))
+    r_index = {v: k for k, v in enumerate(np.unique(rows))}
+    c_index = {v: k for k, v in enumerate(np.unique(cols))}
+    ri = np.array([r_index[v] for v in iP])
+    rj = np.array([r_index[v] for v in jP])
+    ci = np.array([c_index[v] for v in iQ])
+    cj = np.array([c_index[v] for v in jQ])
+    a, b = tP[:, None], tQ[None, :]
+    d = ((1 - a) * (1 - b) * block[ri[:, None], ci] + (1 - a) * b * block[ri[:, None], cj]
+         + a * (1 - b) * block[rj[:, None], ci] + a * b * block[rj[:, None], cj])
+    total = np.linalg.norm(xP - O, axis=1)[:, None] + d + np.linalg.norm(I - xQ, axis=1)[None, :]
+    order = np.argsort(total, axis=None)
+    locator = surface.locator
+    h = surface.mean_edge_length
+    checked = 0
+    for flat in order:
+        p, q = np.unravel_index(flat, total.shape)
+        # The straight segments must stay outside: stop them a little short of the surface.
+        a_end = xP[p] - 0.5 * h * (xP[p] - O) / np.linalg.norm(xP[p] - O)
+        b_end = xQ[q] - 0.5 * h * (xQ[q] - I) / np.linalg.norm(xQ[q] - I)
+        if not locator.segment_hits(O, a_end) and not locator.segment_hits(I, b_end):
+            return _on_face(surface, iP[p], jP[p], tP[p]), _on_face(surface, iQ[q], jQ[q], tQ[q])
+        checked += 1
+        if checked >= _MAX_CHECKS:
+            break
+    return None
+
+
+def _on_face(surface: Surface, i: int, j: int, t: float):
+    """The point (1 - t) v_i + t v_j as (face, bary) in a face holding the edge."""
+    F = surface.faces
+    face = int(np.flatnonzero(np.any(F == i, axis=1) & np.any(F == j, axis=1))[0])
+    bary = np.zeros(3)
+    bary[int(np.flatnonzero(F[face] == i)[0])] = 1.0 - t
+    bary[int(np.flatnonzero(F[face] == j)[0])] = t
+    return face, bary
