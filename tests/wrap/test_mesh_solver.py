@@ -66,7 +66,8 @@ def test_geodesic_points_lie_on_the_surface(sphere, solved):
     pts = solved.geodesic_points(40)
     np.testing.assert_allclose(pts[0], solved.entry.xyz)
     np.testing.assert_allclose(pts[-1], solved.exit.xyz)
-    assert np.abs([sphere.signed_distance(p) for p in pts[1:-1]]).max() < 1e-9
+    # Put back on a face plane near each point: off the surface by far less than an edge.
+    assert np.abs([sphere.signed_distance(p) for p in pts[1:-1]]).max() < 0.01 * sphere.mean_edge_length
     polyline = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
     assert polyline == pytest.approx(solved.geodesic_length, rel=0.02)
     path = solved.path_points(10)
