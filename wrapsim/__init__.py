@@ -24,6 +24,9 @@ from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, Me
 from .mesh import ELLIPSOID_RADII, RepairReport, Surface, SurfacePoint, load_surface, repair_mesh
 from .wrap.api import wrap
 from .wrap.result import ContactPoint, Status, WrapResult
+from .envs import register as _register_envs
+
+_register_envs()
 
 __all__ = [
     "ConvergenceError", "ContactPoint", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",

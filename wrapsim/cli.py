@@ -1,18 +1,90 @@
-"""Command line of wrapsim: parses arguments and calls the library, nothing more."""
+"""Command line of wrapsim: parses arguments and calls the library, nothing more.
+
+    wrapsim study      the continuity study (the main job)
+    wrapsim analyze    continuity figures of MCAP logs
+    wrapsim replay     re-run a log's actions and compare lengths
+    wrapsim demo       distance-field figures of a surface
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
 import numpy as np
 
 
-def _demo(args: argparse.Namespace) -> int:
-    import wrapsim
+class Progress:
+    """A one-line progress bar on stderr."""
 
-    surface = wrapsim.load_surface(args.surface)
+    def __init__(self, label: str, width: int = 30):
+        self.label, self.width, self.start = label, width, time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        filled = int(self.width * done / max(total, 1))
+        elapsed = time.perf_counter() - self.start
+        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} {elapsed:5.1f}s")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _study(args: argparse.Namespace) -> int:
+    from .study import format_table, run_study
+
+    rows, png = run_study(args.surface, args.motions, args.steps, args.speed, args.out, args.seed, args.methods,
+                          progress=Progress("study"))
+    print(format_table(rows))
+    for r in rows:
+        print(f"log: {r.log}")
+    print(f"figure: {png}" if png else "figure: not written (pip install 'wrapsim[plot]')")
+    return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from .analysis.continuity import log_continuity
+    from .logs import read_log
+
+    results, logs = {}, []
+    progress = Progress("analyze")
+    for k, path in enumerate(args.logs):
+        log = read_log(path)
+        logs.append(log)
+        results[str(path)] = log_continuity(log).as_dict()
+        progress(k + 1, len(args.logs))
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        for path, figures in results.items():
+            print(path)
+            for key, value in figures.items():
+                print(f"  {key:24s} {value if value is None else f'{value:.6g}'}")
+    if args.png:
+        from .analysis.figure import continuity_figure
+
+        print(f"figure: {continuity_figure(logs, args.png)}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from .study import replay
+
+    surface = None
+    if args.surface:
+        from .mesh import load_surface
+
+        surface = load_surface(args.surface)
+    report = replay(args.log, surface)
+    print(report)
+    return 0 if report.exact else 1
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .mesh import load_surface
+
+    surface = load_surface(args.surface)
     start = time.perf_counter()
     surface.heat
     build = time.perf_counter() - start
@@ -27,14 +99,58 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def parser() -> argparse.ArgumentParser:
+    from .study import METHODS, MOTIONS
+
+    top = argparse.ArgumentParser(prog="wrapsim", description="Muscle wrapping on bone meshes.")
+    sub = top.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("study", help="continuity study: the paper's three motions, MCAP logs, table and figure",
+                       description="Run the paper's continuity study (tangent, normal and bitangent motion of "
+                                   "the origin, 50 steps of 0.02 s) with the paper's and wrapsim's length "
+                                   "interpolation; write one MCAP log per episode and a Figure-6-style PNG.")
+    p.add_argument("--surface", default="ellipsoid", help="built-in name or mesh file (default: ellipsoid)")
+    p.add_argument("--motions", nargs="+", default=list(MOTIONS), choices=MOTIONS, help="motions to run")
+    p.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS),
+                   help="paper: linear length interpolation; wrapsim: gradient-corrected (default: both)")
+    p.add_argument("--steps", type=int, default=50, help="steps per episode (default: 50)")
+    p.add_argument("--speed", type=float, default=0.5, help="endpoint speed in m/s (default: 0.5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start (default: 0)")
+    p.add_argument("--out", default="logs", help="output folder for logs and figure (default: logs)")
+    p.set_defaults(run=_study)
+
+    p = sub.add_parser("analyze", help="continuity figures of MCAP logs",
+                       description="Continuity metrics per log: FD rate against the Scholz and reference rates "
+                                   "(max, RMS, relative to the endpoint speed), the largest step-to-step rate "
+                                   "jump and the length error against the reference.")
+    p.add_argument("logs", nargs="+", help="MCAP log files")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--png", help="also write a Figure-6-style PNG here")
+    p.set_defaults(run=_analyze)
+
+    p = sub.add_parser("replay", help="re-run a log's recorded actions and compare lengths",
+                       description="Rebuild the environment from a log's metadata, apply its recorded actions "
+                                   "and report whether the lengths match the log exactly (exit code 1 if not).")
+    p.add_argument("log", help="MCAP log file")
+    p.add_argument("--surface", help="mesh file, when the log was made from a Surface object")
+    p.set_defaults(run=_replay)
+
+    p = sub.add_parser("demo", help="distance-field figures of a surface",
+                       description="Load a surface, build the heat method and print distance-field figures.")
+    p.add_argument("--surface", default="ellipsoid", help="built-in name or mesh file (default: ellipsoid)")
+    p.set_defaults(run=_demo)
+    return top
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="wrapsim", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="load a surface and print distance-field figures")
-    demo.add_argument("--surface", default="ellipsoid", help="built-in name or mesh file (default: ellipsoid)")
-    demo.set_defaults(run=_demo)
-    args = parser.parse_args(argv)
-    return args.run(args)
+    from .errors import WrapsimError
+
+    args = parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (WrapsimError, FileNotFoundError) as err:
+        print(f"wrapsim {args.command}: error: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -177,6 +177,20 @@ class Shape:
     def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
         raise NotImplementedError
 
+    # -- contact and extent -----------------------------------------------------
+    def segment_hits(self, a: Any, b: Any) -> bool:
+        """True when the segment a-b enters the shape (the wrapping contact test)."""
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        return bool(self._deepest_local(self._to_local(a), self._to_local(b))[1] < 0.0)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """Centre and radius of a sphere holding the shape (the cylinder: its part within
+        two radii of the centre, the infinite rest has no bound)."""
+        return np.asarray(self.centre, dtype=np.float64).copy(), float(self._bounding_radius())
+
+    def _bounding_radius(self) -> float:
+        raise NotImplementedError
+
     # -- meshes --------------------------------------------------------------------
     def to_mesh(self, subdivisions: int = 3, **kwargs: Any):
         """A closed, outward-oriented triangle mesh of the shape (see each subclass).
@@ -239,6 +253,9 @@ class Sphere(Shape):
     def _deepest_local(self, o, i):
         return _deepest_sphere(o, i, self.radius)
 
+    def _bounding_radius(self):
+        return self.radius
+
     def _shot(self, P, t, length, tol_geodesic=None, h0=None):
         return geodesics.sphere_shot(self.radius, P, t, length)
 
@@ -300,6 +317,9 @@ class Cylinder(Shape):
 
     def _shot(self, P, t, length, tol_geodesic=None, h0=None):
         return geodesics.cylinder_shot(self.radius, P, t, length)
+
+    def _bounding_radius(self):
+        return 2.0 * self.radius
 
 
 class Ellipsoid(Shape):
@@ -375,6 +395,9 @@ class Ellipsoid(Shape):
     def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
         return geodesics.numeric_shot(geodesics.ellipsoid_rhs, self._rhs_params, P, t, length, tol_geodesic,
                                       self.length_scale, h0)
+
+    def _bounding_radius(self):
+        return float(np.max(self.radii))
 
 
 class Torus(Shape):
@@ -462,6 +485,9 @@ class Torus(Shape):
     def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
         return geodesics.numeric_shot(geodesics.torus_rhs, self._rhs_params, P, t, length, tol_geodesic,
                                       self.length_scale, h0)
+
+    def _bounding_radius(self):
+        return self.major + self.minor
 
 
 _EYE = np.eye(3)

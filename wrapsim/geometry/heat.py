@@ -72,7 +72,8 @@ def _unit_directions(g: np.ndarray, u: np.ndarray, F: np.ndarray) -> tuple[np.nd
     """
     if np.all(np.isfinite(u)) and u.min() > _HEAT_FLOOR:
         with np.errstate(invalid="ignore", divide="ignore", over="ignore", under="ignore"):
-            scaled = g * (1.0 / np.abs(g).max(axis=(0, 1)))
+            big = np.abs(g).max(axis=(0, 1))
+            scaled = g if np.all(big < 1e150) else g * (1.0 / big)
             norm2 = np.einsum("ijk,ijk->ik", scaled, scaled)
         if np.all(norm2 > 1e-280) and np.all(np.isfinite(norm2)):
             return scaled / -np.sqrt(norm2)[:, None], np.ones(norm2.shape, bool)
@@ -211,7 +212,8 @@ class HeatSolver:
             return out
         verts = np.array([s.vertices[0] for s in sources])
         B = np.zeros((self.n, k))
-        B[verts, np.arange(k)] = _HEAT_SCALE * self.M[verts]
+        # Unscaled: columns that need the underflow range go through distance() one by one.
+        B[verts, np.arange(k)] = self.M[verts]
         U = self._heat_factor(0).solve(B)
         X, ok = _unit_directions((self.G @ U).reshape(self.m, 3, k), U, self.F)
         good = ok.all(axis=0)

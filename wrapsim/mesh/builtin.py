@@ -92,3 +92,14 @@ def builtin_arrays(name: str) -> tuple[np.ndarray, np.ndarray]:
         if count.isdigit() and int(count) in _SPHERE_LEVELS:
             return icosphere(_SPHERE_LEVELS[int(count)])
     raise ValueError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
+
+
+def builtin_shape(name: str, scale: float = 1.0):
+    """The smooth shape a built-in surface approximates, scaled like the mesh."""
+    from ..analytic import Ellipsoid, Sphere
+
+    if name == "ellipsoid":
+        return Ellipsoid(tuple(scale * r for r in ELLIPSOID_RADII))
+    if name in builtin_names():
+        return Sphere(scale)
+    raise ValueError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeshError
-from .builtin import builtin_arrays, builtin_names
+from .builtin import builtin_arrays, builtin_names, builtin_shape
 from .surface import Surface
 from .validation import repair_mesh
 from .vtp import read_vtp
@@ -41,7 +41,10 @@ def load_surface(source: Any, *, scale: float = 1.0, repair: bool = False, name:
         Label for logs; defaults to the built-in name or the file stem.
     **options
         Passed to :class:`Surface` (``heat_time_factor``, ``distance_mode``,
-        ``matrix_max_bytes``).
+        ``matrix_max_bytes``, ``analytic``).  Built-in surfaces remember the
+        smooth shape they approximate (``surface.analytic``: a unit
+        :class:`~wrapsim.analytic.Sphere` or the
+        :class:`~wrapsim.analytic.Ellipsoid` of ``ELLIPSOID_RADII``, scaled).
 
     Raises
     ------
@@ -61,11 +64,15 @@ def load_surface(source: Any, *, scale: float = 1.0, repair: bool = False, name:
     else:
         V, F, label = _read(source)
         label = name or label
+        if "source" not in options:
+            options["source"] = os.fspath(source) if scale == 1.0 else None
     V = np.asarray(V, dtype=np.float64) * scale
     report = None
     if repair:
         V, F, report = repair_mesh(V, F)
         log.info("%s: %s", label, report)
+    if isinstance(source, str) and source in builtin_names() and "analytic" not in options:
+        options["analytic"] = builtin_shape(source, scale)
     return Surface(V, F, name=label, repair_report=report, **options)
 
 

@@ -65,7 +65,7 @@ class Surface:
     def __init__(self, vertices, faces, *, name: str = "mesh", analytic: Any = None,
                  heat_time_factor: float = tol.HEAT_TIME_FACTOR, distance_mode: str = "auto",
                  matrix_max_bytes: int = tol.DISTANCE_MATRIX_MAX_BYTES,
-                 repair_report: RepairReport | None = None):
+                 repair_report: RepairReport | None = None, source: str | None = None):
         V, F = coerce_arrays(vertices, faces)
         check_mesh(V, F)
         if distance_mode not in ("auto", "matrix", "rows"):
@@ -82,10 +82,12 @@ class Surface:
         self.distance_mode = distance_mode
         self.matrix_max_bytes = int(matrix_max_bytes)
         self.repair_report = repair_report
+        #: Where the mesh came from (a file path or a built-in name), when it was loaded.
+        self.source = source
 
     # -- pickling: keep the arrays and settings, rebuild caches on demand ------
     _SETTINGS = ("vertices", "faces", "name", "analytic", "heat_time_factor", "distance_mode",
-                 "matrix_max_bytes", "repair_report")
+                 "matrix_max_bytes", "repair_report", "source")
 
     def __getstate__(self) -> dict:
         return {k: self.__dict__[k] for k in self._SETTINGS}

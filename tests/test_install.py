@@ -1,0 +1,50 @@
+"""A plain, non-editable install works in a fresh interpreter and does not clash with
+another distribution that owns a top-level ``envs`` package."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out),
+                    str(ROOT)], check=True, timeout=600)
+    return next(out.glob("wrapsim-*.whl"))
+
+
+def test_wheel_ships_envs_under_the_wrapsim_namespace(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "wrapsim/envs/__init__.py" in names and "wrapsim/envs/wrap_env.py" in names
+    assert not any(n.startswith("envs/") for n in names)
+    assert not any(n.startswith("tests/") or n.endswith(".mcap") for n in names)
+
+
+def test_installed_copy_coexists_with_a_foreign_envs_package(wheel, tmp_path):
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
+                   check=True, timeout=600)
+    assert not (target / "envs").exists()
+    other = tmp_path / "other"
+    (other / "envs").mkdir(parents=True)
+    (other / "envs" / "__init__.py").write_text("OWNER = 'someone else'\n")
+    script = (
+        "import envs, gymnasium, wrapsim, wrapsim.envs\n"
+        "assert envs.OWNER == 'someone else'\n"
+        "assert wrapsim.__file__.startswith(%r)\n"
+        "env = gymnasium.make('wrapsim:wrapsim/Wrap-v0', surface='sphere-162', motion='normal',"
+        " disable_env_checker=True)\n"
+        "obs, info = env.reset(seed=0)\n"
+        "print(info['status'])\n" % str(target)
+    )
+    env = {"PYTHONPATH": f"{target}:{other}", "PATH": "/usr/bin:/bin"}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, cwd=tmp_path,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "converged"
