@@ -357,7 +357,7 @@ class WrapEnv(gym.Env):
             kwargs = {"v_origin": velocities[0], "v_insertion": velocities[1]}
         self._writer.write_step(
             state,
-            path_points=r.path_points(12) if scene else None,
+            path_points=r.path_points(10) if scene else None,
             mesh=self.obstacle if (self._step == 0 and self.is_mesh) else None,
             **kwargs,
         )

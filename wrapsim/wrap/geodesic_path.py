@@ -6,7 +6,7 @@ distance field, one from P towards Q (on Q's field) and one from Q towards P
 blended, P's trace weighted near P and Q's near Q, then put back on the
 surface (onto the face plane of the nearer trace point).  Only for display:
 lengths come from the distance fields.  Steps are one (n-1)-th of the chord,
-at most one edge, so a 16-point polyline costs about 0.2 ms.
+at most one edge.
 """
 
 from __future__ import annotations
@@ -16,28 +16,34 @@ import numpy as np
 from ..mesh.surface import Surface
 
 
-def _field_tangents(surface: Surface, face: int, bary: np.ndarray) -> np.ndarray:
-    """Vertex tangents (n, 3) pointing towards the point (face, bary)."""
-    rows = surface.distance_table.rows(surface.faces[face]).astype(np.float64)
-    return surface.tangents_of(bary @ rows)
-
-
-def _trace(surface: Surface, start, target_xyz: np.ndarray, tangents: np.ndarray, step: float,
+def _trace(surface: Surface, start, target: tuple[int, np.ndarray], step: float,
            max_steps: int) -> tuple[np.ndarray, list[int]]:
-    from .walk import frames_of
+    """Walk from ``start`` along the tangent field of the distance from ``target``.
 
-    frames = frames_of(surface)
+    The field is evaluated face by face from the distance rows of the
+    target's corners (the same stencils as the solver's tangents).
+    """
+    from .residual import model_of
+
+    model = model_of(surface)
+    frames, stencils, table = model.frames, model.stencils, model.table
+    F, V = surface.faces, surface.vertices
+    target_corners, target_bary = F[target[0]], target[1]
+    target_xyz = target_bary @ V[target_corners]
     face, bary = start
-    points, faces = [bary @ surface.vertices[surface.faces[face]]], [face]
+    points, faces = [bary @ V[F[face]]], [face]
     for _ in range(max_steps):
         if np.linalg.norm(target_xyz - points[-1]) <= step:
             break
-        T = frames.in_plane(face, bary @ tangents[surface.faces[face]])
+        cols, W = stencils[face]
+        g = W @ (target_bary @ table.block(target_corners, cols))
+        gn = np.linalg.norm(g, axis=1)
+        T = frames.in_plane(face, -(bary / np.where(gn > 0, gn, np.inf)) @ g)
         n = np.linalg.norm(T)
         if n == 0:
             break
         face, bary, _ = frames.walk(face, bary, step * T / n)
-        points.append(bary @ surface.vertices[surface.faces[face]])
+        points.append(bary @ V[F[face]])
         faces.append(face)
     points.append(target_xyz)
     faces.append(faces[-1])
@@ -75,8 +81,8 @@ def trace_geodesic(surface: Surface, P: tuple[int, np.ndarray], Q: tuple[int, np
         return xP + fractions[:, None] * (xQ - xP)
     step = min(h, chord / (n - 1))
     max_steps = int(8 * chord / step) + 10
-    A, faces_A = _trace(surface, P, xQ, _field_tangents(surface, *Q), step, max_steps)
-    B, faces_B = _trace(surface, Q, xP, _field_tangents(surface, *P), step, max_steps)
+    A, faces_A = _trace(surface, P, Q, step, max_steps)
+    B, faces_B = _trace(surface, Q, P, step, max_steps)
     A_pts, A_idx = _resample(A, fractions)
     B_pts, B_idx = _resample(B[::-1], fractions)
     faces_B = faces_B[::-1]

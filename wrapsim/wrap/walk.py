@@ -108,9 +108,14 @@ class MeshFrames:
         e = self.V[b] - self.V[a]
         e /= np.linalg.norm(e)
         n1, n2 = self.normals[face], self.normals[nb]
-        cos, sin = float(n1 @ n2), float(np.cross(n1, n2) @ e)
-        Z = Z * cos + np.cross(e, Z) * sin + e * (e @ Z) * (1.0 - cos)  # Rodrigues about e
+        cos, sin = float(n1 @ n2), float(_cross3(n1, n2) @ e)
+        Z = Z * cos + _cross3(e, Z) * sin + e * (e @ Z) * (1.0 - cos)  # Rodrigues about e
         return nb, new_bary, self.in_plane(nb, Z)
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs 15 us on these)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _clean(bary: np.ndarray) -> np.ndarray:
