@@ -18,6 +18,34 @@ Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
 
 __version__ = "0.1.0"
 
+
+def _mount_checkout_envs() -> None:
+    """Make ``wrapsim.envs`` importable from a source checkout that was not installed.
+
+    Installed, pyproject.toml maps the repository's top-level ``envs/`` folder
+    to ``wrapsim.envs``.  A bare checkout on ``sys.path`` (``python -m`` or
+    ``python -c`` run from the repository root) has no such subpackage, so the
+    folder beside this package is loaded under that name.
+    """
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    if importlib.util.find_spec(f"{__name__}.envs") is not None:
+        return
+    folder = Path(__file__).resolve().parent.parent / "envs"
+    if not (folder / "__init__.py").is_file():
+        return
+    spec = importlib.util.spec_from_file_location(f"{__name__}.envs", folder / "__init__.py",
+                                                  submodule_search_locations=[str(folder)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    globals()["envs"] = module
+
+
+_mount_checkout_envs()
+
 from . import analytic, logs
 from .analytic import Cylinder, Ellipsoid, Shape, Sphere, Torus, sphere_wrap
 from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, MeshError, WrapsimError
