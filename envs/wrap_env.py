@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from wrapsim import __version__
 from wrapsim.analytic import Shape
+from wrapsim.checks import point as _point
 from wrapsim.errors import InputError
 from wrapsim.mesh import Surface, load_surface
 from wrapsim.wrap.api import wrap
@@ -395,9 +396,3 @@ class WrapEnv(gym.Env):
         state["_figure"] = None
         return state
 
-
-def _point(name: str, x: Any) -> np.ndarray:
-    a = np.asarray(x, dtype=np.float64)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise InputError(f"{name} must be a finite (3,) point; got {x!r}")
-    return a

@@ -180,7 +180,7 @@ def test_vector_envs_write_their_own_logs(tmp_path, mode):
     ({"render_mode": "human"}, "render_mode must be None or 'rgb_array'"),
     ({"scene_every": 0}, "scene_every must be a positive integer"),
     ({"reference": "sphere"}, "reference must be 'auto', None or an analytic shape"),
-    ({"origin": [1.0, 2.0]}, "origin must be a finite"),
+    ({"origin": [1.0, 2.0]}, r"origin must have shape \(3,\)"),
 ])
 def test_bad_arguments(sphere, kwargs, message):
     with pytest.raises(wrapsim.InputError, match=message):

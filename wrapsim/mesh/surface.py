@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .. import tolerances as tol
+from ..checks import point as _point
 from ..errors import InputError, MeshError
 from ..geometry import operators
 from ..geometry.distance_table import DistanceTable
@@ -349,10 +350,3 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _point(name: str, x) -> np.ndarray:
-    a = np.asarray(x, dtype=np.float64)
-    if a.shape != (3,):
-        raise InputError(f"{name} must have shape (3,); got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} must be finite; got {a.tolist()}")
-    return a

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import InputError
+from ..checks import point
 
 
 class Status(str, enum.Enum):
@@ -86,15 +86,6 @@ class ContactPoint:
 def _unit_or_zero(v: np.ndarray) -> np.ndarray:
     n = float(np.linalg.norm(v))
     return v / n if n > 0.0 else np.zeros(3)
-
-
-def _speed(name: str, v: Any) -> np.ndarray:
-    a = np.asarray(v, dtype=np.float64)
-    if a.shape != (3,):
-        raise InputError(f"{name} must have shape (3,); got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} must be finite; got {a.tolist()}")
-    return a
 
 
 @dataclass(frozen=True)
@@ -188,8 +179,8 @@ class WrapResult:
             dL/dt in m/s.  When O and I coincide (length 0, no contact) this
             is the one-sided derivative ``|v_I - v_O|``: the length can only grow.
         """
-        vo = _speed("v_origin", v_origin)
-        vi = _speed("v_insertion", v_insertion)
+        vo = point("v_origin", v_origin)
+        vi = point("v_insertion", v_insertion)
         e_o, e_i = self.directions
         if not self.in_contact and not np.any(e_o):
             return float(np.linalg.norm(vi - vo))

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .. import tolerances
+from ..checks import point
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from .geodesic_path import trace_geodesic
@@ -67,15 +68,6 @@ class MeshOptions:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a positive finite number; got {value!r}")
-
-
-def _endpoint(name: str, x: Any) -> np.ndarray:
-    a = np.asarray(x, dtype=np.float64)
-    if a.shape != (3,):
-        raise InputError(f"{name} must have shape (3,); got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} must be finite; got {a.tolist()}")
-    return a
 
 
 def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | None = None) -> float:
@@ -151,8 +143,8 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     """
     start = time.perf_counter()
     opts = MeshOptions(**options)
-    O = _endpoint("origin", origin)
-    I = _endpoint("insertion", insertion)
+    O = point("origin", origin)
+    I = point("insertion", insertion)
     if hint is not None:
         raise InputError("hint is only used by analytic shapes; on meshes Marching starts from the closest points")
     seed = _warm_seed(surface, warm_start)
