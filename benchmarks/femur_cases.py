@@ -1,9 +1,10 @@
 """The 20 hand-made femur cases of bench_wrap.py, placed relative to the bone's own landmarks.
 
 Each case imitates a muscle path and is defined by a point M deep inside the
-bone (the segment O-I passes through M, so the cable must wrap) and the
-offsets of O and I from M, in metres, in the OpenSim femur frame (x
-anterior, y along the shaft with the head at the top, z lateral).  M is the
+bone and a direction a: O = M + a and I = M - r a, so the segment O-I passes
+through M and the cable must wrap.  Offsets are in metres, in the OpenSim
+femur frame (x anterior, y along the shaft with the head at the top, z
+lateral).  M is the
 deepest interior point near a landmark: a cross-section of the shaft at a
 given fraction of the length, the femoral head, the neck, the greater
 trochanter, the condyles.
@@ -47,23 +48,28 @@ def femur_cases(surface) -> list[tuple[str, np.ndarray, np.ndarray]]:
     lateral = deepest_point(surface, knee[knee[:, 2] > knee[:, 2].mean()].mean(axis=0), 0.015)
     anterior_distal = deepest_point(surface, V[(V[:, 1] < bottom + 0.08) & (V[:, 1] > bottom + 0.04)].mean(axis=0), 0.015)
 
+    def through(M, a, ratio=1.0):
+        """O = M + a and I = M - ratio a: the segment O-I passes through M."""
+        a = np.asarray(a, dtype=np.float64)
+        return M + a, M - ratio * a
+
     cases = []
     for frac in (0.35, 0.5, 0.65):
         M = shaft(frac)
-        cases.append((f"shaft at {frac:.0%} of the length, front to back", M + [0.06, 0.04, 0.0], M - [0.06, 0.04, 0.0]))
-        cases.append((f"shaft at {frac:.0%}, medial to lateral", M + [0.0, 0.05, 0.06], M - [0.0, 0.05, 0.06]))
-        cases.append((f"shaft at {frac:.0%}, diagonal", M + [0.05, 0.06, 0.04], M - [0.05, 0.06, 0.04]))
+        cases.append((f"shaft at {frac:.0%} of the length, front to back", *through(M, [0.06, 0.04, 0.0])))
+        cases.append((f"shaft at {frac:.0%}, medial to lateral", *through(M, [0.0, 0.05, 0.06])))
+        cases.append((f"shaft at {frac:.0%}, diagonal", *through(M, [0.05, 0.06, 0.04])))
     cases += [
-        ("over the femoral head, anterior-medial (iliopsoas-like)", head + [0.05, 0.05, -0.03], head - [0.0, 0.06, -0.04]),
-        ("over the femoral head, posterior", head + [-0.05, 0.04, -0.02], head - [-0.03, 0.07, -0.05]),
-        ("around the greater trochanter (gluteus-medius-like)", trochanter + [-0.05, 0.06, 0.04], trochanter - [-0.05, 0.06, -0.03]),
-        ("around the neck, front to back", neck + [0.06, 0.01, 0.0], neck - [0.06, 0.02, 0.0]),
-        ("over the anterior distal femur (quadriceps-like)", anterior_distal + [0.05, 0.08, 0.0], anterior_distal - [-0.04, 0.07, 0.0]),
-        ("over the posterior condyles (gastrocnemius-like)", condyles + [-0.05, 0.08, 0.0], condyles - [0.04, 0.06, 0.0]),
-        ("around the medial condyle", medial + [0.03, 0.06, -0.05], medial - [0.03, 0.06, -0.03]),
-        ("around the lateral condyle", lateral + [0.03, 0.06, 0.05], lateral - [0.03, 0.06, 0.03]),
-        ("distal shaft, oblique", shaft(0.8) + [0.06, 0.05, -0.04], shaft(0.8) - [0.06, 0.05, -0.04]),
-        ("proximal shaft, oblique", shaft(0.2) + [0.06, 0.05, 0.05], shaft(0.2) - [0.06, 0.05, 0.05]),
-        ("along the shaft, anterior (rectus-like)", shaft(0.3) + [0.05, 0.12, 0.0], shaft(0.6) + [0.04, -0.12, 0.0]),
+        ("over the femoral head, anterior-medial (iliopsoas-like)", *through(head, [0.05, 0.05, -0.04], 1.2)),
+        ("over the femoral head, posterior", *through(head, [-0.05, 0.04, -0.03], 1.3)),
+        ("around the greater trochanter (gluteus-medius-like)", *through(trochanter, [-0.05, 0.06, 0.04])),
+        ("around the neck, front to back", *through(neck, [0.06, 0.01, 0.0], 1.1)),
+        ("over the anterior distal femur (quadriceps-like)", *through(anterior_distal, [0.05, 0.08, 0.0], 0.8)),
+        ("over the posterior condyles (gastrocnemius-like)", *through(condyles, [-0.05, 0.08, 0.0], 0.8)),
+        ("around the medial condyle", *through(medial, [0.03, 0.06, -0.05])),
+        ("around the lateral condyle", *through(lateral, [0.03, 0.06, 0.05])),
+        ("distal shaft, oblique", *through(shaft(0.8), [0.06, 0.05, -0.04])),
+        ("proximal shaft, oblique", *through(shaft(0.2), [0.06, 0.05, 0.05])),
+        ("along the shaft, anterior (rectus-like)", *through(shaft(0.45), [0.03, 0.12, 0.01])),
     ]
     return cases

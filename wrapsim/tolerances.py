@@ -32,8 +32,9 @@ HEAT_FALLBACK_GROWTH = 4.0
 HEAT_MAX_FALLBACKS = 12
 #: Default cap on the all-pairs distance matrix, in bytes (refuse above).
 DISTANCE_MATRIX_MAX_BYTES = 2 * 1024**3
-#: distance_mode='auto' uses the matrix up to this size, the row cache above (8192 vertices).
-DISTANCE_MATRIX_AUTO_BYTES = 256 * 1024**2
+#: distance_mode="auto" uses the matrix up to this size, the row cache above (4096 vertices:
+#: the 2562-vertex ellipsoid builds its matrix in 2 s, a 7266-vertex femur would take 27 s).
+DISTANCE_MATRIX_AUTO_BYTES = 64 * 1024**2
 #: Default number of distance rows kept by the on-demand row cache.
 ROW_CACHE_SIZE = 4096
 

@@ -48,8 +48,9 @@ def _factor(A: sp.spmatrix):
     """Sparse LU of a symmetric positive definite matrix without pivoting.
 
     Minimum-degree ordering on A^T + A with supernode relaxation and panel
-    size 1: on the 40962-vertex sphere this factors 5x and solves 2.3x faster
-    than SuperLU's defaults (docs/results.md, benchmarks/bench_factor.py).
+    size 1: on the 40962-vertex sphere this factors 4x faster than the same
+    ordering with SuperLU's default supernodes and solves 2x faster than
+    SuperLU's defaults (docs/results.md, benchmarks/bench_factor.py).
     """
     return splu(
         sp.csc_matrix(A),

@@ -220,7 +220,9 @@ class Surface:
                             self.face_adjacency)
 
     def closest_point(self, xyz) -> SurfacePoint:
-        """Closest point of the surface to ``xyz`` (exact; about 40 µs per query, see docs/results.md).
+        """Closest point of the surface to ``xyz`` (exact; 0.3 ms per query on the ellipsoid and
+        the femur, docs/results.md).  The solver calls it only at cold starts: warm steps check
+        the endpoints' clearance instead.
 
         Parameters
         ----------

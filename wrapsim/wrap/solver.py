@@ -6,7 +6,8 @@ Pipeline of :func:`wrap_mesh`:
 1. check the endpoints (shape, finite, outside the surface);
 2. if O and I coincide or the segment O-I misses the surface, the path is
    that segment (status ``no_contact``);
-3. seed P and Q from the warm start, or else run Marching from the surface
+3. seed P and Q from the warm start (extrapolated from the last two steps
+   when that lowers the residual), or else run Marching from the surface
    points closest to O and I;
 4. Newton on f(P, Q) = 0 with the exact Jacobian of the discrete residual and
    a backtracking line search on |f|; points move by walking the surface;
@@ -167,6 +168,9 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     model = model_of(surface)
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [], "clearance": clearance,
                                    "segment_hit": hit}
+    if seed is not None:
+        seed = _predict(model, warm_start, seed, O, I)
+        diagnostics["previous_contacts"] = (warm_start.entry.xyz, warm_start.exit.xyz)
     attempts: list[tuple[str, Any]] = [("warm_start", seed)] if seed is not None else []
     attempts += [("marching", "closest"), ("silhouette", "silhouette")]
     best = None
@@ -213,6 +217,31 @@ def _warm_seed(surface: Surface, warm_start: WrapResult | None):
     if P.face is None or not (0 <= P.face < surface.n_faces and 0 <= Q.face < surface.n_faces):
         raise InputError("warm_start does not come from this mesh surface (its contact points have no valid faces)")
     return (P.face, np.array(P.bary)), (Q.face, np.array(Q.bary))
+
+
+def _predict(model: WrapModel, warm_start: WrapResult, seed, O: np.ndarray, I: np.ndarray):
+    """Extrapolate the contact points from the last two steps, when that lowers the residual.
+
+    A warm start remembers the contact points of its own warm start; under a
+    steady motion P and Q move by about the same displacement again, so
+    walking them on by it leaves an O(dt**2) residual instead of O(dt), which
+    saves about one Newton iteration a step.  When the motion changes, the
+    prediction is kept only if its residual is smaller than the warm start's.
+    """
+    before = warm_start.diagnostics.get("previous_contacts")
+    if before is None:
+        return seed
+    moved = []
+    for (face, bary), last, now in ((seed[0], before[0], warm_start.entry.xyz),
+                                    (seed[1], before[1], warm_start.exit.xyz)):
+        step = now - last
+        if not np.any(step):
+            return seed
+        moved.append(model.frames.walk(face, bary, step)[:2])
+    predicted = (moved[0], moved[1])
+    f_seed = model.evaluate(seed[0], seed[1], O, I, jacobian=False).f
+    f_pred = model.evaluate(predicted[0], predicted[1], O, I, jacobian=False).f
+    return predicted if np.linalg.norm(f_pred) < np.linalg.norm(f_seed) else seed
 
 
 def _marching_start(surface, model, O, I, start, opts, diagnostics):
