@@ -169,7 +169,7 @@ def test_newton_failure_falls_back_then_reports(sphere, solved):
     r = wrap_mesh(sphere, O0, I0, max_iterations=1)
     assert r.status is Status.NEWTON_FAILED and not r.converged
     assert r.diagnostics["fallbacks"] == ["silhouette"]
-    assert len(r.diagnostics["newton_iterations"]) == 2
+    assert len(r.diagnostics["newton_iterations"]) == 4  # Marching's start, then three silhouette pairs
     assert np.isfinite(r.length) and np.all(np.isfinite(r.residual))
     # From a warm start the retries are Marching, then the silhouette; the warm start is kept
     # as the last valid path.
@@ -182,9 +182,11 @@ def test_newton_failure_falls_back_then_reports(sphere, solved):
 
 
 def test_silhouette_start_is_tangent_and_visible(sphere):
-    from wrapsim.wrap.silhouette import silhouette_start
+    from wrapsim.wrap.silhouette import silhouette_starts
 
-    (fP, bP), (fQ, bQ) = silhouette_start(sphere, O0, I0)
+    starts = silhouette_starts(sphere, O0, I0)
+    assert 1 <= len(starts) <= 3
+    (fP, bP), (fQ, bQ) = starts[0]
     P, Q = sphere.point_xyz(fP, bP), sphere.point_xyz(fQ, bQ)
     ref = sphere_wrap(np.zeros(3), 1.0, O0, I0)
     # On the silhouette edges seen from O and I, near the exact tangent points.

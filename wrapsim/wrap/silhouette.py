@@ -36,12 +36,17 @@ def _silhouette(surface: Surface, eye: np.ndarray):
     return i, j, t, xyz
 
 
-def silhouette_start(surface: Surface, O: np.ndarray, I: np.ndarray):
-    """Starting points (face, bary) for P and Q, or None when no silhouette pair is visible."""
+def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int = 3) -> list:
+    """Up to ``count`` starting pairs ((face, bary), (face, bary)) for P and Q, shortest first,
+    whose straight segments stay outside the surface; empty when none is visible.
+
+    Several, because near-degenerate cables (O-I passing close to a sphere's
+    centre) have competing paths of nearly equal length, and Newton from the
+    best-ranked pair may fold back."""
     iP, jP, tP, xP = _silhouette(surface, O)
     iQ, jQ, tQ, xQ = _silhouette(surface, I)
     if len(tP) == 0 or len(tQ) == 0:
-        return None
+        return []
     table = surface.distance_table
     rows = np.concatenate([iP, jP])
     cols = np.concatenate([iQ, jQ])
@@ -59,18 +64,23 @@ def silhouette_start(surface: Surface, O: np.ndarray, I: np.ndarray):
     order = np.argsort(total, axis=None)
     locator = surface.locator
     h = surface.mean_edge_length
-    checked = 0
+    checked, found, used = 0, [], set()
     for flat in order:
         p, q = np.unravel_index(flat, total.shape)
         # The straight segments must stay outside: stop them a little short of the surface.
         a_end = xP[p] - 0.5 * h * (xP[p] - O) / np.linalg.norm(xP[p] - O)
         b_end = xQ[q] - 0.5 * h * (xQ[q] - I) / np.linalg.norm(xQ[q] - I)
-        if not locator.segment_hits(O, a_end) and not locator.segment_hits(I, b_end):
-            return _on_face(surface, iP[p], jP[p], tP[p]), _on_face(surface, iQ[q], jQ[q], tQ[q])
+        # Distinct candidates: skip pairs sharing a silhouette edge point with one already taken.
+        if p not in used and q + len(tP) not in used and not locator.segment_hits(O, a_end) \
+                and not locator.segment_hits(I, b_end):
+            found.append((_on_face(surface, iP[p], jP[p], tP[p]), _on_face(surface, iQ[q], jQ[q], tQ[q])))
+            used.update((p, q + len(tP)))
+            if len(found) >= count:
+                break
         checked += 1
         if checked >= _MAX_CHECKS:
             break
-    return None
+    return found
 
 
 def _on_face(surface: Surface, i: int, j: int, t: float):

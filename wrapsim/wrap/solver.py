@@ -35,7 +35,7 @@ from ..mesh.surface import Surface
 from .geodesic_path import trace_geodesic
 from .marching import march
 from .residual import Evaluation, WrapModel, model_of
-from .silhouette import silhouette_start
+from .silhouette import silhouette_starts
 from .result import ContactPoint, Status, WrapResult
 
 #: Backtracking halves the Newton step at most this many times.
@@ -177,16 +177,16 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     for label, init in attempts:
         if best is not None:
             diagnostics["fallbacks"].append(label)
-        if isinstance(init, str):
-            init = _marching_start(surface, model, O, I, init, opts, diagnostics)
-            if init is None:  # no visible silhouette pair
-                continue
-        outcome = _newton(model, O, I, init[0], init[1], opts)
-        diagnostics["newton_iterations"].append(outcome.iterations)
-        if best is None or outcome.status is Status.CONVERGED or (
-                best.status is not Status.CONVERGED and np.linalg.norm(outcome.ev.f) < np.linalg.norm(best.ev.f)):
-            best = outcome
-        if outcome.status is Status.CONVERGED:
+        starts = [init] if not isinstance(init, str) else _starts(surface, model, O, I, init, opts, diagnostics)
+        for P0, Q0 in starts:
+            outcome = _newton(model, O, I, P0, Q0, opts)
+            diagnostics["newton_iterations"].append(outcome.iterations)
+            if best is None or outcome.status is Status.CONVERGED or (
+                    best.status is not Status.CONVERGED and np.linalg.norm(outcome.ev.f) < np.linalg.norm(best.ev.f)):
+                best = outcome
+            if outcome.status is Status.CONVERGED:
+                break
+        if best is not None and best.status is Status.CONVERGED:
             break
 
     status = best.status
@@ -244,18 +244,18 @@ def _predict(model: WrapModel, warm_start: WrapResult, seed, O: np.ndarray, I: n
     return predicted if np.linalg.norm(f_pred) < np.linalg.norm(f_seed) else seed
 
 
-def _marching_start(surface, model, O, I, start, opts, diagnostics):
-    """Marching from the closest points (the paper's start), or the silhouette pair as it is."""
+def _starts(surface, model, O, I, start, opts, diagnostics) -> list:
+    """Marching from the closest points (the paper's start), or the shortest silhouette pairs as they are."""
     if start == "silhouette":
         # Already tangent at both ends (D.N = 0) and near the shortest path: Newton takes it from here.
-        return silhouette_start(surface, O, I)
+        return silhouette_starts(surface, O, I)
     P0, Q0 = surface.closest_point(O), surface.closest_point(I)
     P, Q = (P0.face, P0.bary), (Q0.face, Q0.bary)
     m = march(model, O, I, P, Q, step=opts.marching_step, tol=opts.marching_tol,
               max_iterations=opts.marching_max_iterations)
     diagnostics["marching_iterations"] = diagnostics.get("marching_iterations", 0) + m.iterations
     diagnostics["marching_converged"] = m.converged
-    return m.P, m.Q
+    return [(m.P, m.Q)]
 
 
 @dataclass
