@@ -17,9 +17,12 @@ stays stable elsewhere:
   2 / (kappa + 1/|P - O|))``: 1 on the unit sphere with endpoints at least a
   radius away (the paper's unit), the local scale on a thin bone shaft
   (kappa ~ 100/m), where a step in units of the whole bone overshoots;
-- along B, moving by s also turns T towards Q by about s/g (g the geodesic
-  length), so ``ell_B = min(ell_T, 2 / (1/g + 1/|P - O|))``: without it e2
-  oscillates with growing amplitude once the geodesic is short.
+- along B, moving P and Q apart by s turns the geodesic's tangents by about
+  s/g (g the geodesic length), so that part of the step is measured in
+  ``min(ell_T, 2 / (1/g + 1/|P - O|))`` (without it e2 oscillates with
+  growing amplitude once the geodesic is short), while P and Q moving
+  sideways together keep ``ell_T`` (with it, grazing cables, whose two e2
+  point the same way, would creep at the scale of g).
 
 kappa is the largest vertex curvature, interpolated (docs/results.md).
 """
@@ -58,13 +61,19 @@ def march(model: WrapModel, O: np.ndarray, I: np.ndarray, P: tuple[int, np.ndarr
         if iteration == max_iterations:
             break
         inv_g = 1.0 / max(ev.geodesic_length, 1e-12 * ell)
-        moves = []
+        along, across, ell_B = [], [], []
         for point, side, e, end in ((P, ev.P, eP, O), (Q, ev.Q, eQ, I)):
             k_here = float(point[1] @ kappa[F[point[0]]])
             inv_d = 1.0 / float(np.linalg.norm(side.x - end))
             ell_T = min(ell, 2.0 / (k_here + inv_d))
-            ell_B = min(ell_T, 2.0 / (inv_g + inv_d))
-            moves.append(frames.walk(point[0], point[1], step * (e[0] * ell_T * side.T + e[1] * ell_B * side.B)))
-        (fP, bP, _), (fQ, bQ, _) = moves
+            along.append(e[0] * ell_T * side.T)
+            across.append(e[1] * side.B)
+            ell_B.append((ell_T, min(ell_T, 2.0 / (inv_g + inv_d))))
+        # Sideways, P and Q moving together leave the chord's direction alone (scale ell_T);
+        # moving apart turns it by the motion over g (scale limited by g).
+        common, apart = 0.5 * (across[0] + across[1]), 0.5 * (across[0] - across[1])
+        dP = along[0] + ell_B[0][0] * common + ell_B[0][1] * apart
+        dQ = along[1] + ell_B[1][0] * common - ell_B[1][1] * apart
+        (fP, bP, _), (fQ, bQ, _) = frames.walk(P[0], P[1], step * dP), frames.walk(Q[0], Q[1], step * dQ)
         P, Q = (fP, bP), (fQ, bQ)
     return MarchResult(P, Q, max_iterations, False, error)

@@ -323,18 +323,19 @@ def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions) -> _Outcome:
 def _segments_clear(surface: Surface, ev: Evaluation, O: np.ndarray, I: np.ndarray) -> bool:
     """True when neither straight segment, O-P nor Q-I, passes through the surface.
 
-    The last half edge length before the contact point does not count: there
-    the segment is tangent to the interpolated normal, not to the flat faces,
-    and may clip them.  On a convex surface a tangent segment cannot cross
-    it, and the test is skipped.
+    Near the contact point the segment is tangent to the interpolated
+    (smooth) surface rather than to the flat faces, and may clip them: faces
+    whose centroid lies within two mean edge lengths of the contact point do
+    not count.  On a convex surface a tangent segment cannot cross it, and
+    the test is skipped.
     """
     if surface.is_convex:
         return True
-    margin = 0.5 * surface.mean_edge_length
+    reach = 2.0 * surface.mean_edge_length
+    centroids = surface.locator.centroids
     for end, point in ((O, ev.P.x), (I, ev.Q.x)):
-        d = point - end
-        n = float(np.linalg.norm(d))
-        if n > margin and surface.locator.segment_hits(end, point - margin * d / n):
+        hits = surface.locator.segment_crossings(end, point)
+        if len(hits) and np.any(np.linalg.norm(centroids[hits] - point, axis=1) > reach):
             return False
     return True
 
