@@ -114,6 +114,15 @@ class PointLocator:
         self.radii = np.linalg.norm(tri - self.centroids[:, None], axis=2).max(axis=1)
         self.max_radius = float(self.radii.max())
         self.tree = cKDTree(self.centroids)
+        # Faces around each vertex, CSR-style: vertex_faces[vertex_start[v]:vertex_start[v + 1]].
+        order = np.argsort(F.ravel(), kind="stable")
+        self.vertex_faces = (order // 3).astype(np.int64)
+        self.vertex_start = np.concatenate([[0], np.cumsum(np.bincount(F.ravel(), minlength=len(V)))])
+
+    def faces_around(self, face: int) -> np.ndarray:
+        """The faces that share a corner with ``face`` (itself included)."""
+        s = self.vertex_start
+        return np.unique(np.concatenate([self.vertex_faces[s[v]:s[v + 1]] for v in self.F[face]]))
 
     def closest(self, x: np.ndarray) -> tuple[SurfacePoint, float, int]:
         """Closest surface point to ``x``, its distance and the feature region.

@@ -147,9 +147,6 @@ class WrapModel:
         self._blend_lo = tol.SHORT_GEODESIC[0] * h
         self._blend_width = (tol.SHORT_GEODESIC[1] - tol.SHORT_GEODESIC[0]) * h
 
-    def xyz(self, face: int, bary: np.ndarray) -> np.ndarray:
-        return bary @ self.V[self.F[face]]
-
     def _blend(self, heat: float) -> tuple[float, float]:
         """Smoothstep weight of the distance fields against the chord, and its derivative."""
         s = min(max((heat - self._blend_lo) / self._blend_width, 0.0), 1.0)

@@ -160,7 +160,7 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     hit = -1
     if not np.array_equal(O, I):
         last_hit = warm_start.diagnostics.get("segment_hit") if previous is not None else None
-        near = None if last_hit is None else np.concatenate([[last_hit], surface.face_adjacency[last_hit]])
+        near = None if last_hit is None else surface.locator.faces_around(last_hit)
         hit = surface.locator.segment_hit_face(O, I, first_try=near)
     if hit < 0:
         return straight_result(O, I, {"clearance": clearance, "seconds": time.perf_counter() - start})
@@ -178,8 +178,8 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
         if best is not None:
             diagnostics["fallbacks"].append(label)
         starts = [init] if not isinstance(init, str) else _starts(surface, model, O, I, init, opts, diagnostics)
-        for P0, Q0 in starts:
-            outcome = _newton(model, O, I, P0, Q0, opts)
+        for P0, Q0, *evaluated in starts:
+            outcome = _newton(model, O, I, P0, Q0, opts, *evaluated)
             diagnostics["newton_iterations"].append(outcome.iterations)
             if best is None or outcome.status is Status.CONVERGED or (
                     best.status is not Status.CONVERGED and np.linalg.norm(outcome.ev.f) < np.linalg.norm(best.ev.f)):
@@ -220,7 +220,8 @@ def _warm_seed(surface: Surface, warm_start: WrapResult | None):
 
 
 def _predict(model: WrapModel, warm_start: WrapResult, seed, O: np.ndarray, I: np.ndarray):
-    """Extrapolate the contact points from the last two steps, when that lowers the residual.
+    """Extrapolate the contact points from the last two steps, when that lowers the residual;
+    returns (P, Q) or (P, Q, evaluation at them).
 
     A warm start remembers the contact points of its own warm start; under a
     steady motion P and Q move by about the same displacement again, so
@@ -239,9 +240,11 @@ def _predict(model: WrapModel, warm_start: WrapResult, seed, O: np.ndarray, I: n
             return seed
         moved.append(model.frames.walk(face, bary, step)[:2])
     predicted = (moved[0], moved[1])
-    f_seed = model.evaluate(seed[0], seed[1], O, I, jacobian=False).f
-    f_pred = model.evaluate(predicted[0], predicted[1], O, I, jacobian=False).f
-    return predicted if np.linalg.norm(f_pred) < np.linalg.norm(f_seed) else seed
+    ev_seed = model.evaluate(seed[0], seed[1], O, I, jacobian=False)
+    ev_pred = model.evaluate(predicted[0], predicted[1], O, I, jacobian=False)
+    if np.linalg.norm(ev_pred.f) < np.linalg.norm(ev_seed.f):
+        return (*predicted, ev_pred)
+    return (*seed, ev_seed)
 
 
 def _starts(surface, model, O, I, start, opts, diagnostics) -> list:
@@ -265,7 +268,7 @@ class _Outcome:
     iterations: int
 
 
-def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions) -> _Outcome:
+def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions, ev: Evaluation | None = None) -> _Outcome:
     """Newton with backtracking on |f|.
 
     The residual is only piecewise smooth (barycentric interpolation changes
@@ -277,7 +280,8 @@ def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions) -> _Outcome:
     """
     frames = model.frames
     h = model.surface.mean_edge_length
-    ev = model.evaluate(P, Q, O, I, jacobian=False)
+    if ev is None:
+        ev = model.evaluate(P, Q, O, I, jacobian=False)
     r = float(np.linalg.norm(ev.f))
 
     def step(ev_at, delta, alpha):
