@@ -62,7 +62,7 @@ def main() -> None:
         "Warm `env.step` on the 2562-vertex ellipsoid, 50-step episodes of the paper's three motions at 0.5 m/s,",
         f"logging off and on interleaved, {args.rounds} rounds; per-episode median step time, then median [IQR]",
         "over episodes.  Logging writes `/wrap/state` and `/wrap/action` every step and a `/wrap/scene` path",
-        "every 5 steps (the mesh once), flushing after every step.",
+        "every 10 steps (the mesh once), flushing after every step.",
         "",
         "| reference solution | step, logging off (ms) | steps/s off | step, logging on (ms) | steps/s on | logging cost |",
         "|---|---|---|---|---|---|",

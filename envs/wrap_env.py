@@ -81,7 +81,7 @@ class WrapEnv(gym.Env):
       there is one), None, or a shape.
     - ``solver_options``: passed to :func:`wrapsim.wrap`.
     - ``max_speed=2.0`` (m/s per action component), ``target_length``,
-      ``scene_every=5`` (log the scene every k steps), ``render_mode``.
+      ``scene_every=10`` (log the scene path every k steps: 5 Hz), ``render_mode``.
 
     ## Version History
     - v0: first version.
@@ -93,7 +93,7 @@ class WrapEnv(gym.Env):
                  insertion: Sequence[float] | None = None, *, dt: float = 0.02, max_episode_steps: int = 50,
                  motion: str | None = None, speed: float = 0.5, moving: str = "origin",
                  log_dir: str | None = None, reference: Any = "auto", solver_options: dict | None = None,
-                 max_speed: float = 2.0, target_length: Any = None, scene_every: int = 5,
+                 max_speed: float = 2.0, target_length: Any = None, scene_every: int = 10,
                  render_mode: str | None = None):
         self.source = str(surface) if not isinstance(surface, (Surface, Shape)) else getattr(surface, "source", None)
         self.obstacle = surface if isinstance(surface, (Surface, Shape)) else load_surface(surface)
