@@ -52,7 +52,7 @@ from scipy.sparse.linalg import splu  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _record import record  # noqa: E402
+from _record import library_commit, record  # noqa: E402
 
 import wrapsim  # noqa: E402
 from wrapsim import tolerances  # noqa: E402
@@ -462,21 +462,6 @@ def matrix(quick: bool) -> str:
                      f"| {peak / 1e6:.1f} | {factor / 1e6:.1f} |")
         del surface
     return "\n".join(lines)
-
-
-def library_commit() -> str:
-    """The repository commit the figures were measured at, marked when wrapsim/ has local changes."""
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
-                              check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "wrapsim"], cwd=root, capture_output=True,
-                               text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "an unknown commit"
-    return f"commit {head}" + (" with local changes in wrapsim/" if dirty else "")
 
 
 def main() -> None:

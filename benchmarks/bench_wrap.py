@@ -44,7 +44,7 @@ import trimesh  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _record import record  # noqa: E402
+from _record import library_commit, record  # noqa: E402
 from femur_cases import femur_cases  # noqa: E402
 
 import wrapsim  # noqa: E402
@@ -559,21 +559,6 @@ def continuity(quick: bool, surface, runs) -> str:
         lines += ["", f"Warm steps that fell back to a cold start ({len(jumps)}; their trajectories are left out "
                   "above, since a restart may land on another path):", *[f"- {x}" for x in jumps]]
     return "\n".join(lines)
-
-
-def library_commit() -> str:
-    """The repository commit the figures were measured at, marked when wrapsim/ has local changes."""
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
-                              check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "wrapsim"], cwd=root, capture_output=True,
-                               text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "an unknown commit"
-    return f"commit {head}" + (" with local changes in wrapsim/" if dirty else "")
 
 
 def main() -> None:
