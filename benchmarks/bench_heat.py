@@ -47,7 +47,6 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import potpourri3d as pp3d  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
-import trimesh  # noqa: E402
 from scipy.sparse.linalg import splu  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -67,12 +66,7 @@ FEMUR = Path(__file__).resolve().parents[1] / "tests" / "data" / "meshes" / "fem
 def femur(levels: int = 0) -> wrapsim.Surface:
     """The femur as shipped, or midpoint-subdivided ``levels`` times (as tests/conftest.py)."""
     surface = wrapsim.load_surface(FEMUR)
-    if levels == 0:
-        return surface
-    V, F = surface.vertices, surface.faces
-    for _ in range(levels):
-        V, F = trimesh.remesh.subdivide(V, F)
-    return wrapsim.Surface(np.asarray(V), np.asarray(F), name=f"femur_r-x{4**levels}")
+    return surface.subdivided(levels) if levels else surface
 
 
 def arrays(surface: wrapsim.Surface) -> tuple[np.ndarray, np.ndarray]:

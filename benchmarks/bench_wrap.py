@@ -40,7 +40,6 @@ from collections import Counter  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-import trimesh  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -71,12 +70,7 @@ GOAL_LENGTH = {162: 0.2, 642: 0.05, 2562: 0.02}
 def femur(levels: int = 0) -> wrapsim.Surface:
     """The femur as shipped, or midpoint-subdivided ``levels`` times (as tests/conftest.py)."""
     surface = wrapsim.load_surface(FEMUR)
-    if levels == 0:
-        return surface
-    V, F = surface.vertices, surface.faces
-    for _ in range(levels):
-        V, F = trimesh.remesh.subdivide(V, F)
-    return wrapsim.Surface(np.asarray(V), np.asarray(F), name=f"femur_r-x{4**levels}")
+    return surface.subdivided(levels) if levels else surface
 
 
 def femurs(quick: bool) -> tuple[list[tuple[str, wrapsim.Surface]], dict[str, float]]:

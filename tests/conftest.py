@@ -20,12 +20,7 @@ def bone_path(name: str) -> Path:
 
 def subdivided(surface: wrapsim.Surface, levels: int) -> wrapsim.Surface:
     """Midpoint (flat) subdivision: the same polyhedron with 4**levels times the faces."""
-    import trimesh
-
-    V, F = surface.vertices, surface.faces
-    for _ in range(levels):
-        V, F = trimesh.remesh.subdivide(V, F)
-    return wrapsim.Surface(np.asarray(V), np.asarray(F), name=f"{surface.name}-x{4**levels}")
+    return surface.subdivided(levels)
 
 
 @pytest.fixture(scope="session")

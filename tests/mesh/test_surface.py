@@ -169,3 +169,13 @@ def test_content_hash_tracks_geometry():
 def test_builtin_names_listed():
     assert set(builtin_names()) >= {"sphere-162", "sphere-642", "sphere-2562", "sphere-10242", "ellipsoid"}
     assert bone_path("femur_r").exists()
+
+
+def test_subdivided_keeps_the_polyhedron():
+    s = wrapsim.load_surface("sphere-162")
+    t = s.subdivided(2)
+    assert t.n_faces == 16 * s.n_faces and t.name == "sphere-162-x16"
+    assert t.area == pytest.approx(s.area, rel=1e-12)  # flat subdivision: same faces, split
+    assert s.subdivided(0).n_faces == s.n_faces
+    with pytest.raises(wrapsim.InputError, match="levels must be a non-negative integer"):
+        s.subdivided(-1)

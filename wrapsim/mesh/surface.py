@@ -209,6 +209,19 @@ class Surface:
         h.update(np.ascontiguousarray(self.faces, dtype="<i8").tobytes())
         return h.hexdigest()
 
+    def subdivided(self, levels: int = 1) -> "Surface":
+        """The same polyhedron, each face split into 4 through its edge midpoints, ``levels`` times."""
+        import trimesh
+
+        if isinstance(levels, bool) or int(levels) != levels or levels < 0:
+            raise InputError(f"levels must be a non-negative integer; got {levels!r}")
+        V, F = self.vertices, self.faces
+        for _ in range(int(levels)):
+            V, F = trimesh.remesh.subdivide(V, F)
+        return Surface(np.asarray(V), np.asarray(F), name=f"{self.name}-x{4**int(levels)}",
+                       heat_time_factor=self.heat_time_factor, distance_mode=self.distance_mode,
+                       matrix_max_bytes=self.matrix_max_bytes)
+
     # -- points -------------------------------------------------------------------
     def point_xyz(self, face: int, bary) -> np.ndarray:
         """Position (3,) of the point with barycentric coordinates ``bary`` in ``face``."""
