@@ -202,7 +202,7 @@ class WrapEnv(gym.Env):
         if self.log_dir is not None:
             self._open_log()
             self._log(self._last_info, None)
-        return self._observation(result, 0.0), dict(self._last_info)
+        return self._observation(result, 0.0, result.status), dict(self._last_info)
 
     def step(self, action):
         if self._result is None:
@@ -245,7 +245,8 @@ class WrapEnv(gym.Env):
             if terminated or truncated:
                 self._close_log()
         reward = -abs(shown.length - self._target(self._t)) / self._length0
-        return self._observation(shown, info["length_rate_scholz"]), float(reward), terminated, truncated, info
+        return (self._observation(shown, info["length_rate_scholz"], result.status), float(reward), terminated,
+                truncated, info)
 
     # -- pieces of a step -------------------------------------------------------------
     def _scripted_velocities(self, result: WrapResult):
@@ -301,12 +302,14 @@ class WrapEnv(gym.Env):
         }
         return info
 
-    def _observation(self, result: WrapResult, rate: float) -> np.ndarray:
+    def _observation(self, result: WrapResult, rate: float, status: Status) -> np.ndarray:
+        """Observation of the path ``result`` (the last valid one after a failure), flagged with
+        the status of this step's solve."""
         if result.in_contact:
             P, Q = result.entry.xyz, result.exit.xyz
         else:
             P = Q = 0.5 * (result.origin + result.insertion)
-        flag = STATUS_CODES[self._result.status if self._result is not None else result.status]
+        flag = STATUS_CODES[status]
         obs = np.concatenate([self._O, self._I, P, Q, [result.length, np.clip(rate, -self.rate_bound, self.rate_bound),
                                                       flag]])
         obs = np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)

@@ -162,8 +162,9 @@ def replay(path: str | Path, surface=None) -> ReplayReport:
         max_episode_steps=max(steps, 1), solver_options=dict(env_meta.get("solver_options", {})),
         max_speed=float(meta["motion"].get("max_speed", 2.0)), disable_env_checker=True,
     )
-    env.reset(seed=meta.get("seed"), options={"origin": log.state["origin"][0], "insertion": log.state["insertion"][0]})
-    lengths = [env.unwrapped._result.length]
+    _, info = env.reset(seed=meta.get("seed"),
+                        options={"origin": log.state["origin"][0], "insertion": log.state["insertion"][0]})
+    lengths = [info["length"]]
     for row in range(steps):
         action = np.concatenate([log.actions["v_origin"][row], log.actions["v_insertion"][row]])
         _, _, terminated, truncated, info = env.step(action)

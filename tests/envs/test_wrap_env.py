@@ -110,7 +110,15 @@ def test_failure_terminates_with_a_reason_and_finite_observation(sphere):
     obs, reward, terminated, truncated, info = env.step(np.array([45.0, -10.0, -7.5], np.float32))
     assert terminated and "origin" in info["termination_reason"] and "inside" in info["termination_reason"]
     assert np.isfinite(obs).all() and np.isfinite(reward)
-    # A solver failure after the fallbacks ends it too.
+    # A solver failure after the fallbacks ends it too, flagged in the observation while the
+    # path shown stays the last valid one.
+    env = WrapEnv(sphere, max_speed=50.0, origin=[-1.8, 0.4, 0.3], insertion=[1.9, -0.2, 0.5], reference=None)
+    _, info0 = env.reset()
+    env.solver_options = {"max_iterations": 1, "marching_max_iterations": 1}
+    obs, _, terminated, _, info = env.step(np.array([0.0, 45.0, 45.0], np.float32))
+    assert terminated and "solver failed" in info["termination_reason"]
+    assert obs[-1] == STATUS_CODES[wrapsim.Status(info["status"])] != STATUS_CODES[wrapsim.Status.CONVERGED]
+    assert info["length"] == pytest.approx(info0["length"])
     env = WrapEnv(sphere, origin=[-1.8, 0.4, 0.3], insertion=[1.9, -0.2, 0.5], reference=None,
                   solver_options={"max_iterations": 1, "marching_max_iterations": 1})
     with pytest.raises(wrapsim.InputError, match="ended with status"):

@@ -149,7 +149,7 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     if hint is not None:
         raise InputError("hint is only used by analytic shapes; on meshes Marching starts from the closest points")
     seed = _warm_seed(surface, warm_start)
-    previous = warm_start.diagnostics.get("clearance") if seed is not None or warm_start is not None else None
+    previous = warm_start.diagnostics.get("clearance") if warm_start is not None else None
     if previous is not None and previous[0] != surface.content_hash:
         previous = None
     clearance = (
