@@ -54,7 +54,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _record import library_commit, record  # noqa: E402
 
 import wrapsim  # noqa: E402
-from wrapsim import tolerances  # noqa: E402
+from wrapsim import defaults  # noqa: E402
 from wrapsim.geometry.distance_table import DistanceTable  # noqa: E402
 from wrapsim.geometry.heat import HeatSolver  # noqa: E402
 from wrapsim.wrap.cases import bounding_sphere, shell_points  # noqa: E402
@@ -159,7 +159,7 @@ def time_factor(quick: bool) -> str:
         "`EdgeFlipGeodesicSolver` (8 random sources x 40 random targets), with the error relative to "
         "the mean exact distance in parentheses.  The last column is potpourri3d's robust default on the "
         "same pairs.  wrapsim's default is c = 2 with the correction "
-        f"(`tolerances.HEAT_TIME_FACTOR` = {tolerances.HEAT_TIME_FACTOR:g}).",
+        f"(`defaults.HEAT_TIME_FACTOR` = {defaults.HEAT_TIME_FACTOR:g}).",
         "",
         f"| mesh | offset correction | {header} | potpourri3d |",
         "| --- | --- | " + " | ".join("---" for _ in factors) + " | --- |",

@@ -13,9 +13,9 @@ from wrapsim.analytic import Shape
 from wrapsim.checks import point as _point
 from wrapsim.errors import InputError
 from wrapsim.mesh import Surface, load_surface
-from wrapsim.wrap.api import wrap
+from wrapsim.api import wrap
 from wrapsim.wrap.cases import bounding_sphere, motion_direction, random_cases
-from wrapsim.wrap.result import Status, WrapResult
+from wrapsim.result import Status, WrapResult
 
 MOTIONS = ("tangent", "normal", "bitangent")
 MOVING = ("origin", "insertion", "both")
@@ -361,7 +361,7 @@ class WrapEnv(gym.Env):
             kwargs = {"v_origin": velocities[0], "v_insertion": velocities[1]}
         self._writer.write_step(
             state,
-            path_points=r.path_points(10) if scene else None,
+            path_points=r.path_points(self.obstacle, 10) if scene else None,
             mesh=self.obstacle if (self._step == 0 and self.is_mesh) else None,
             **kwargs,
         )

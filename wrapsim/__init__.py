@@ -50,14 +50,14 @@ from . import analytic, logs
 from .analytic import Cylinder, Ellipsoid, Shape, Sphere, Torus, sphere_wrap
 from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, MeshError, WrapsimError
 from .mesh import ELLIPSOID_RADII, RepairReport, Surface, SurfacePoint, load_surface, repair_mesh
-from .wrap.api import wrap
-from .wrap.result import ContactPoint, Status, WrapResult
+from .api import wrap
+from .result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .envs import register as _register_envs
 
 _register_envs()
 
 __all__ = [
-    "ConvergenceError", "ContactPoint", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",
+    "ConvergenceError", "ContactPoint", "ContactSegment", "Event", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",
     "MemoryLimitError", "MeshError", "RepairReport", "Shape", "Sphere", "Status", "Surface", "SurfacePoint",
     "Torus", "WrapResult", "WrapsimError", "__version__", "analytic", "load_surface", "logs", "repair_mesh",
     "sphere_wrap", "wrap",

@@ -102,7 +102,7 @@ def test_no_contact_is_the_straight_line():
     O, I = np.array([-2.0, 1.5, 0.0]), np.array([2.0, 1.5, 0.0])
     for result in (sphere_wrap((0, 0, 0), 1.0, O, I), cylinder_wrap(Cylinder(1.0), O, I)):
         assert result.status.value == "no_contact" and result.entry is None
-        assert result.length == 4.0 and tuple(result.straight_lengths) == (4.0, 0.0)
+        assert result.length == 4.0 and tuple(result.straight_lengths) == (4.0,)
 
 
 def test_collinear_sphere_is_deterministic_and_flagged():

@@ -41,7 +41,7 @@ def test_torus_keeps_clairauts_invariant():
 
 
 def test_default_tolerance_global_error():
-    # The figure quoted in wrapsim/tolerances.py: ~1e-9 global error at ANALYTIC_GEODESIC_TOL.
+    # The figure quoted in wrapsim/defaults.py: ~1e-9 global error at ANALYTIC_GEODESIC_TOL.
     shape = Ellipsoid((1.0, 0.75, 0.5))
     P, t = _start(shape, (0.6, 0.4, 0.2), (0.3, -0.2, 1.0))
     default = shape._shot(P, t, 2.0)

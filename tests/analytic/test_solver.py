@@ -10,7 +10,7 @@ import wrapsim
 from wrapsim.analytic import Cylinder, Ellipsoid, Sphere, Torus, path, wrap_shape
 from wrapsim.analytic.geodesics import geodesic_points
 from wrapsim.errors import ConvergenceError, InputError
-from wrapsim.wrap.api import wrap
+from wrapsim.api import wrap
 
 ROT = Rotation.from_euler("XYZ", (0.3, -0.4, 0.5)).as_matrix()
 O0, I0 = np.array([-2.0, 0.5, 0.1]), np.array([2.0, 0.3, -0.1])
@@ -131,7 +131,7 @@ def test_result_pickles_and_draws_on_the_surface(scene):
     shape, O, I, hint = scene
     res = wrap(shape, O, I, hint=hint)  # through the common entry point
     again = pickle.loads(pickle.dumps(res))
-    pts = again.geodesic_points(20)
+    pts, = again.geodesic_points(shape, 20)  # the obstacle is an argument: results hold no mesh or shape
     assert pts.shape == (20, 3)
     np.testing.assert_allclose(pts[0], res.entry.xyz, atol=1e-12)
     np.testing.assert_allclose(pts[-1], res.exit.xyz, atol=1e-8)  # a re-integration in 19 pieces

@@ -63,22 +63,26 @@ def test_result_is_consistent(solved):
 
 
 def test_geodesic_points_lie_on_the_surface(sphere, solved):
-    pts = solved.geodesic_points(40)
+    pts, = solved.geodesic_points(sphere, 40)
     np.testing.assert_allclose(pts[0], solved.entry.xyz)
     np.testing.assert_allclose(pts[-1], solved.exit.xyz)
     # Put back on a face plane near each point: off the surface by far less than an edge.
     assert np.abs([sphere.signed_distance(p) for p in pts[1:-1]]).max() < 0.01 * sphere.mean_edge_length
     polyline = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
     assert polyline == pytest.approx(solved.geodesic_length, rel=0.02)
-    path = solved.path_points(10)
+    path = solved.path_points(sphere, 10)
     np.testing.assert_allclose(path[0], O0)
     np.testing.assert_allclose(path[-1], I0)
 
 
-def test_results_pickle(solved):
-    clone = pickle.loads(pickle.dumps(solved))
+def test_results_pickle(sphere, solved):
+    blob = pickle.dumps(solved)
+    assert len(blob) < 20_000  # no mesh inside: the obstacle is an argument when drawing
+    clone = pickle.loads(blob)
     assert clone.length == solved.length and clone.status is Status.CONVERGED
-    np.testing.assert_allclose(clone.geodesic_points(8), solved.geodesic_points(8))
+    np.testing.assert_allclose(clone.geodesic_points(sphere, 8)[0], solved.geodesic_points(sphere, 8)[0])
+    again = wrap_mesh(sphere, O0 + [0.0, 0.0, -0.01], I0, warm_start=clone)  # a pickled warm start still works
+    assert again.status is Status.CONVERGED
 
 
 def test_no_contact_is_the_straight_segment(sphere):
@@ -86,11 +90,11 @@ def test_no_contact_is_the_straight_segment(sphere):
     r = wrap_mesh(sphere, O, I)
     assert r.status is Status.NO_CONTACT and not r.in_contact and r.converged
     assert r.length == np.linalg.norm(I - O) and r.geodesic_length == 0.0
-    np.testing.assert_array_equal(r.straight_lengths, [np.linalg.norm(I - O), 0.0])
+    np.testing.assert_array_equal(r.straight_lengths, [np.linalg.norm(I - O)])
     vo, vi = np.array([0.1, 0.2, -0.3]), np.array([-0.4, 0.0, 0.5])
     e = (I - O) / np.linalg.norm(I - O)
     assert r.rate(vo, vi) == pytest.approx(e @ (vi - vo), rel=1e-15)
-    assert r.geodesic_points().shape == (0, 3) and r.path_points().shape == (2, 3)
+    assert r.geodesic_points(sphere) == [] and r.path_points(sphere).shape == (2, 3)
 
 
 def test_coincident_endpoints(sphere):
@@ -152,7 +156,7 @@ def test_hint_and_bad_warm_starts(sphere, solved):
     with pytest.raises(wrapsim.InputError, match="warm_start must be a WrapResult"):
         wrap_mesh(sphere, O0, I0, warm_start=(1, 2))
     analytic = sphere_wrap(np.zeros(3), 1.0, O0, I0)
-    with pytest.raises(wrapsim.InputError, match="warm_start does not come from this mesh"):
+    with pytest.raises(wrapsim.InputError, match="warm_start must come from a solve on this surface"):
         wrap_mesh(sphere, O0, I0, warm_start=analytic)
 
 
@@ -170,13 +174,15 @@ def test_newton_failure_falls_back_then_reports(sphere, solved):
     assert r.status is Status.NEWTON_FAILED and not r.converged
     assert r.diagnostics["fallbacks"] == ["silhouette"]
     assert len(r.diagnostics["newton_iterations"]) == 4  # Marching's start, then three silhouette pairs
-    assert np.isfinite(r.length) and np.all(np.isfinite(r.residual))
+    # A failed result claims no path: no length that could pass for one, and it says what failed.
+    assert np.isnan(r.length) and not r.in_contact and "newton_failed" in r.failure
+    assert np.all(np.isfinite(r.residual))
     # From a warm start the retries are Marching, then the silhouette; the warm start is kept
     # as the last valid path.
     far = O0 + [0.0, 0.9, 0.9]
     r = wrap_mesh(sphere, far, I0, warm_start=solved, max_iterations=1)
     assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"] == ["marching", "silhouette"]
-    assert r.diagnostics["last_valid"] is solved
+    assert r.warm.contacts is None  # a failed solve hands no contact points on: the caller keeps the last valid path
     with pytest.raises(wrapsim.ConvergenceError, match="status newton_failed"):
         wrap_mesh(sphere, O0, I0, max_iterations=1, raise_on_failure=True)
 

@@ -52,7 +52,7 @@ def render_scene(cache: dict | None, obstacle, result, size: tuple[int, int] = (
         points, = ax.plot([], [], [], "o", color="tab:blue", markersize=6)
         ends, = ax.plot([], [], [], "s", color="black", markersize=5)
         cache = {"figure": fig, "path": path, "points": points, "ends": ends}
-    pts = result.path_points(24)
+    pts = result.path_points(obstacle, 24)
     cache["path"].set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
     if result.in_contact:
         c = np.stack([result.entry.xyz, result.exit.xyz])

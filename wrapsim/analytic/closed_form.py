@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from ..wrap.result import Status, WrapResult
-from . import _checks, path as _path
+from ..result import Status, WrapResult
+from .. import checks as _checks
+from . import path as _path
 from .side import perpendicular, side_direction
 
 
@@ -92,7 +93,7 @@ def _closed_form(shape, params, origin: Any, insertion: Any, hint: Any) -> WrapR
     h = None if hint is None else shape._to_local(_checks.point("hint", hint))
     s, v = shape._deepest_local(o, i)
     if v >= 0.0:
-        return _path.no_contact(O, I, {"method": "closed_form"})
+        return _path.no_contact(shape, O, I, {"method": "closed_form"})
     side, ambiguous = side_direction(shape, o, i, h, s)
     P, t, length = params(shape.radius, o, i, side)
     ev = _path.evaluate(shape, o, i, P, t, length, 0.0)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..mesh.builtin import icosphere
-from . import _checks
+from .. import checks as _checks
 
 
 def mesh_of(shape, subdivisions: int, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:

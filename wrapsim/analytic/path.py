@@ -32,13 +32,12 @@ shape operator S, ``dN = S dX``, ``dB = -dtheta T - (B . dN) N`` and
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..wrap.result import ContactPoint, Status, WrapResult
+from ..result import ContactPoint, ContactSegment, Status, WrapResult
 from . import geodesics
 
 
@@ -147,22 +146,40 @@ def tangent_at(shape, P: np.ndarray, v: np.ndarray) -> np.ndarray:
     return w / math.sqrt(w @ w)
 
 
+@dataclass(frozen=True)
+class ShapeWarmState:
+    """What an analytic solve hands to the next step (``WrapResult.warm``).
+
+    Attributes
+    ----------
+    shape_key : tuple
+        The shape's kind and parameters; a warm start from another shape is refused.
+    geodesic_h : float or None
+        The geodesic integrator's last step size, the next shot's first step.
+    """
+
+    shape_key: tuple
+    geodesic_h: float | None = None
+
+
 def to_result(shape, O: np.ndarray, I: np.ndarray, ev: PathEval, status: Status, iterations: int,
-              converged: bool, diagnostics: dict) -> WrapResult:
+              converged: bool, diagnostics: dict, geodesic_h: float | None = None) -> WrapResult:
     """World-frame :class:`~wrapsim.WrapResult` of the path ``ev``."""
+    warm = ShapeWarmState(shape.key, geodesic_h)
+    if not status.ok:
+        return WrapResult(O, I, status, (), math.nan, ev.f, iterations, False,
+                          failure=f"{status.value}: max |f| = {np.max(np.abs(ev.f)):.3g}",
+                          diagnostics=diagnostics, warm=warm)
     R = shape.rotation
     entry = ContactPoint(shape._to_world(ev.P), R @ ev.n_P, R @ ev.t)
     exit_ = ContactPoint(shape._to_world(ev.Q), R @ ev.n_Q, R @ ev.T_Q)
     length = ev.d_P + ev.length + ev.d_Q
-    draw = functools.partial(geodesics.geodesic_points, shape, ev.P.copy(), ev.t.copy(), ev.length)
-    return WrapResult(origin=O, insertion=I, status=status, entry=entry, exit=exit_, length=length,
-                      straight_lengths=(ev.d_P, ev.d_Q), geodesic_length=ev.length, residual=ev.f,
-                      iterations=iterations, converged=converged, diagnostics=diagnostics, _draw_geodesic=draw)
+    return WrapResult(O, I, status, (ContactSegment(0, entry, exit_, ev.length),), length, ev.f, iterations,
+                      converged, diagnostics=diagnostics, warm=warm)
 
 
-def no_contact(O: np.ndarray, I: np.ndarray, diagnostics: dict) -> WrapResult:
+def no_contact(shape, O: np.ndarray, I: np.ndarray, diagnostics: dict) -> WrapResult:
     """The straight segment O-I (status NO_CONTACT)."""
     L = float(np.linalg.norm(I - O))
-    return WrapResult(origin=O, insertion=I, status=Status.NO_CONTACT, entry=None, exit=None, length=L,
-                      straight_lengths=(L, 0.0), geodesic_length=0.0, residual=np.zeros(4), iterations=0,
-                      converged=True, diagnostics=diagnostics)
+    return WrapResult(O, I, Status.NO_CONTACT, (), L, np.zeros(0), 0, True, diagnostics=diagnostics,
+                      warm=ShapeWarmState(shape.key))

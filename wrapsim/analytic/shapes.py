@@ -22,9 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import tolerances as tol
+from .. import defaults
 from ..errors import InputError
-from . import _checks, geodesics
+from .. import checks as _checks
+from . import geodesics
+from .path import tangent_at
 
 
 class Shape:
@@ -49,6 +51,22 @@ class Shape:
 
     def __hash__(self) -> int:
         return hash((type(self).__name__, self._params(), self.centre.tobytes(), self.rotation.tobytes()))
+
+    @property
+    def key(self) -> tuple:
+        """The shape's identity as plain values: kind, parameters, centre, rotation."""
+        return (type(self).__name__, self._params(), tuple(self.centre.tolist()),
+                tuple(self.rotation.ravel().tolist()))
+
+    def geodesic_polyline(self, segment: Any, n: int = 64) -> np.ndarray:
+        """A (k, 3) polyline along a result's contact segment on this shape (world frame).
+
+        The geodesic is shot again from the segment's entry point along its
+        tangent for its geodesic length.
+        """
+        P = self._project_local(self._to_local(segment.entry.xyz))
+        t = tangent_at(self, P, segment.entry.tangent @ self.rotation)
+        return geodesics.geodesic_points(self, P, t, segment.geodesic_length, int(n))
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self._named_params().items())
@@ -165,7 +183,7 @@ class Shape:
     _closed_form_geodesics = False
 
     def _inside_tolerance(self) -> float:
-        return tol.ANALYTIC_INSIDE_RTOL
+        return defaults.ANALYTIC_INSIDE_RTOL
 
     def _project_local(self, p: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -174,7 +192,7 @@ class Shape:
         """Segment parameter s in [0, 1] and value there; the value is < 0 iff the segment enters."""
         raise NotImplementedError
 
-    def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
+    def _shot(self, P, t, length, tol_geodesic=defaults.ANALYTIC_GEODESIC_TOL, h0=None):
         raise NotImplementedError
 
     # -- contact and extent -----------------------------------------------------
@@ -392,7 +410,7 @@ class Ellipsoid(Shape):
         u = uo + s * (ui - uo)
         return s, 0.5 * (float(u @ u) - 1.0)
 
-    def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
+    def _shot(self, P, t, length, tol_geodesic=defaults.ANALYTIC_GEODESIC_TOL, h0=None):
         return geodesics.numeric_shot(geodesics.ellipsoid_rhs, self._rhs_params, P, t, length, tol_geodesic,
                                       self.length_scale, h0)
 
@@ -482,7 +500,7 @@ class Torus(Shape):
         x = o + s * D
         return s, float(self._value_local(x[None])[0])
 
-    def _shot(self, P, t, length, tol_geodesic=tol.ANALYTIC_GEODESIC_TOL, h0=None):
+    def _shot(self, P, t, length, tol_geodesic=defaults.ANALYTIC_GEODESIC_TOL, h0=None):
         return geodesics.numeric_shot(geodesics.torus_rhs, self._rhs_params, P, t, length, tol_geodesic,
                                       self.length_scale, h0)
 

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .. import tolerances as tol
+from .. import defaults
 from ..errors import InputError
 
 
@@ -44,7 +44,7 @@ def side_direction(shape, o: np.ndarray, i: np.ndarray, hint_local: np.ndarray |
     if hint_local is not None:
         d = perpendicular(hint_local - o, u)
         nd = math.sqrt(d @ d)
-        if nd <= tol.ANALYTIC_COLLINEAR_RTOL * scale:
+        if nd <= defaults.ANALYTIC_COLLINEAR_RTOL * scale:
             raise InputError(
                 f"hint must not lie on the line through origin and insertion (it cannot pick a side); "
                 f"got {shape._to_world(hint_local).tolist()}")
@@ -54,7 +54,7 @@ def side_direction(shape, o: np.ndarray, i: np.ndarray, hint_local: np.ndarray |
         g = shape._gradient_local(x[None])[0]
     d = perpendicular(g, u) if np.all(np.isfinite(g)) else np.zeros(3)
     nd = math.sqrt(d @ d)
-    if nd > 0.0 and _offset(shape, x, u) > tol.ANALYTIC_COLLINEAR_RTOL * scale:
+    if nd > 0.0 and _offset(shape, x, u) > defaults.ANALYTIC_COLLINEAR_RTOL * scale:
         return d / nd, False
     k = int(np.argmin(np.abs(u)))
     d = perpendicular(np.eye(3)[k], u)

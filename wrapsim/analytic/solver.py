@@ -36,10 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import tolerances as tol
+from .. import defaults
 from ..errors import ConvergenceError, InputError
-from ..wrap.result import Status, WrapResult
-from . import _checks, path as _path
+from ..result import Status, WrapResult
+from .. import checks as _checks
+from . import path as _path
 from .closed_form import cylinder_params, sphere_params
 from .side import side_direction
 
@@ -69,9 +70,9 @@ def check_endpoints(shape, origin: Any, insertion: Any):
 
 
 def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None, hint: Any = None,
-               tol_newton: float = tol.ANALYTIC_NEWTON_TOL,
-               max_iterations: int = tol.ANALYTIC_NEWTON_MAX_ITERATIONS,
-               geodesic_tol: float = tol.ANALYTIC_GEODESIC_TOL,
+               tol_newton: float = defaults.ANALYTIC_NEWTON_TOL,
+               max_iterations: int = defaults.ANALYTIC_NEWTON_MAX_ITERATIONS,
+               geodesic_tol: float = defaults.ANALYTIC_GEODESIC_TOL,
                raise_on_failure: bool = False) -> WrapResult:
     """Wrap a cable from ``origin`` to ``insertion`` over an analytic shape.
 
@@ -112,15 +113,19 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     O, I, o, i = check_endpoints(shape, origin, insertion)
     tol_newton = _checks.option("tol_newton", tol_newton)
     if shape._closed_form_geodesics:
-        tol_newton = min(tol_newton, tol.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
+        tol_newton = min(tol_newton, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
     max_iterations = _checks.option("max_iterations", max_iterations, integer=True)
     geodesic_tol = _checks.option("geodesic_tol", geodesic_tol)
     if warm_start is not None and not isinstance(warm_start, WrapResult):
         raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
+    if warm_start is not None and not (isinstance(warm_start.warm, _path.ShapeWarmState)
+                                       and warm_start.warm.shape_key == shape.key):
+        raise InputError(f"warm_start must come from a solve on this shape {shape!r}; "
+                         f"got one made on {getattr(warm_start.warm, 'shape_key', type(warm_start.warm).__name__)}")
     h = None if hint is None else shape._to_local(_checks.point("hint", hint))
     s, v = shape._deepest_local(o, i)
     if v >= 0.0:
-        return _path.no_contact(O, I, {"method": "newton", "init": "none"})
+        return _path.no_contact(shape, O, I, {"method": "newton", "init": "none"})
     opts = (tol_newton, max_iterations, geodesic_tol)
     attempts = []
     best = None
@@ -135,13 +140,13 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
             valid = _valid(ev)
             status = Status.CONVERGED if valid else Status.INVALID_PATH
             diag = _diagnostics(ev, name, attempts, h0)
-            return _path.to_result(shape, O, I, ev, status, iters, valid, diag)
+            return _path.to_result(shape, O, I, ev, status, iters, valid, diag, diag["geodesic_h"])
     ev, iters, name, h0 = best
     diag = _diagnostics(ev, name, attempts, h0)
     if raise_on_failure:
         raise ConvergenceError(f"Newton did not reach max|f| < {tol_newton:g} on {shape!r} "
                                f"(best {ev.error:.3g}; attempts {attempts})")
-    return _path.to_result(shape, O, I, ev, Status.NEWTON_FAILED, iters, False, diag)
+    return _path.to_result(shape, O, I, ev, Status.NEWTON_FAILED, iters, False, diag, diag["geodesic_h"])
 
 
 def _diagnostics(ev, name, attempts, h0) -> dict:
@@ -161,7 +166,7 @@ def _guesses(shape, o, i, s, warm_start, h, opts):
     if warm_start is not None and warm_start.in_contact:
         P = shape._project_local(shape._to_local(warm_start.entry.xyz))
         t = _path.tangent_at(shape, P, warm_start.entry.tangent @ shape.rotation)
-        yield "warm", (P, t, warm_start.geodesic_length, warm_start.diagnostics.get("geodesic_h"))
+        yield "warm", (P, t, warm_start.geodesic_length, warm_start.warm.geodesic_h)
     elif warm_start is not None:
         yield "touchdown", _zero_length(shape, o, i, s) + (None,)
     if isinstance(shape, (Sphere, Cylinder)):
@@ -254,9 +259,9 @@ def _continuation(shape, o, i, s, h, opts):
     ev, iters, ok, h0 = _newton(shape, o + lam * side, i + lam * side, P, t, length, h0, opts)
     if not ok:
         return None
-    step = lam / tol.ANALYTIC_CONTINUATION_STEPS
+    step = lam / defaults.ANALYTIC_CONTINUATION_STEPS
     total = iters
-    for _ in range(tol.ANALYTIC_CONTINUATION_MAX_STEPS):
+    for _ in range(defaults.ANALYTIC_CONTINUATION_MAX_STEPS):
         if lam == 0.0:
             return ev, total, ok, h0
         nxt = max(0.0, lam - step)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import tolerances as tol
+from .. import defaults
 from ..errors import InputError, MemoryLimitError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -39,8 +39,8 @@ class DistanceTable:
         Capacity of the row cache in ``rows`` mode.
     """
 
-    def __init__(self, surface: "Surface", *, mode: str, max_bytes: int = tol.DISTANCE_MATRIX_MAX_BYTES,
-                 cache_rows: int = tol.ROW_CACHE_SIZE):
+    def __init__(self, surface: "Surface", *, mode: str, max_bytes: int = defaults.DISTANCE_MATRIX_MAX_BYTES,
+                 cache_rows: int = defaults.ROW_CACHE_SIZE):
         if mode not in ("matrix", "rows"):
             raise InputError(f"mode must be 'matrix' or 'rows'; got {mode!r}")
         if cache_rows < 1:

@@ -34,14 +34,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .. import tolerances as tol
+from .. import defaults
 from ..errors import InputError
 from . import operators
 
-_HEAT_SCALE = tol.HEAT_SCALE
-_HEAT_FLOOR = tol.HEAT_FLOOR
-_FALLBACK_GROWTH = tol.HEAT_FALLBACK_GROWTH
-_MAX_FALLBACKS = tol.HEAT_MAX_FALLBACKS
+_HEAT_SCALE = defaults.HEAT_SCALE
+_HEAT_FLOOR = defaults.HEAT_FLOOR
+_FALLBACK_GROWTH = defaults.HEAT_FALLBACK_GROWTH
+_MAX_FALLBACKS = defaults.HEAT_MAX_FALLBACKS
 
 
 def _factor(A: sp.spmatrix):
@@ -128,7 +128,7 @@ class HeatSolver:
         Apply the one-ring offset correction (module docstring).
     """
 
-    def __init__(self, V: np.ndarray, F: np.ndarray, *, time_factor: float = tol.HEAT_TIME_FACTOR,
+    def __init__(self, V: np.ndarray, F: np.ndarray, *, time_factor: float = defaults.HEAT_TIME_FACTOR,
                  correct_offset: bool = True):
         if not np.isfinite(time_factor) or time_factor <= 0:
             raise InputError(f"time_factor must be a positive finite number; got {time_factor!r}")
@@ -144,7 +144,7 @@ class HeatSolver:
         self.mean_edge = float(np.mean(np.linalg.norm(edges, axis=1)))
         self.t = self.time_factor * self.mean_edge**2
         self._heat = {0: _factor(sp.diags(self.M) + self.t * self.L)}
-        shift = tol.POISSON_SHIFT / float(self.M.sum())
+        shift = defaults.POISSON_SHIFT / float(self.M.sum())
         self._poisson = _factor(self.L + shift * sp.diags(self.M))
         self.fallbacks_used = 0  # how many queries needed the underflow fallback
 

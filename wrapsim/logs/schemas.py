@@ -36,7 +36,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ..wrap.result import Status
+from ..result import Status
 
 STATE_TOPIC = "/wrap/state"
 ACTION_TOPIC = "/wrap/action"

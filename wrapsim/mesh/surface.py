@@ -15,7 +15,7 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from .. import tolerances as tol
+from .. import defaults
 from ..checks import point as _point
 from ..errors import InputError, MeshError
 from ..geometry import operators
@@ -64,8 +64,8 @@ class Surface:
     """
 
     def __init__(self, vertices, faces, *, name: str = "mesh", analytic: Any = None,
-                 heat_time_factor: float = tol.HEAT_TIME_FACTOR, distance_mode: str = "auto",
-                 matrix_max_bytes: int = tol.DISTANCE_MATRIX_MAX_BYTES,
+                 heat_time_factor: float = defaults.HEAT_TIME_FACTOR, distance_mode: str = "auto",
+                 matrix_max_bytes: int = defaults.DISTANCE_MATRIX_MAX_BYTES,
                  repair_report: RepairReport | None = None, source: str | None = None):
         V, F = coerce_arrays(vertices, faces)
         check_mesh(V, F)
@@ -227,6 +227,22 @@ class Surface:
         """Position (3,) of the point with barycentric coordinates ``bary`` in ``face``."""
         return np.asarray(bary, dtype=np.float64) @ self.vertices[self.faces[face]]
 
+    def geodesic_polyline(self, segment: Any, n: int = 64) -> np.ndarray:
+        """A (k, 3) polyline on the surface along a result's contact segment, first point its entry.
+
+        Parameters
+        ----------
+        segment : wrapsim.result.ContactSegment
+            A contact segment of a result solved on this surface.
+        n : int
+            Points requested.
+        """
+        # Lazy: tracing lives with the solver's tangent fields (wrapsim.wrap); TODO(issue 9) move down.
+        from ..wrap.geodesic_path import trace_geodesic
+
+        return trace_geodesic(self, (segment.entry.face, segment.entry.bary),
+                              (segment.exit.face, segment.exit.bary), n)
+
     @cached_property
     def locator(self) -> PointLocator:
         return PointLocator(self.vertices, self.faces, self.face_normals, self.vertex_normals,
@@ -343,7 +359,7 @@ class Surface:
         """
         mode = self.distance_mode
         if mode == "auto":
-            limit = min(tol.DISTANCE_MATRIX_AUTO_BYTES, self.matrix_max_bytes)
+            limit = min(defaults.DISTANCE_MATRIX_AUTO_BYTES, self.matrix_max_bytes)
             mode = "matrix" if DistanceTable.matrix_bytes(self.n_vertices) <= limit else "rows"
         return DistanceTable(self, mode=mode, max_bytes=self.matrix_max_bytes)
 

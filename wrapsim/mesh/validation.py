@@ -16,12 +16,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .. import tolerances as tol
+from .. import defaults
 from ..errors import MeshError
 
 
 def _first(indices: np.ndarray) -> str:
-    idx = np.asarray(indices).ravel()[: tol.MAX_REPORTED]
+    idx = np.asarray(indices).ravel()[: defaults.MAX_REPORTED]
     return ", ".join(str(int(i)) for i in idx)
 
 
@@ -104,7 +104,7 @@ def check_mesh(V: np.ndarray, F: np.ndarray) -> None:
         raise MeshError(f"{len(bad)} vertices belong to no face (first: {_first(bad)})")
     area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     h = _mean_edge(V, F)
-    bad = np.flatnonzero(area2 <= 2.0 * tol.ZERO_AREA_RTOL * h * h)
+    bad = np.flatnonzero(area2 <= 2.0 * defaults.ZERO_AREA_RTOL * h * h)
     if len(bad):
         raise MeshError(f"{len(bad)} faces have zero area (first: {_first(bad)})")
     edges, face_edge, counts = edge_topology(F)
@@ -112,13 +112,13 @@ def check_mesh(V: np.ndarray, F: np.ndarray) -> None:
     if len(bad):
         raise MeshError(
             f"{len(bad)} non-manifold edges are shared by more than two faces "
-            f"(first vertex pairs: {'; '.join(str(tuple(int(x) for x in edges[i])) for i in bad[:tol.MAX_REPORTED])})"
+            f"(first vertex pairs: {'; '.join(str(tuple(int(x) for x in edges[i])) for i in bad[:defaults.MAX_REPORTED])})"
         )
     bad = np.flatnonzero(counts == 1)
     if len(bad):
         raise MeshError(
             f"the surface is open: {len(bad)} boundary edges belong to one face only "
-            f"(first vertex pairs: {'; '.join(str(tuple(int(x) for x in edges[i])) for i in bad[:tol.MAX_REPORTED])})"
+            f"(first vertex pairs: {'; '.join(str(tuple(int(x) for x in edges[i])) for i in bad[:defaults.MAX_REPORTED])})"
         )
     bad_faces = _winding_conflicts(F, face_edge, len(edges))
     if len(bad_faces):
@@ -239,7 +239,7 @@ def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, R
     # Merge duplicate vertices.
     good = np.flatnonzero(finite)
     diag = float(np.linalg.norm(np.ptp(V[good], axis=0))) if len(good) else 1.0
-    quantum = max(tol.MERGE_RTOL * diag, np.finfo(float).tiny)
+    quantum = max(defaults.MERGE_RTOL * diag, np.finfo(float).tiny)
     keys = np.round(V[good] / quantum).astype(np.int64)
     _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     remap = np.arange(len(V))
@@ -252,7 +252,7 @@ def repair_mesh(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, R
     F, ids = F[~bad], ids[~bad]
     h = _mean_edge(V, F) if len(F) else 0.0
     area2 = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
-    bad = area2 <= 2.0 * tol.ZERO_AREA_RTOL * h * h
+    bad = area2 <= 2.0 * defaults.ZERO_AREA_RTOL * h * h
     _drop(report, "zero-area", bad, ids)
     F, ids = F[~bad], ids[~bad]
     _, first = np.unique(np.sort(F, axis=1), axis=0, return_index=True)

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import tolerances as tol
+from .. import defaults
 from ..mesh.surface import Surface
 from .walk import MeshFrames, frames_of
 
@@ -144,8 +144,8 @@ class WrapModel:
         self.vertex_normals = surface.vertex_normals
         self.face_normals = surface.face_normals
         h = surface.mean_edge_length
-        self._blend_lo = tol.SHORT_GEODESIC[0] * h
-        self._blend_width = (tol.SHORT_GEODESIC[1] - tol.SHORT_GEODESIC[0]) * h
+        self._blend_lo = defaults.SHORT_GEODESIC[0] * h
+        self._blend_width = (defaults.SHORT_GEODESIC[1] - defaults.SHORT_GEODESIC[0]) * h
 
     def _blend(self, heat: float) -> tuple[float, float]:
         """Smoothstep weight of the distance fields against the chord, and its derivative."""

@@ -15,28 +15,25 @@ Pipeline of :func:`wrap_mesh`:
    cable folds back (D = -T), which is rejected as ``invalid_path``;
 6. on failure retry: from Marching (after a failed warm start), then from the
    shortest silhouette pair (see :mod:`wrapsim.wrap.silhouette`); then report
-   the status of the best attempt, with the last valid path kept in
-   ``diagnostics["last_valid"]``.
+   the status of the best attempt (a failed result claims no path).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import numpy as np
 
-from .. import tolerances
+from .. import defaults
 from ..checks import point
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
-from .geodesic_path import trace_geodesic
 from .marching import march
 from .residual import Evaluation, WrapModel, model_of
 from .silhouette import silhouette_starts
-from .result import ContactPoint, Status, WrapResult
+from ..result import ContactPoint, ContactSegment, Status, WrapResult
 
 #: Backtracking halves the Newton step at most this many times.
 _MAX_BACKTRACKS = 8
@@ -46,11 +43,11 @@ _MAX_BACKTRACKS = 8
 class MeshOptions:
     """Validated options of the mesh solver (names as accepted by :func:`wrap_mesh`)."""
 
-    tol: float = tolerances.NEWTON_TOL
-    max_iterations: int = tolerances.NEWTON_MAX_ITERATIONS
-    marching_step: float = tolerances.MARCHING_STEP
-    marching_tol: float = tolerances.MARCHING_TOL
-    marching_max_iterations: int = tolerances.MARCHING_MAX_ITERATIONS
+    tol: float = defaults.NEWTON_TOL
+    max_iterations: int = defaults.NEWTON_MAX_ITERATIONS
+    marching_step: float = defaults.MARCHING_STEP
+    marching_tol: float = defaults.MARCHING_TOL
+    marching_max_iterations: int = defaults.MARCHING_MAX_ITERATIONS
     length_interpolation: str = "hermite"
     raise_on_failure: bool = False
 
@@ -71,6 +68,32 @@ class MeshOptions:
                 raise InputError(f"{name} must be a positive finite number; got {value!r}")
 
 
+@dataclass(frozen=True)
+class MeshWarmState:
+    """What a mesh solve hands to the next step (``WrapResult.warm``).
+
+    Attributes
+    ----------
+    surface_key : str
+        Content hash of the surface solved on; a warm start from another surface is refused.
+    clearance : (2,) float
+        Lower bounds on the distances of O and I to the surface (m): while an
+        endpoint moves less than its clearance it is still outside.
+    segment_hit : int
+        The face the segment O-I crossed (-1 if it missed), tried first at the next step.
+    contacts : ((int, (3,) float), (int, (3,) float)) or None
+        P and Q as (face, barycentric coordinates); None without contact.
+    previous_contacts : ((3,) float, (3,) float) or None
+        P and Q of this solve's own warm start, for the next step's predictor.
+    """
+
+    surface_key: str
+    clearance: tuple[float, float]
+    segment_hit: int = -1
+    contacts: tuple | None = None
+    previous_contacts: tuple | None = None
+
+
 def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | None = None) -> float:
     """Raise :class:`InputError` if ``x`` is inside or on the surface; return a lower
     bound on its distance to the surface.
@@ -79,7 +102,7 @@ def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | 
     surface is 1-Lipschitz, so while the point has moved less than its old
     clearance it is still outside, and the exact query is skipped.
     """
-    margin = tolerances.ON_SURFACE_RTOL * surface.mean_edge_length
+    margin = defaults.ON_SURFACE_RTOL * surface.mean_edge_length
     if previous is not None:
         bound = previous[1] - float(np.linalg.norm(x - previous[0]))
         if bound > max(margin, 0.25 * previous[1]):
@@ -94,11 +117,12 @@ def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | 
     return d
 
 
-def straight_result(O: np.ndarray, I: np.ndarray, diagnostics: dict | None = None) -> WrapResult:
+def straight_result(O: np.ndarray, I: np.ndarray, diagnostics: dict | None = None,
+                    warm: MeshWarmState | None = None) -> WrapResult:
     """The path without contact: the segment O-I."""
     L = float(np.linalg.norm(I - O))
-    return WrapResult(O, I, Status.NO_CONTACT, None, None, L, (L, 0.0), 0.0, np.zeros(4), 0, True,
-                      diagnostics or {})
+    return WrapResult(O, I, Status.NO_CONTACT, (), L, np.zeros(0), 0, True, diagnostics=diagnostics or {},
+                      warm=warm)
 
 
 def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None,
@@ -134,7 +158,7 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     WrapResult
         ``diagnostics`` holds ``marching_iterations``, ``marching_converged``,
         ``newton_iterations`` (per attempt), ``fallbacks`` (list of what was
-        retried), ``seconds`` and, after a failure, ``last_valid``.
+        retried) and ``seconds``; ``warm`` is a :class:`MeshWarmState`.
 
     Raises
     ------
@@ -148,29 +172,26 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     I = point("insertion", insertion)
     if hint is not None:
         raise InputError("hint is only used by analytic shapes; on meshes Marching starts from the closest points")
-    seed = _warm_seed(surface, warm_start)
-    previous = warm_start.diagnostics.get("clearance") if warm_start is not None else None
-    if previous is not None and previous[0] != surface.content_hash:
-        previous = None
+    warm = _warm_state(surface, warm_start)
+    seed = warm.contacts if warm is not None else None
     clearance = (
-        surface.content_hash,
-        check_outside(surface, "origin", O, previous and (warm_start.origin, previous[1])),
-        check_outside(surface, "insertion", I, previous and (warm_start.insertion, previous[2])),
+        check_outside(surface, "origin", O, warm and (warm_start.origin, warm.clearance[0])),
+        check_outside(surface, "insertion", I, warm and (warm_start.insertion, warm.clearance[1])),
     )
     hit = -1
     if not np.array_equal(O, I):
-        last_hit = warm_start.diagnostics.get("segment_hit") if previous is not None else None
-        near = None if last_hit is None else surface.locator.faces_around(last_hit)
+        near = None if warm is None or warm.segment_hit < 0 else surface.locator.faces_around(warm.segment_hit)
         hit = surface.locator.segment_hit_face(O, I, first_try=near)
     if hit < 0:
-        return straight_result(O, I, {"clearance": clearance, "seconds": time.perf_counter() - start})
+        return straight_result(O, I, {"seconds": time.perf_counter() - start},
+                               MeshWarmState(surface.content_hash, clearance, hit))
 
     model = model_of(surface)
-    diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [], "clearance": clearance,
-                                   "segment_hit": hit}
+    diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": []}
+    previous_contacts = None
     if seed is not None:
-        seed = _predict(model, warm_start, seed, O, I)
-        diagnostics["previous_contacts"] = (warm_start.entry.xyz, warm_start.exit.xyz)
+        seed = _predict(model, warm, seed, O, I)
+        previous_contacts = (warm_start.entry.xyz, warm_start.exit.xyz)
     attempts: list[tuple[str, Any]] = [("warm_start", seed)] if seed is not None else []
     attempts += [("marching", "closest"), ("silhouette", "silhouette")]
     best = None
@@ -193,11 +214,13 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     if status is Status.NEWTON_FAILED and not diagnostics.get("marching_converged", True):
         status = Status.INIT_FAILED
     diagnostics["heat_weight"] = best.ev.heat_weight
-    if status is not Status.CONVERGED and warm_start is not None and warm_start.status.ok:
-        diagnostics["last_valid"] = warm_start
     diagnostics["seconds"] = time.perf_counter() - start
-    result = _result(surface, O, I, best.ev, status, sum(diagnostics["newton_iterations"]), diagnostics,
-                     opts.length_interpolation)
+    ev = best.ev
+    warm_out = MeshWarmState(surface.content_hash, clearance, hit,
+                             ((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)) if status.ok else None,
+                             previous_contacts if status.ok else None)
+    result = _result(O, I, ev, status, sum(diagnostics["newton_iterations"]), diagnostics,
+                     opts.length_interpolation, warm_out)
     if opts.raise_on_failure and not status.ok:
         raise ConvergenceError(
             f"wrapping over {surface.name!r} ended with status {status.value} "
@@ -206,20 +229,22 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     return result
 
 
-def _warm_seed(surface: Surface, warm_start: WrapResult | None):
+def _warm_state(surface: Surface, warm_start: WrapResult | None) -> MeshWarmState | None:
+    """The warm start's mesh state, or None; refuse a warm start made on another obstacle."""
     if warm_start is None:
         return None
     if not isinstance(warm_start, WrapResult):
         raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
-    if not warm_start.in_contact:
-        return None
-    P, Q = warm_start.entry, warm_start.exit
-    if P.face is None or not (0 <= P.face < surface.n_faces and 0 <= Q.face < surface.n_faces):
-        raise InputError("warm_start does not come from this mesh surface (its contact points have no valid faces)")
-    return (P.face, np.array(P.bary)), (Q.face, np.array(Q.bary))
+    warm = warm_start.warm
+    if not isinstance(warm, MeshWarmState) or warm.surface_key != surface.content_hash:
+        made_on = (f"surface {warm.surface_key[:12]}" if isinstance(warm, MeshWarmState)
+                   else type(warm).__name__)
+        raise InputError(f"warm_start must come from a solve on this surface {surface.name!r} "
+                         f"({surface.content_hash[:12]}); got one from {made_on}")
+    return warm
 
 
-def _predict(model: WrapModel, warm_start: WrapResult, seed, O: np.ndarray, I: np.ndarray):
+def _predict(model: WrapModel, warm: MeshWarmState, seed, O: np.ndarray, I: np.ndarray):
     """Extrapolate the contact points from the last two steps, when that lowers the residual;
     returns (P, Q) or (P, Q, evaluation at them).
 
@@ -229,16 +254,17 @@ def _predict(model: WrapModel, warm_start: WrapResult, seed, O: np.ndarray, I: n
     saves about one Newton iteration a step.  When the motion changes, the
     prediction is kept only if its residual is smaller than the warm start's.
     """
-    before = warm_start.diagnostics.get("previous_contacts")
+    before = warm.previous_contacts
     if before is None:
         return seed
+    frames, F, V = model.frames, model.surface.faces, model.surface.vertices
     moved = []
-    for (face, bary), last, now in ((seed[0], before[0], warm_start.entry.xyz),
-                                    (seed[1], before[1], warm_start.exit.xyz)):
+    for (face, bary), last in ((seed[0], before[0]), (seed[1], before[1])):
+        now = bary @ V[F[face]]
         step = now - last
         if not np.any(step):
             return seed
-        moved.append(model.frames.walk(face, bary, step)[:2])
+        moved.append(frames.walk(face, bary, step)[:2])
     predicted = (moved[0], moved[1])
     ev_seed = model.evaluate(seed[0], seed[1], O, I, jacobian=False)
     ev_pred = model.evaluate(predicted[0], predicted[1], O, I, jacobian=False)
@@ -351,13 +377,16 @@ def _newton_direction(J: np.ndarray, f: np.ndarray) -> np.ndarray:
         return np.linalg.lstsq(J, -f, rcond=None)[0]
 
 
-def _result(surface, O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict,
-            length_interpolation: str) -> WrapResult:
+def _result(O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict,
+            length_interpolation: str, warm: MeshWarmState) -> WrapResult:
+    if not status.ok:
+        return WrapResult(O, I, status, (), float("nan"), ev.f, iterations, False,
+                          failure=f"{status.value}: |f| = {np.linalg.norm(ev.f):.3g}", diagnostics=diagnostics,
+                          warm=warm)
     P, Q = ev.P, ev.Q
     lo, li = float(np.linalg.norm(P.x - O)), float(np.linalg.norm(I - Q.x))
     g = ev.geodesic_length if length_interpolation == "hermite" else ev.linear_length
-    entry = ContactPoint(P.x, P.N, P.T, P.face, P.bary)
-    exit_ = ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary)
-    draw = partial(trace_geodesic, surface, (P.face, P.bary), (Q.face, Q.bary))
-    return WrapResult(O, I, status, entry, exit_, lo + g + li, (lo, li), g, ev.f, iterations,
-                      status is Status.CONVERGED, diagnostics, draw)
+    segment = ContactSegment(0, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
+                             ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary), g)
+    return WrapResult(O, I, status, (segment,), lo + g + li, ev.f, iterations, True, diagnostics=diagnostics,
+                      warm=warm)

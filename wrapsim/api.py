@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from .analytic.shapes import Shape
+from .analytic.solver import wrap_shape
+from .mesh.surface import Surface
+from .errors import InputError
 from .result import WrapResult
+from .wrap.solver import wrap_mesh
 
 
 def wrap(obstacle: Any, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None,
@@ -31,15 +36,8 @@ def wrap(obstacle: Any, origin: Any, insertion: Any, *, warm_start: WrapResult |
     -------
     WrapResult
     """
-    from ..analytic.shapes import Shape
-    from ..mesh.surface import Surface
-
     if isinstance(obstacle, Surface):
-        from .solver import wrap_mesh
-
         return wrap_mesh(obstacle, origin, insertion, warm_start=warm_start, hint=hint, **options)
     if isinstance(obstacle, Shape):
-        from ..analytic.solver import wrap_shape
-
         return wrap_shape(obstacle, origin, insertion, warm_start=warm_start, hint=hint, **options)
-    raise TypeError(f"obstacle must be a wrapsim.Surface or a wrapsim.analytic shape; got {type(obstacle).__name__}")
+    raise InputError(f"obstacle must be a wrapsim.Surface or a wrapsim.analytic shape; got {type(obstacle).__name__}")
