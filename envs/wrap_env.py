@@ -14,7 +14,8 @@ from wrapsim.checks import point as _point
 from wrapsim.errors import InputError
 from wrapsim.mesh import Surface, load_surface
 from wrapsim.api import wrap
-from wrapsim.wrap.cases import bounding_sphere, motion_direction, random_cases
+from wrapsim.wrap.cases import bounding_sphere, random_cases
+from wrapsim.wrap.motions import motion_direction
 from wrapsim.result import Status, WrapResult
 
 MOTIONS = ("tangent", "normal", "bitangent")
