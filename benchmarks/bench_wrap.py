@@ -48,9 +48,10 @@ from femur_cases import femur_cases  # noqa: E402
 
 import wrapsim  # noqa: E402
 from wrapsim import InputError, Status  # noqa: E402
-from wrapsim.wrap.cases import motion_direction, random_cases  # noqa: E402
+from wrapsim.wrap.cache import model_of  # noqa: E402
+from wrapsim.wrap.cases import random_cases  # noqa: E402
 from wrapsim.wrap.marching import march  # noqa: E402
-from wrapsim.wrap.residual import model_of  # noqa: E402
+from wrapsim.wrap.motions import motion_direction  # noqa: E402
 
 FEMUR = Path(__file__).resolve().parents[1] / "tests" / "data" / "meshes" / "femur_r.vtp"
 DT, SPEED, STEPS = 0.02, 0.5, 50

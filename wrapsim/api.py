@@ -9,19 +9,21 @@ from .analytic.solver import wrap_shape
 from .mesh.surface import Surface
 from .errors import InputError
 from .result import WrapResult
-from .wrap.solver import wrap_mesh
+from .wrap.solver import wrap_mesh, wrap_meshes
 
 
 def wrap(obstacle: Any, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None,
          hint: Any = None, **options: Any) -> WrapResult:
-    """Wrap a cable from ``origin`` to ``insertion`` over one obstacle.
+    """Wrap a cable from ``origin`` to ``insertion`` over one obstacle or several.
 
     Parameters
     ----------
-    obstacle : Surface or wrapsim.analytic.Shape
+    obstacle : Surface, wrapsim.analytic.Shape, or a list of Surfaces
         A triangle mesh (solved with the paper's Newton method on heat-method
-        distance fields) or a smooth shape (solved with the Scholz et al.
-        2016 method).
+        distance fields, any number of contact segments), a smooth shape
+        (solved with the Scholz et al. 2016 method), or several meshes: the
+        cable may touch each, in the order it meets them, and
+        ``ContactSegment.obstacle`` indexes the list.
     origin, insertion : (3,) array_like
         Endpoints O and I in metres, outside the obstacle.
     warm_start : WrapResult, optional
@@ -36,6 +38,15 @@ def wrap(obstacle: Any, origin: Any, insertion: Any, *, warm_start: WrapResult |
     -------
     WrapResult
     """
+    if isinstance(obstacle, (list, tuple)):
+        if len(obstacle) == 1:
+            return wrap(obstacle[0], origin, insertion, warm_start=warm_start, hint=hint, **options)
+        if obstacle and all(isinstance(o, Surface) for o in obstacle):
+            if hint is not None:
+                raise InputError(f"hint is only used by analytic shapes; got {hint!r}")
+            return wrap_meshes(list(obstacle), origin, insertion, warm_start=warm_start, **options)
+        raise InputError("several obstacles must all be wrapsim.Surface meshes (analytic shapes wrap one at a "
+                         f"time); got {[type(o).__name__ for o in obstacle]}")
     if isinstance(obstacle, Surface):
         return wrap_mesh(obstacle, origin, insertion, warm_start=warm_start, hint=hint, **options)
     if isinstance(obstacle, Shape):

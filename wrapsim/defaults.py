@@ -38,12 +38,54 @@ DISTANCE_MATRIX_AUTO_BYTES = 64 * 1024**2
 #: Default number of distance rows kept by the on-demand row cache.
 ROW_CACHE_SIZE = 4096
 
-# --- wrapping solver -------------------------------------------------------
+# --- wrapping solver (mesh) -----------------------------------------------
+#: Newton stops when |f| (paper eq. 2, dimensionless) is below this ...
 NEWTON_TOL = 1e-8
+#: ... and gives up after this many iterations.
 NEWTON_MAX_ITERATIONS = 100
+#: Below this tolerance |f| is round-off (the residual is a product of unit vectors).
+NEWTON_MIN_TOL = 1e-14
+#: Backtracking halves the Newton step at most this many times.
+NEWTON_MAX_BACKTRACKS = 8
+#: Armijo constant of the backtracking line search on |f| (sufficient decrease).
+NEWTON_ARMIJO = 1e-4
+#: A Newton step moves a point at most this fraction of the surface's length scale.
+NEWTON_MAX_STEP = 0.5
+#: After a failed line search the Jacobian is re-taken this fraction of an edge along the step
+#: (just across the kink of the piecewise-smooth residual).
+NEWTON_KINK_PROBE = 0.1
+#: Marching step k, tolerance on |e| and iteration limit (paper §2.3; k = 0.2 as in Table 1).
 MARCHING_STEP = 0.2
 MARCHING_TOL = 0.05
 MARCHING_MAX_ITERATIONS = 200
+#: A walk crossing more edges than this in one step was an absurd step; it stops there.
+WALK_MAX_CROSSINGS = 10_000
+#: The silhouette start checks this many of its shortest candidate pairs for visibility.
+SILHOUETTE_MAX_CHECKS = 16
+#: ... and returns at most this many distinct starts.
+SILHOUETTE_STARTS = 3
+#: A path has at most this many contact segments (over all obstacles).
+MAX_CONTACTS = 8
+#: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.
+MAX_TOPOLOGY_CHANGES = 12
+#: A failed warm step is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps.
+WARM_MAX_SUBSTEPS = 16
+#: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
+VERIFY_RTOL = 1e-9
+#: A free segment tangent to the interpolated surface may dip into the flat faces by this many
+#: times the local sagitta l theta / 8 of the crossed faces (wrapsim/wrap/verify.py) ...
+FREE_SEGMENT_DIP = 1.0
+#: ... or this fraction of the mean edge length, whichever is larger (measured tangent dips on
+#: the shipped bones: below 0.07 h; tests/invariants counts points inside beyond max(0.1 h, 1.5 s)).
+FREE_SEGMENT_DIP_FLOOR = 0.08
+#: Depth samples per stretch of a free segment between two face crossings.
+FREE_SEGMENT_SAMPLES = 5
+#: Segment tests clip to the bounding sphere enlarged by this fraction (and one mean edge).
+BOUNDS_MARGIN = 1e-6
+#: Random cases: endpoints in the shell between these radii, in units of the bounding radius R.
+CASE_SHELL = (1.2, 3.0)
+#: random_cases gives up after this many drawn pairs.
+CASE_MAX_DRAWS = 1_000_000
 #: Geodesics shorter than SHORT_GEODESIC[0] mean edge lengths take their tangents and length
 #: from the chord P-Q, longer than SHORT_GEODESIC[1] from the distance fields; smoothstep between.
 #: A heat field is smoothed over ~sqrt(t) = 1.4 h around its source; (2, 5) measured best on the

@@ -10,8 +10,10 @@ import wrapsim
 from wrapsim import Status
 from wrapsim.analytic.closed_form import sphere_wrap
 from wrapsim.wrap import solver
-from wrapsim.wrap.cases import motion_direction, random_cases
-from wrapsim.wrap.residual import model_of
+from wrapsim.wrap.cache import model_of
+from wrapsim.wrap.chain import Contact, newton_chain
+from wrapsim.wrap.cases import random_cases
+from wrapsim.wrap.motions import motion_direction
 from wrapsim.wrap.solver import wrap_mesh
 
 O0 = np.array([-1.8, 0.4, 0.3])
@@ -132,22 +134,31 @@ def test_bad_endpoints(sphere, value, message):
 
 
 @pytest.mark.parametrize("options, message", [
-    ({"tol": 0.0}, "tol must be a positive finite number"),
-    ({"tol": np.nan}, "tol must be a positive finite number"),
+    ({"tol": 0.0}, "tol must be positive and finite"),
+    ({"tol": np.nan}, "tol must be positive and finite"),
     ({"tol": 1e-16}, "tol too small"),
     ({"max_iterations": 0}, "max_iterations must be a positive integer"),
     ({"max_iterations": 2.5}, "max_iterations must be a positive integer"),
     ({"max_iterations": True}, "max_iterations must be a positive integer"),
     ({"marching_max_iterations": -3}, "marching_max_iterations must be a positive integer"),
-    ({"marching_step": 0.0}, "marching_step must be a positive finite number"),
-    ({"marching_tol": np.inf}, "marching_tol must be a positive finite number"),
-    ({"length_interpolation": "cubic"}, "length_interpolation must be 'hermite' or 'linear'"),
+    ({"marching_step": 0.0}, "marching_step must be positive and finite"),
+    ({"marching_tol": np.inf}, "marching_tol must be positive and finite"),
+    ({"length_interpolation": "cubic"}, "length_interpolation must be one of 'gradient', 'hermite', 'linear'"),
+    ({"max_contacts": 0}, "max_contacts must be a positive integer"),
+    ({"max_substeps": 1.5}, "max_substeps must be a positive integer"),
+    ({"raise_on_failure": "yes"}, "raise_on_failure must be one of True, False"),
+    ({"newton_tolerance": 1e-8}, r"unknown mesh solver option\(s\) \['newton_tolerance'\]"),
 ])
 def test_bad_options(sphere, options, message):
     with pytest.raises(wrapsim.InputError, match=message):
         wrap_mesh(sphere, O0, I0, **options)
-    with pytest.raises(TypeError):
-        wrap_mesh(sphere, O0, I0, newton_tolerance=1e-8)
+
+
+def test_hermite_is_an_alias_of_gradient(sphere, solved):
+    r = wrap_mesh(sphere, O0, I0, length_interpolation="hermite")
+    assert r.length == solved.length
+    linear = wrap_mesh(sphere, O0, I0, length_interpolation="linear")
+    assert linear.length != solved.length
 
 
 def test_hint_and_bad_warm_starts(sphere, solved):
@@ -169,19 +180,19 @@ def test_warm_start_skips_marching_and_converges_fast(sphere, solved):
 
 
 def test_newton_failure_falls_back_then_reports(sphere, solved):
-    # One Newton iteration is not enough from Marching; the silhouette start fails too.
+    # One Newton iteration is not enough from any cold start.
     r = wrap_mesh(sphere, O0, I0, max_iterations=1)
     assert r.status is Status.NEWTON_FAILED and not r.converged
-    assert r.diagnostics["fallbacks"] == ["silhouette"]
-    assert len(r.diagnostics["newton_iterations"]) == 4  # Marching's start, then three silhouette pairs
+    assert r.diagnostics["starts"] == ["marching", "silhouette", "silhouette", "silhouette", "crossing"]
+    assert len(r.diagnostics["newton_iterations"]) == 5
     # A failed result claims no path: no length that could pass for one, and it says what failed.
-    assert np.isnan(r.length) and not r.in_contact and "newton_failed" in r.failure
+    assert np.isnan(r.length) and not r.in_contact and "newton_failed" in r.failure and "|f| =" in r.failure
     assert np.all(np.isfinite(r.residual))
-    # From a warm start the retries are Marching, then the silhouette; the warm start is kept
-    # as the last valid path.
+    # From a warm start: the step, then sub-steps from the warm start's endpoints, then cold.
     far = O0 + [0.0, 0.9, 0.9]
     r = wrap_mesh(sphere, far, I0, warm_start=solved, max_iterations=1)
-    assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"] == ["marching", "silhouette"]
+    assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"] == ["cold"]
+    assert r.diagnostics["substeps"] == 16
     assert r.warm.contacts is None  # a failed solve hands no contact points on: the caller keeps the last valid path
     with pytest.raises(wrapsim.ConvergenceError, match="status newton_failed"):
         wrap_mesh(sphere, O0, I0, max_iterations=1, raise_on_failure=True)
@@ -218,10 +229,12 @@ def test_folded_path_is_rejected_as_invalid(sphere):
     q_other = ref.exit.xyz - 2 * (ref.exit.xyz @ np.cross(n, I0 / np.linalg.norm(I0))) * np.cross(n, I0 / np.linalg.norm(I0))
     P = sphere.closest_point(ref.entry.xyz)
     Q = sphere.closest_point(q_other)
-    out = solver._newton(model, O0, I0, (P.face, P.bary), (Q.face, Q.bary), solver.MeshOptions())
-    assert out.status is Status.INVALID_PATH
-    assert out.ev.Q.D @ out.ev.Q.T < 0 and np.linalg.norm(out.ev.f) < 1e-8
-    assert r.status is Status.CONVERGED  # the public solve finds the valid path
+    out = newton_chain([model], (Contact(0, (P.face, P.bary), (Q.face, Q.bary)),), O0, I0, tol=1e-8,
+                       max_iterations=100)
+    ev, = out.chain.evaluations
+    assert out.converged and ev.Q.D @ ev.Q.T < 0 and np.linalg.norm(ev.f) < 1e-8
+    assert r.status is Status.CONVERGED  # the public solve drops the fold and finds the valid path
+    assert r.entry.tangent @ (r.entry.xyz - O0) > 0 and r.exit.tangent @ (r.exit.xyz - I0) > 0
 
 
 def _fd_jacobian(model, P, Q, O, I, ev, eps=1e-7):
@@ -231,7 +244,7 @@ def _fd_jacobian(model, P, Q, O, I, ev, eps=1e-7):
         f = []
         for sign in (1.0, -1.0):
             point = P if which == 0 else Q
-            moved = model.frames.walk(point[0], point[1], sign * eps * Z)[:2]
+            moved = model.walker.walk(point[0], point[1], sign * eps * Z)[:2]
             args = (moved, Q) if which == 0 else (P, moved)
             f.append(model.evaluate(*args, O, I, jacobian=False).f)
         J[:, c] = (f[0] - f[1]) / (2 * eps)

@@ -1,4 +1,4 @@
-"""Random wrapping cases and scripted endpoint motions (paper §2.4).
+"""Random wrapping cases (paper §2.4); the scripted motions are in :mod:`wrapsim.wrap.motions`.
 
 The paper draws endpoints "such that the line segment connecting them
 intersects" the obstacle; it does not give the distribution.  wrapsim draws
@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
-
-#: Shell radii, in units of the bounding radius R.
-INNER, OUTER = 1.2, 3.0
+from .. import defaults
+from ..checks import positive_int
+from ..errors import ConvergenceError, InputError
 
 
 def bounding_sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
@@ -25,16 +24,19 @@ def bounding_sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def shell_points(rng: np.random.Generator, centre: np.ndarray, radius: float, size: int,
-                 inner: float = INNER, outer: float = OUTER) -> np.ndarray:
-    """``size`` points uniform by volume in the shell inner*radius <= r <= outer*radius."""
+                 inner: float | None = None, outer: float | None = None) -> np.ndarray:
+    """``size`` points uniform by volume in the shell inner*radius <= r <= outer*radius
+    (defaults ``defaults.CASE_SHELL``)."""
+    inner = defaults.CASE_SHELL[0] if inner is None else inner
+    outer = defaults.CASE_SHELL[1] if outer is None else outer
     d = rng.normal(size=(size, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     u = rng.uniform(inner**3, outer**3, size=size)
     return centre + d * (radius * np.cbrt(u))[:, None]
 
 
-def random_cases(obstacle, n: int, rng: np.random.Generator, *, inner: float = INNER, outer: float = OUTER,
-                 max_draws: int = 1_000_000) -> list[tuple[np.ndarray, np.ndarray]]:
+def random_cases(obstacle, n: int, rng: np.random.Generator, *, inner: float | None = None,
+                 outer: float | None = None, max_draws: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """``n`` endpoint pairs (O, I) whose segment crosses the obstacle.
 
     Parameters
@@ -46,9 +48,23 @@ def random_cases(obstacle, n: int, rng: np.random.Generator, *, inner: float = I
         Number of cases.
     rng : numpy.random.Generator
         Source of randomness (seed it for reproducible suites).
+    inner, outer : float, optional
+        Shell radii in units of the bounding radius (default ``defaults.CASE_SHELL``).
+    max_draws : int, optional
+        Give up after this many pairs (default ``defaults.CASE_MAX_DRAWS``).
+
+    Raises
+    ------
+    InputError
+        Bad n or shell radii.
+    ConvergenceError
+        ``max_draws`` pairs drawn and fewer than ``n`` crossed the obstacle.
     """
-    if n < 0:
-        raise InputError(f"n must be non-negative; got {n}")
+    inner = defaults.CASE_SHELL[0] if inner is None else inner
+    outer = defaults.CASE_SHELL[1] if outer is None else outer
+    max_draws = positive_int("max_draws", defaults.CASE_MAX_DRAWS if max_draws is None else max_draws)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise InputError(f"n must be a non-negative integer; got {n!r}")
     if inner <= 1.0 or outer <= inner:
         raise InputError(f"the shell needs 1 < inner < outer; got inner={inner}, outer={outer}")
     if hasattr(obstacle, "vertices"):
@@ -65,32 +81,6 @@ def random_cases(obstacle, n: int, rng: np.random.Generator, *, inner: float = I
         if hits(O, I):
             out.append((O, I))
         if draws > max_draws:
-            raise RuntimeError(f"drew {max_draws} pairs and found only {len(out)} crossing the obstacle")
+            raise ConvergenceError(f"random_cases needs {n} pairs crossing the obstacle; "
+                                   f"got {len(out)} in {max_draws} draws")
     return out
-
-
-def motion_direction(result, kind: str, endpoint: str = "origin") -> np.ndarray:
-    """Unit direction of the paper's scripted motions (§2.4), from a contact result.
-
-    ``tangent``: along the cable towards the surface, e_O = (P - O)/|P - O| for
-    the origin (the straight segment shortens, the surface segment does
-    not change); ``normal``: minus the surface normal at the nearer contact
-    point (bends the path around the surface); ``bitangent``: the binormal
-    B = T x N there (slides the path along the surface).  For the insertion
-    the same with Q, I.
-    """
-    if not result.in_contact:
-        raise InputError("motion directions need a path in contact with the surface")
-    if endpoint not in ("origin", "insertion"):
-        raise InputError(f"endpoint must be 'origin' or 'insertion'; got {endpoint!r}")
-    point = result.entry if endpoint == "origin" else result.exit
-    end = result.origin if endpoint == "origin" else result.insertion
-    if kind == "tangent":
-        d = point.xyz - end
-    elif kind == "normal":
-        d = -point.normal
-    elif kind == "bitangent":
-        d = point.binormal
-    else:
-        raise InputError(f"motion must be 'tangent', 'normal' or 'bitangent'; got {kind!r}")
-    return d / np.linalg.norm(d)

@@ -1,4 +1,5 @@
-"""The residual f(P, Q) of paper eq. (2) and its Jacobian, on a triangle mesh.
+"""The discrete contact model of one contact segment on a triangle mesh: the residual
+f(P, Q) of paper eq. (2), its exact Jacobian and the geodesic length.
 
 At a surface point X (P or Q) with barycentric coordinates beta in its face:
 
@@ -23,6 +24,8 @@ corners, which disagrees with the interpolated tangents; the corrected
 interpolant is exact for quadratic fields and its slope follows the
 interpolated gradients, so the length's rate matches the analytic
 first-variation rate of Scholz et al. (2016) far more closely (docs/results.md).
+The solver option names it ``length_interpolation="gradient"`` (``"hermite"``
+is accepted as an alias, its old name).
 
 Short geodesics.  Within a couple of edges of its source a distance field's
 gradient means little (the heat method smooths the cone at the source), so
@@ -46,13 +49,14 @@ quadratic convergence; tests check it against full finite differences.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import defaults
 from ..mesh.surface import Surface
-from .walk import MeshFrames, frames_of
+from .walker import SurfaceWalker
 
 
 class TangentStencils:
@@ -95,6 +99,36 @@ class Side:
 
 
 @dataclass
+class JacobianState:
+    """Intermediate values of :meth:`ContactModel.evaluate` that :meth:`ContactModel.jacobian` reuses.
+
+    Stacked (2, ...) arrays, index 0 for P and 1 for Q.
+    """
+
+    faces: tuple[int, int]
+    bary: np.ndarray        # (2, 3) barycentric coordinates
+    S: np.ndarray           # (3, 3) symmetrized distance block between the corners of P and Q
+    chord_vec: np.ndarray   # (3,) Q - P
+    chord: float            # |Q - P|
+    w: float                # weight of the distance fields against the chord
+    dw_dheat: float         # its derivative with respect to the heat distance
+    chord_dir: np.ndarray   # (2, 3) unit chord directions from each side towards the other
+    n_k: np.ndarray         # (2, 3, 3) vertex normals at the corners
+    Nt: np.ndarray          # (2, 3) interpolated normals before normalization
+    N: np.ndarray           # (2, 3) unit normals
+    field: np.ndarray       # (2, 3) interpolated tangent field of the other side's distance
+    stencil: list           # per side (W, Phi, g, gn, ok, tau) or None
+    Tt: np.ndarray          # (2, 3) blended tangents before projection
+    Tp: np.ndarray          # (2, 3) projected on the tangent plane
+    T: np.ndarray           # (2, 3) unit tangents
+    B: np.ndarray           # (2, 3) T x N
+    D: np.ndarray           # (2, 3) unit directions from the ends
+    dist: np.ndarray        # (2,) distances from the ends
+    Zu: np.ndarray          # (2, 3) in-plane motions along T
+    Zv: np.ndarray          # (2, 3) in-plane motions along B
+
+
+@dataclass
 class Evaluation:
     """Residual (4,), Jacobian (4, 4) or None, the two sides and the geodesic length."""
 
@@ -102,10 +136,10 @@ class Evaluation:
     J: np.ndarray | None
     P: Side
     Q: Side
-    geodesic_length: float  # gradient-corrected interpolation (see WrapModel.evaluate)
+    geodesic_length: float  # gradient-corrected interpolation (see ContactModel.evaluate)
     linear_length: float    # plain barycentric interpolation of the distance rows (the paper's eq. 4)
     heat_weight: float  # 1: tangents from the distance fields; 0: from the chord
-    _state: tuple | None = None  # intermediate values for WrapModel.jacobian
+    state: JacobianState | None = None  # intermediate values for ContactModel.jacobian
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -126,19 +160,22 @@ def _unit_derivative(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
     return (dv - _dot(dv, u[..., None, :])[..., None] * u[..., None, :]) / n[..., None]
 
 
-class WrapModel:
-    """The discrete wrapping problem on one surface: residual, Jacobian, lengths.
+class ContactModel:
+    """The discrete model of a contact segment on one surface: residual, Jacobian, lengths.
 
-    Shared by every cable on the surface (it only caches per-surface data).
-    Both contact points are processed together as stacked (2, ...) arrays,
-    index 0 for P and 1 for Q; the four parameters are (u_P, v_P, u_Q, v_Q).
+    Shared by every cable on the surface (it only caches per-surface data;
+    get it from :func:`wrapsim.wrap.cache.solver_cache`).  Both contact points
+    are processed together as stacked (2, ...) arrays, index 0 for P and 1
+    for Q; the four parameters are (u_P, v_P, u_Q, v_Q).  "Endpoints" E are
+    whatever the free segments at P and Q lead to: O and I for a single
+    contact, the neighbouring contact points in a chain.
     """
 
-    def __init__(self, surface: Surface):
-        self.surface = surface
-        self.frames: MeshFrames = frames_of(surface)
+    def __init__(self, surface: Surface, walker: SurfaceWalker):
+        # A weak reference: the model lives in a cache keyed weakly by the surface.
+        self._surface = weakref.ref(surface)
+        self.walker = walker
         self.stencils = TangentStencils(surface)
-        self.table = surface.distance_table
         self.V = surface.vertices
         self.F = surface.faces
         self.vertex_normals = surface.vertex_normals
@@ -146,6 +183,18 @@ class WrapModel:
         h = surface.mean_edge_length
         self._blend_lo = defaults.SHORT_GEODESIC[0] * h
         self._blend_width = (defaults.SHORT_GEODESIC[1] - defaults.SHORT_GEODESIC[0]) * h
+
+    @property
+    def surface(self) -> Surface:
+        surface = self._surface()
+        if surface is None:  # only reachable through a model kept past its surface
+            raise ReferenceError("the surface of this contact model no longer exists")
+        return surface
+
+    @property
+    def table(self):
+        """The surface's distance rows (a cached property of the surface)."""
+        return self.surface.distance_table
 
     def _blend(self, heat: float) -> tuple[float, float]:
         """Smoothstep weight of the distance fields against the chord, and its derivative."""
@@ -161,7 +210,8 @@ class WrapModel:
         corners = self.F[list(faces)]                    # (2, 3)
         X = np.einsum("sk,skc->sc", bary, self.V[corners])
         # Heat distance between the points, the chord and their blend.
-        block = self.table.block(corners.ravel(), corners.ravel())  # (6, 6)
+        table = self.table
+        block = table.block(corners.ravel(), corners.ravel())  # (6, 6)
         S = 0.5 * (block[:3, 3:] + block[3:, :3].T)
         heat = float(bary[0] @ S @ bary[1])
         chord_vec = X[1] - X[0]
@@ -179,7 +229,7 @@ class WrapModel:
         if w > 0.0:
             for s in (0, 1):
                 cols, W = self.stencils[faces[s]]
-                Phi = self.table.block(corners[1 - s], cols)        # (3, k)
+                Phi = table.block(corners[1 - s], cols)             # (3, k)
                 g = W @ (bary[1 - s] @ Phi)                          # (3 corners, 3)
                 gn = np.sqrt(_dot(g, g))
                 ok = gn > 0
@@ -192,7 +242,7 @@ class WrapModel:
         Tp = Tt - _dot(Tt, N)[:, None] * N
         Tn = np.sqrt(_dot(Tp, Tp))
         for s in np.flatnonzero(Tn == 0.0):  # P = Q: any tangent will do; keep it defined
-            Tp[s] = self.frames.in_plane(faces[s], np.eye(3)[int(np.argmin(np.abs(N[s])))])
+            Tp[s] = self.walker.in_plane(faces[s], np.eye(3)[int(np.argmin(np.abs(N[s])))])
             Tn[s] = np.sqrt(Tp[s] @ Tp[s])
         T = Tp / Tn[:, None]
         B = _cross(T, N)
@@ -207,8 +257,8 @@ class WrapModel:
         sides = [Side(faces[s], bary[s], X[s], N[s], T[s], B[s], D[s], Zu[s], Zv[s]) for s in (0, 1)]
         length = w * (heat + correction) + (1.0 - w) * chord
         linear = w * heat + (1.0 - w) * chord
-        state = (faces, bary, S, chord_vec, chord, w, dw_dheat, chord_dir, n_k, Nt, N, field, stencil,
-                 Tt, Tp, T, B, D, dist, Zu, Zv)
+        state = JacobianState(faces, bary, S, chord_vec, chord, w, dw_dheat, chord_dir, n_k, Nt, N, field,
+                              stencil, Tt, Tp, T, B, D, dist, Zu, Zv)
         ev = Evaluation(f, None, sides[0], sides[1], length, linear, w, state)
         if jacobian:
             ev.J = self.jacobian(ev)
@@ -217,9 +267,12 @@ class WrapModel:
     def jacobian(self, ev: Evaluation) -> np.ndarray:
         """The exact Jacobian (4, 4) of the residual at an evaluation, by forward
         differentiation along (u_P, v_P, u_Q, v_Q)."""
-        (faces, bary, S, chord_vec, chord, w, dw_dheat, chord_dir, n_k, Nt, N, field, stencil,
-         Tt, Tp, T, B, D, dist, Zu, Zv) = ev._state
-        inv = self.frames.bary_inverse[list(faces)]      # (2, 2, 3)
+        st = ev.state
+        faces, bary, S, chord_vec, chord, w = st.faces, st.bary, st.S, st.chord_vec, st.chord, st.w
+        dw_dheat, chord_dir, n_k, Nt, N, field, stencil = st.dw_dheat, st.chord_dir, st.n_k, st.Nt, st.N, \
+            st.field, st.stencil
+        Tt, Tp, T, B, D, dist, Zu, Zv = st.Tt, st.Tp, st.T, st.B, st.D, st.dist, st.Zu, st.Zv
+        inv = self.walker.bary_inverse[list(faces)]      # (2, 2, 3)
         Z = np.stack([Zu, Zv], axis=1)                   # (2 sides, 2, 3)
         mu_nu = np.einsum("suc,sjc->suj", Z, inv)        # (2, 2, 2)
         rates = np.concatenate([mu_nu, -mu_nu.sum(axis=2, keepdims=True)], axis=2)  # (2, 2, 3)
@@ -255,11 +308,3 @@ class WrapModel:
         dfa = _dot(dD, N[:, None, :]) + _dot(dN, D[:, None, :])     # (2, 4)
         dfb = _dot(dD, B[:, None, :]) + _dot(dB, D[:, None, :])
         return np.stack([dfa[0], dfb[0], dfa[1], dfb[1]])
-
-
-def model_of(surface: Surface) -> WrapModel:
-    """The surface's :class:`WrapModel`, built once and kept on the surface."""
-    model = surface.__dict__.get("_wrap_model")
-    if model is None:
-        model = surface.__dict__["_wrap_model"] = WrapModel(surface)
-    return model

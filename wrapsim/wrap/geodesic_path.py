@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..mesh.surface import Surface
+from .cache import model_of
 
 
 def _trace(surface: Surface, start, target: tuple[int, np.ndarray], step: float,
@@ -23,10 +24,8 @@ def _trace(surface: Surface, start, target: tuple[int, np.ndarray], step: float,
     The field is evaluated face by face from the distance rows of the
     target's corners (the same stencils as the solver's tangents).
     """
-    from .residual import model_of
-
     model = model_of(surface)
-    frames, stencils, table = model.frames, model.stencils, model.table
+    walker, stencils, table = model.walker, model.stencils, model.table
     F, V = surface.faces, surface.vertices
     target_corners, target_bary = F[target[0]], target[1]
     target_xyz = target_bary @ V[target_corners]
@@ -38,11 +37,11 @@ def _trace(surface: Surface, start, target: tuple[int, np.ndarray], step: float,
         cols, W = stencils[face]
         g = W @ (target_bary @ table.block(target_corners, cols))
         gn = np.linalg.norm(g, axis=1)
-        T = frames.in_plane(face, -(bary / np.where(gn > 0, gn, np.inf)) @ g)
+        T = walker.in_plane(face, -(bary / np.where(gn > 0, gn, np.inf)) @ g)
         n = np.linalg.norm(T)
         if n == 0:
             break
-        face, bary, _ = frames.walk(face, bary, step * T / n)
+        face, bary, _ = walker.walk(face, bary, step * T / n)
         points.append(bary @ V[F[face]])
         faces.append(face)
     points.append(target_xyz)

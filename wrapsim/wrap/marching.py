@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .residual import WrapModel
+from .contact_model import ContactModel
 
 
 @dataclass
@@ -45,12 +45,12 @@ class MarchResult:
     error: float  # max(|e_P|, |e_Q|) at the returned points
 
 
-def march(model: WrapModel, O: np.ndarray, I: np.ndarray, P: tuple[int, np.ndarray], Q: tuple[int, np.ndarray],
+def march(model: ContactModel, O: np.ndarray, I: np.ndarray, P: tuple[int, np.ndarray], Q: tuple[int, np.ndarray],
           *, step: float, tol: float, max_iterations: int) -> MarchResult:
     """Run Marching from (P, Q); returns the last points whether or not it converged."""
     surface = model.surface
     ell, kappa, F = surface.length_scale, surface.max_curvature, surface.faces
-    frames = model.frames
+    walker = model.walker
     error = np.inf
     for iteration in range(max_iterations + 1):
         ev = model.evaluate(P, Q, O, I, jacobian=False)
@@ -74,6 +74,6 @@ def march(model: WrapModel, O: np.ndarray, I: np.ndarray, P: tuple[int, np.ndarr
         common, apart = 0.5 * (across[0] + across[1]), 0.5 * (across[0] - across[1])
         dP = along[0] + ell_B[0][0] * common + ell_B[0][1] * apart
         dQ = along[1] + ell_B[1][0] * common - ell_B[1][1] * apart
-        (fP, bP, _), (fQ, bQ, _) = frames.walk(P[0], P[1], step * dP), frames.walk(Q[0], Q[1], step * dQ)
+        (fP, bP, _), (fQ, bQ, _) = walker.walk(P[0], P[1], step * dP), walker.walk(Q[0], Q[1], step * dQ)
         P, Q = (fP, bP), (fQ, bQ)
     return MarchResult(P, Q, max_iterations, False, error)

@@ -18,10 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import defaults
 from ..mesh.surface import Surface
-
-#: How many of the shortest candidate pairs are checked for visibility.
-_MAX_CHECKS = 16
 
 
 def _silhouette(surface: Surface, eye: np.ndarray):
@@ -36,13 +34,14 @@ def _silhouette(surface: Surface, eye: np.ndarray):
     return i, j, t, xyz
 
 
-def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int = 3) -> list:
+def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int | None = None) -> list:
     """Up to ``count`` starting pairs ((face, bary), (face, bary)) for P and Q, shortest first,
     whose straight segments stay outside the surface; empty when none is visible.
 
     Several, because near-degenerate cables (O-I passing close to a sphere's
     centre) have competing paths of nearly equal length, and Newton from the
     best-ranked pair may fold back."""
+    count = defaults.SILHOUETTE_STARTS if count is None else count
     iP, jP, tP, xP = _silhouette(surface, O)
     iQ, jQ, tQ, xQ = _silhouette(surface, I)
     if len(tP) == 0 or len(tQ) == 0:
@@ -78,7 +77,7 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
             if len(found) >= count:
                 break
         checked += 1
-        if checked >= _MAX_CHECKS:
+        if checked >= defaults.SILHOUETTE_MAX_CHECKS:
             break
     return found
 

@@ -1,42 +1,50 @@
-"""Wrapping a cable over a triangle mesh: the paper's Newton method (§2.1) with
-Marching initialization (§2.3) and warm starts.
+"""Wrapping a cable over triangle meshes: the paper's Newton method (§2.1) on a chain of
+any number of contact segments (:mod:`wrapsim.wrap.chain`), over one mesh or several.
 
-Pipeline of :func:`wrap_mesh`:
+Pipeline of :func:`wrap_meshes` (and :func:`wrap_mesh`, its one-obstacle form):
 
-1. check the endpoints (shape, finite, outside the surface);
-2. if O and I coincide or the segment O-I misses the surface, the path is
+1. check the endpoints (shape, finite, outside every surface);
+2. if O and I coincide or the segment O-I misses every surface, the path is
    that segment (status ``no_contact``);
-3. seed P and Q from the warm start (extrapolated from the last two steps
-   when that lowers the residual), or else run Marching from the surface
-   points closest to O and I;
-4. Newton on f(P, Q) = 0 with the exact Jacobian of the discrete residual and
-   a backtracking line search on |f|; points move by walking the surface;
-5. accept only a valid, tangent-continuous path: f = 0 also holds when the
-   cable folds back (D = -T), which is rejected as ``invalid_path``;
-6. on failure retry: from Marching (after a failed warm start), then from the
-   shortest silhouette pair (see :mod:`wrapsim.wrap.silhouette`); then report
-   the status of the best attempt (a failed result claims no path).
+3. warm steps: seed the chain from the warm start (extrapolated from the last
+   two steps when that lowers the residual) and settle it (below); if that
+   fails, follow the branch from the warm start's endpoints in 2, 4, 8, ...
+   sub-steps; only when the branch is lost that way fall back to a cold solve
+   (a ``side_switch`` event);
+4. cold solves: several starts (Marching from the closest points, the paper's
+   start; the shortest silhouette pairs; the points where O-I crosses each
+   surface), each settled; the shortest verified path wins;
+5. settling a chain: Newton on all contact points jointly, then topology
+   changes until none applies: a contact whose neighbours see each other
+   past it is lifted off (always shorter), a free segment that enters an
+   obstacle gets a new contact where it crosses (touch-down), a contact that
+   folds back (D = -T) is dropped;
+6. every path is verified (:mod:`wrapsim.wrap.verify`) before it is reported
+   ok; a failed result says what failed.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, fields
+from typing import Any, Sequence
 
 import numpy as np
 
 from .. import defaults
-from ..checks import point
+from ..checks import choice, point, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
+from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
+from .cache import model_of
+from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
+from .contact_model import ContactModel
 from .marching import march
-from .residual import Evaluation, WrapModel, model_of
 from .silhouette import silhouette_starts
-from ..result import ContactPoint, ContactSegment, Status, WrapResult
+from .verify import clip_to_bounds, crossing_parameters, free_segment_depth, path_failure
 
-#: Backtracking halves the Newton step at most this many times.
-_MAX_BACKTRACKS = 8
+#: Names of the geodesic length interpolation; "hermite" is the old name of "gradient".
+LENGTH_METHODS = {"gradient": "gradient", "hermite": "gradient", "linear": "linear"}
 
 
 @dataclass(frozen=True)
@@ -48,24 +56,41 @@ class MeshOptions:
     marching_step: float = defaults.MARCHING_STEP
     marching_tol: float = defaults.MARCHING_TOL
     marching_max_iterations: int = defaults.MARCHING_MAX_ITERATIONS
-    length_interpolation: str = "hermite"
+    length_interpolation: str = "gradient"
     raise_on_failure: bool = False
+    max_contacts: int = defaults.MAX_CONTACTS
+    max_substeps: int = defaults.WARM_MAX_SUBSTEPS
 
-    def __post_init__(self) -> None:
-        if self.length_interpolation not in ("hermite", "linear"):
-            raise InputError(f"length_interpolation must be 'hermite' or 'linear'; got {self.length_interpolation!r}")
-        if not (np.isfinite(self.tol) and self.tol > 0):
-            raise InputError(f"tol must be a positive finite number; got {self.tol!r}")
-        if self.tol < 1e-14:
-            raise InputError(f"tol too small: {self.tol!r} is below the residual's round-off (1e-14)")
-        for name in ("max_iterations", "marching_max_iterations"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or int(value) != value or value < 1:
-                raise InputError(f"{name} must be a positive integer; got {value!r}")
-        for name in ("marching_step", "marching_tol"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise InputError(f"{name} must be a positive finite number; got {value!r}")
+    @classmethod
+    def from_options(cls, options: dict) -> "MeshOptions":
+        """Check every option (:mod:`wrapsim.checks`) and fill in the defaults, read now."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise InputError(f"unknown mesh solver option(s) {unknown}; expected some of {sorted(known)}")
+        values = {
+            "tol": defaults.NEWTON_TOL, "max_iterations": defaults.NEWTON_MAX_ITERATIONS,
+            "marching_step": defaults.MARCHING_STEP, "marching_tol": defaults.MARCHING_TOL,
+            "marching_max_iterations": defaults.MARCHING_MAX_ITERATIONS, "length_interpolation": "gradient",
+            "raise_on_failure": False, "max_contacts": defaults.MAX_CONTACTS,
+            "max_substeps": defaults.WARM_MAX_SUBSTEPS,
+        }
+        values.update(options)
+        tol = positive("tol", values["tol"])
+        if tol < defaults.NEWTON_MIN_TOL:
+            raise InputError(f"tol too small: {tol!r} is below the residual's round-off ({defaults.NEWTON_MIN_TOL:g})")
+        return cls(
+            tol=tol,
+            max_iterations=positive_int("max_iterations", values["max_iterations"]),
+            marching_step=positive("marching_step", values["marching_step"]),
+            marching_tol=positive("marching_tol", values["marching_tol"]),
+            marching_max_iterations=positive_int("marching_max_iterations", values["marching_max_iterations"]),
+            length_interpolation=LENGTH_METHODS[choice("length_interpolation", values["length_interpolation"],
+                                                       LENGTH_METHODS)],
+            raise_on_failure=bool(choice("raise_on_failure", values["raise_on_failure"], (True, False))),
+            max_contacts=positive_int("max_contacts", values["max_contacts"]),
+            max_substeps=positive_int("max_substeps", values["max_substeps"]),
+        )
 
 
 @dataclass(frozen=True)
@@ -74,24 +99,30 @@ class MeshWarmState:
 
     Attributes
     ----------
-    surface_key : str
-        Content hash of the surface solved on; a warm start from another surface is refused.
-    clearance : (2,) float
-        Lower bounds on the distances of O and I to the surface (m): while an
-        endpoint moves less than its clearance it is still outside.
-    segment_hit : int
-        The face the segment O-I crossed (-1 if it missed), tried first at the next step.
-    contacts : ((int, (3,) float), (int, (3,) float)) or None
-        P and Q as (face, barycentric coordinates); None without contact.
-    previous_contacts : ((3,) float, (3,) float) or None
-        P and Q of this solve's own warm start, for the next step's predictor.
+    surface_keys : tuple of str
+        Content hashes of the surfaces solved on, in order; a warm start from others is refused.
+    clearance : tuple of (float, float)
+        Per surface, lower bounds on the distances of O and I to it (m): while
+        an endpoint moves less than its clearance it is still outside.
+    segment_hits : tuple of int
+        Per surface, the face the segment O-I crossed (-1 if it missed), tried first next step.
+    contacts : tuple of Contact or None
+        The chain's contact segments (obstacle, P, Q as (face, bary)); None after a failed solve.
+    previous_contacts : tuple of (3,) float or None
+        Positions of the contact points (P_1, Q_1, P_2, ...) of this solve's own warm start,
+        for the next step's predictor.
     """
 
-    surface_key: str
-    clearance: tuple[float, float]
-    segment_hit: int = -1
-    contacts: tuple | None = None
+    surface_keys: tuple[str, ...]
+    clearance: tuple[tuple[float, float], ...]
+    segment_hits: tuple[int, ...] = ()
+    contacts: tuple[Contact, ...] | None = None
     previous_contacts: tuple | None = None
+
+    @property
+    def surface_key(self) -> str:
+        """The first surface's content hash (one-obstacle solves)."""
+        return self.surface_keys[0]
 
 
 def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | None = None) -> float:
@@ -118,16 +149,16 @@ def check_outside(surface: Surface, name: str, x: np.ndarray, previous: tuple | 
 
 
 def straight_result(O: np.ndarray, I: np.ndarray, diagnostics: dict | None = None,
-                    warm: MeshWarmState | None = None) -> WrapResult:
+                    warm: MeshWarmState | None = None, events=()) -> WrapResult:
     """The path without contact: the segment O-I."""
     L = float(np.linalg.norm(I - O))
-    return WrapResult(O, I, Status.NO_CONTACT, (), L, np.zeros(0), 0, True, diagnostics=diagnostics or {},
-                      warm=warm)
+    return WrapResult(O, I, Status.NO_CONTACT, (), L, np.zeros(0), 0, True, events=events,
+                      diagnostics=diagnostics or {}, warm=warm)
 
 
 def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None,
               hint: Any = None, **options: Any) -> WrapResult:
-    """Wrap a cable O -> P ~ Q -> I over a triangle-mesh surface.
+    """Wrap a cable from O to I over a triangle-mesh surface (any number of contact segments).
 
     Parameters
     ----------
@@ -135,30 +166,35 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
     origin, insertion : (3,) array_like
         Endpoints in metres, outside the surface.
     warm_start : WrapResult, optional
-        A previous result on the same surface; its P and Q seed Newton and
-        Marching is skipped.  A result without contact seeds nothing.
+        A previous result on the same surface; its contact points seed Newton
+        and Marching is skipped.  A result without contact seeds nothing.
     hint : None
-        Not used on meshes (Marching finds the side); must be None.
+        Not used on meshes (the starts find the side); must be None.
     tol : float
-        Newton tolerance on |f| (default 1e-8).
+        Newton tolerance on |f| (default ``defaults.NEWTON_TOL``).
     max_iterations : int
-        Newton iteration limit (default 100).
+        Newton iteration limit per settle (default ``defaults.NEWTON_MAX_ITERATIONS``).
     marching_step, marching_tol, marching_max_iterations
-        Marching step k (0.2), tolerance on |e| (0.05) and limit (200).
-    length_interpolation : {"hermite", "linear"}
+        Marching step k, tolerance on |e| and limit (paper §2.3).
+    length_interpolation : {"gradient", "linear"}
         How the geodesic length is interpolated between vertices: with the
-        gradient correction (default, see :mod:`wrapsim.wrap.residual`) or
-        barycentrically as in the paper.
+        gradient correction (default, see :mod:`wrapsim.wrap.contact_model`;
+        ``"hermite"`` is an alias) or barycentrically as in the paper.
+    max_contacts : int
+        Most contact segments a path may have (default ``defaults.MAX_CONTACTS``).
+    max_substeps : int
+        A failed warm step is retried in up to this many sub-steps from the
+        warm start's endpoints (default ``defaults.WARM_MAX_SUBSTEPS``).
     raise_on_failure : bool
-        Raise :class:`~wrapsim.ConvergenceError` instead of returning a
-        failed status.
+        Raise :class:`~wrapsim.ConvergenceError` instead of returning a failed status.
 
     Returns
     -------
     WrapResult
-        ``diagnostics`` holds ``marching_iterations``, ``marching_converged``,
-        ``newton_iterations`` (per attempt), ``fallbacks`` (list of what was
-        retried) and ``seconds``; ``warm`` is a :class:`MeshWarmState`.
+        ``events`` lists topology changes since the warm start;
+        ``diagnostics`` holds ``newton_iterations`` (per settle), ``fallbacks``
+        (what was retried), ``starts`` (cold starts tried), ``substeps`` and
+        ``seconds``; ``warm`` is a :class:`MeshWarmState`.
 
     Raises
     ------
@@ -166,227 +202,349 @@ def wrap_mesh(surface: Surface, origin: Any, insertion: Any, *, warm_start: Wrap
         Bad endpoints (wrong shape, non-finite, inside or on the surface),
         bad options, a hint, or a warm start from another surface.
     """
+    if hint is not None:
+        raise InputError("hint is only used by analytic shapes; on meshes the starts find the side; got "
+                         f"{hint!r}")
+    if not isinstance(surface, Surface):
+        raise InputError(f"surface must be a wrapsim.Surface; got {type(surface).__name__}")
+    return wrap_meshes([surface], origin, insertion, warm_start=warm_start, **options)
+
+
+def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
+                warm_start: WrapResult | None = None, **options: Any) -> WrapResult:
+    """Wrap a cable from O to I over several meshes, met in any order (see :func:`wrap_mesh`).
+
+    ``ContactSegment.obstacle`` indexes ``surfaces``.
+    """
     start = time.perf_counter()
-    opts = MeshOptions(**options)
+    opts = MeshOptions.from_options(options)
+    surfaces = list(surfaces)
+    if not surfaces or not all(isinstance(s, Surface) for s in surfaces):
+        raise InputError(f"obstacles must be a non-empty list of wrapsim.Surface; got "
+                         f"{[type(s).__name__ for s in surfaces]}")
     O = point("origin", origin)
     I = point("insertion", insertion)
-    if hint is not None:
-        raise InputError("hint is only used by analytic shapes; on meshes Marching starts from the closest points")
-    warm = _warm_state(surface, warm_start)
-    seed = warm.contacts if warm is not None else None
-    clearance = (
-        check_outside(surface, "origin", O, warm and (warm_start.origin, warm.clearance[0])),
-        check_outside(surface, "insertion", I, warm and (warm_start.insertion, warm.clearance[1])),
-    )
-    hit = -1
-    if not np.array_equal(O, I):
-        near = None if warm is None or warm.segment_hit < 0 else surface.locator.faces_around(warm.segment_hit)
-        hit = surface.locator.segment_hit_face(O, I, first_try=near)
-    if hit < 0:
-        return straight_result(O, I, {"seconds": time.perf_counter() - start},
-                               MeshWarmState(surface.content_hash, clearance, hit))
-
-    model = model_of(surface)
+    warm = _warm_state(surfaces, warm_start)
+    clearance = tuple(
+        (check_outside(s, "origin", O, warm and (warm_start.origin, warm.clearance[k][0])),
+         check_outside(s, "insertion", I, warm and (warm_start.insertion, warm.clearance[k][1])))
+        for k, s in enumerate(surfaces))
+    hits = []
+    for k, s in enumerate(surfaces):
+        hit = -1
+        clipped = None if np.array_equal(O, I) else clip_to_bounds(s, O, I)
+        if clipped is not None:
+            near = None if warm is None or warm.segment_hits[k] < 0 else s.locator.faces_around(warm.segment_hits[k])
+            hit = s.locator.segment_hit_face(*clipped, first_try=near)
+        hits.append(hit)
+    hits = tuple(hits)
+    keys = tuple(s.content_hash for s in surfaces)
+    models = [model_of(s) for s in surfaces]
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": []}
-    previous_contacts = None
-    if seed is not None:
-        seed = _predict(model, warm, seed, O, I)
-        previous_contacts = (warm_start.entry.xyz, warm_start.exit.xyz)
-    attempts: list[tuple[str, Any]] = [("warm_start", seed)] if seed is not None else []
-    attempts += [("marching", "closest"), ("silhouette", "silhouette")]
-    best = None
-    for label, init in attempts:
-        if best is not None:
-            diagnostics["fallbacks"].append(label)
-        starts = [init] if not isinstance(init, str) else _starts(surface, model, O, I, init, opts, diagnostics)
-        for P0, Q0, *evaluated in starts:
-            outcome = _newton(model, O, I, P0, Q0, opts, *evaluated)
-            diagnostics["newton_iterations"].append(outcome.iterations)
-            if best is None or outcome.status is Status.CONVERGED or (
-                    best.status is not Status.CONVERGED and np.linalg.norm(outcome.ev.f) < np.linalg.norm(best.ev.f)):
-                best = outcome
-            if outcome.status is Status.CONVERGED:
-                break
-        if best is not None and best.status is Status.CONVERGED:
-            break
-
-    status = best.status
-    if status is Status.NEWTON_FAILED and not diagnostics.get("marching_converged", True):
-        status = Status.INIT_FAILED
-    diagnostics["heat_weight"] = best.ev.heat_weight
+    solver = _Solver(surfaces, models, opts, diagnostics)
+    seed = warm.contacts if warm is not None else None
+    events: tuple[Event, ...] = ()
+    outcome = None
+    if seed:
+        outcome = solver.warm(seed, warm, warm_start, O, I)
+        if outcome is None:
+            diagnostics["fallbacks"].append("cold")
+    if outcome is None and (max(hits) >= 0 or seed):
+        outcome = solver.cold(O, I, hits)
+        if outcome is not None and seed:
+            events = (Event.SIDE_SWITCH,)
+    if outcome is None and max(hits) < 0:
+        outcome = _Settled((), None, "")
     diagnostics["seconds"] = time.perf_counter() - start
-    ev = best.ev
-    warm_out = MeshWarmState(surface.content_hash, clearance, hit,
-                             ((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)) if status.ok else None,
-                             previous_contacts if status.ok else None)
-    result = _result(O, I, ev, status, sum(diagnostics["newton_iterations"]), diagnostics,
-                     opts.length_interpolation, warm_out)
-    if opts.raise_on_failure and not status.ok:
-        raise ConvergenceError(
-            f"wrapping over {surface.name!r} ended with status {status.value} "
-            f"(|f| = {np.linalg.norm(best.ev.f):.3g} after {result.iterations} iterations)"
-        )
-    return result
+    if outcome is None:
+        failure = solver.last_failure or "no start converged"
+        status = solver.last_status
+        if status is Status.NEWTON_FAILED and diagnostics.get("marching_converged") is False:
+            status = Status.INIT_FAILED
+        warm_out = MeshWarmState(keys, clearance, hits)
+        result = WrapResult(O, I, status, (), float("nan"), solver.last_residual, sum(diagnostics["newton_iterations"]),
+                            False, failure=f"{status.value}: {failure}", diagnostics=diagnostics, warm=warm_out)
+        if opts.raise_on_failure:
+            raise ConvergenceError(f"wrapping over {[s.name for s in surfaces]} ended with status "
+                                   f"{status.value} ({failure})")
+        return result
+    before = len(seed) if seed else 0
+    after = len(outcome.contacts)
+    if not events:
+        events = _events(before, after) if warm is not None else ()
+    previous = None
+    if seed and after == before:
+        previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
+                                                    position(models[c.obstacle], c.Q)))
+    warm_out = MeshWarmState(keys, clearance, hits, outcome.contacts if after else (), previous)
+    if after == 0:
+        return straight_result(O, I, diagnostics, warm_out, events)
+    return _result(O, I, outcome, sum(diagnostics["newton_iterations"]), diagnostics, warm_out, events, opts)
 
 
-def _warm_state(surface: Surface, warm_start: WrapResult | None) -> MeshWarmState | None:
-    """The warm start's mesh state, or None; refuse a warm start made on another obstacle."""
+def _events(before: int, after: int) -> tuple[Event, ...]:
+    if before == after:
+        return ()
+    if before == 0:
+        return (Event.TOUCH_DOWN,)
+    if after == 0:
+        return (Event.LIFT_OFF,)
+    return (Event.CONTACT_ADDED,) if after > before else (Event.CONTACT_REMOVED,)
+
+
+@dataclass
+class _Settled:
+    """A chain that converged, changed topology until none applied, and passed verification."""
+
+    contacts: tuple[Contact, ...]
+    chain: ChainEvaluation | None
+    failure: str
+    length: float = 0.0
+    segments: tuple = ()
+
+
+class _Solver:
+    """The settle / warm / cold machinery for one call (holds the call's options and diagnostics)."""
+
+    def __init__(self, surfaces, models, opts: MeshOptions, diagnostics: dict):
+        self.surfaces, self.models, self.opts, self.diagnostics = surfaces, models, opts, diagnostics
+        self.last_failure = ""
+        self.last_status = Status.NEWTON_FAILED
+        self.last_residual = np.zeros(0)
+
+    # --- settling one chain -------------------------------------------------------------
+    def settle(self, contacts, O, I, chain: ChainEvaluation | None = None) -> _Settled | None:
+        """Newton plus topology changes until none applies, then verification; None on failure."""
+        contacts = tuple(contacts)
+        opts = self.opts
+        seen = set()
+        for _ in range(defaults.MAX_TOPOLOGY_CHANGES):
+            if not contacts:
+                return self._verified((), None, O, I)
+            out = newton_chain(self.models, contacts, O, I, tol=opts.tol, max_iterations=opts.max_iterations,
+                               chain=chain)
+            self.diagnostics["newton_iterations"].append(out.iterations)
+            chain = out.chain
+            contacts = chain.contacts
+            if not out.converged:
+                self._fail(Status.NEWTON_FAILED, f"|f| = {chain.residual_norm:.3g} after {out.iterations} "
+                           f"iterations with {len(contacts)} contact(s)", chain.f)
+                return None
+            changed = self._lift_off(contacts, chain, O, I)
+            if changed is None:
+                changed = self._touch_down(contacts, chain, O, I, opts.max_contacts)
+            if changed is None:
+                return self._verified(contacts, chain, O, I)
+            key = tuple((c.obstacle, c.P[0], c.Q[0]) for c in changed)
+            if key in seen:
+                break
+            seen.add(key)
+            contacts, chain = changed, None
+        self._fail(Status.INVALID_PATH, "the contact topology did not settle", chain.f if chain else np.zeros(0))
+        return None
+
+    def _fail(self, status: Status, text: str, f) -> None:
+        self.last_status, self.last_failure, self.last_residual = status, text, np.asarray(f)
+
+    def _ends(self, contacts, O, I, j):
+        """The points the free segments at contact j lead to (before P_j, after Q_j)."""
+        m = self.models
+        before = O if j == 0 else position(m[contacts[j - 1].obstacle], contacts[j - 1].Q)
+        after = I if j == len(contacts) - 1 else position(m[contacts[j + 1].obstacle], contacts[j + 1].P)
+        return before, after
+
+    def _clear(self, a, b) -> bool:
+        return all(depth <= allowed for depth, allowed in (free_segment_depth(s, a, b) for s in self.surfaces))
+
+    def _lift_off(self, contacts, chain, O, I):
+        """Drop a contact that folds back or whose neighbours see each other past it; None if none."""
+        for j, ev in enumerate(chain.evaluations):
+            folds = ev.P.D @ ev.P.T <= 0.0 or ev.Q.D @ ev.Q.T <= 0.0
+            before, after = self._ends(contacts, O, I, j)
+            if folds or self._clear(before, after):
+                return contacts[:j] + contacts[j + 1:]
+        return None
+
+    def _touch_down(self, contacts, chain, O, I, max_contacts):
+        """Insert a contact where a free segment enters an obstacle; None if none does."""
+        ends = [O] + [x for ev in chain.evaluations for x in (ev.P.x, ev.Q.x)] + [I]
+        for k in range(0, len(ends), 2):
+            a, b = ends[k], ends[k + 1]
+            for index, surface in enumerate(self.surfaces):
+                depth, allowed = free_segment_depth(surface, a, b)
+                if depth <= allowed:
+                    continue
+                if len(contacts) >= max_contacts:
+                    return None
+                new = _crossing_contact(surface, index, a, b)
+                if new is None:
+                    continue
+                return contacts[:k // 2] + (new,) + contacts[k // 2:]
+        return None
+
+    def _verified(self, contacts, chain, O, I) -> _Settled | None:
+        if not contacts:
+            if not self._clear(O, I):
+                self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
+                return None
+            return _Settled((), None, "", float(np.linalg.norm(I - O)))
+        segments = _segments(chain, self.opts)
+        length = _length(O, I, segments)
+        failure = path_failure(self.surfaces, O, I, segments, length)
+        if failure:
+            self._fail(Status.INVALID_PATH, failure, chain.f)
+            return None
+        return _Settled(contacts, chain, "", length, segments)
+
+    # --- warm and cold ------------------------------------------------------------------
+    def warm(self, seed, warm: MeshWarmState, warm_start: WrapResult, O, I) -> _Settled | None:
+        """Follow the warm start's branch: directly, then in sub-steps from its endpoints."""
+        seed = tuple(seed)
+        predicted = _predict(self.models, warm, seed, O, I)
+        got = self.settle(predicted[0], O, I, predicted[1])
+        if got is not None:
+            return got
+        O0, I0 = warm_start.origin, warm_start.insertion
+        n = 2
+        while n <= self.opts.max_substeps:
+            contacts, ok = seed, True
+            for k in range(1, n + 1):
+                s = k / n
+                step = self.settle(contacts, O0 + s * (O - O0), I0 + s * (I - I0)) if contacts else None
+                if step is None:
+                    ok = False
+                    break
+                contacts = step.contacts
+                if not contacts and k < n:  # lifted off on the way: the rest is a cold problem
+                    ok = False
+                    break
+            self.diagnostics["substeps"] = n
+            if ok:
+                return step
+            n *= 2
+        return None
+
+    def cold(self, O, I, hits) -> _Settled | None:
+        """Every start settled; the shortest verified path."""
+        best = None
+        tried = []
+        for label, contacts in self._starts(O, I, hits):
+            tried.append(label)
+            got = self.settle(contacts, O, I)
+            if got is not None and (best is None or got.length < best.length - 1e-12):
+                best = got
+        self.diagnostics["starts"] = tried
+        return best
+
+    def _starts(self, O, I, hits):
+        """Cold starts: (label, contacts)."""
+        surfaces, models, opts = self.surfaces, self.models, self.opts
+        crossing = []
+        for index, surface in enumerate(surfaces):
+            c = _crossing_contact(surface, index, O, I)
+            if c is not None:
+                t, _ = crossing_parameters(surface, O, I)
+                crossing.append((float(t.min()), c))
+        crossing.sort(key=lambda x: x[0])
+        if len(surfaces) == 1:
+            surface, model = surfaces[0], models[0]
+            P0, Q0 = surface.closest_point(O), surface.closest_point(I)
+            m = march(model, O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=opts.marching_step,
+                      tol=opts.marching_tol, max_iterations=opts.marching_max_iterations)
+            self.diagnostics["marching_iterations"] = m.iterations
+            self.diagnostics["marching_converged"] = m.converged
+            yield "marching", (Contact(0, m.P, m.Q),)
+            for P, Q in silhouette_starts(surface, O, I):
+                yield "silhouette", (Contact(0, P, Q),)
+        if crossing:
+            yield "crossing", tuple(c for _, c in crossing)
+
+
+def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray) -> Contact | None:
+    """A contact from where segment a-b first enters the surface to where it last leaves it."""
+    t, faces = crossing_parameters(surface, a, b)
+    if len(t) == 0:
+        return None
+    lo, hi = int(np.argmin(t)), int(np.argmax(t))
+    return Contact(index, _on_face(surface, int(faces[lo]), a + t[lo] * (b - a)),
+                   _on_face(surface, int(faces[hi]), a + t[hi] * (b - a)))
+
+
+def _on_face(surface: Surface, face: int, x: np.ndarray):
+    """(face, bary) of a point on (or near) the plane of ``face``, clipped into the face."""
+    tri = surface.vertices[surface.faces[face]]
+    E = np.stack([tri[0] - tri[2], tri[1] - tri[2]], axis=1)
+    uv = np.linalg.lstsq(E, x - tri[2], rcond=None)[0]
+    bary = np.maximum(np.array([uv[0], uv[1], 1.0 - uv.sum()]), 0.0)
+    return face, bary / bary.sum()
+
+
+def _segments(chain: ChainEvaluation, opts: MeshOptions) -> tuple[ContactSegment, ...]:
+    out = []
+    for c, ev in zip(chain.contacts, chain.evaluations):
+        g = ev.geodesic_length if opts.length_interpolation == "gradient" else ev.linear_length
+        P, Q = ev.P, ev.Q
+        out.append(ContactSegment(c.obstacle, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
+                                  ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary), g))
+    return tuple(out)
+
+
+def _length(O, I, segments) -> float:
+    ends = [O] + [x for s in segments for x in (s.entry.xyz, s.exit.xyz)] + [I]
+    free = sum(float(np.linalg.norm(ends[k + 1] - ends[k])) for k in range(0, len(ends), 2))
+    return free + sum(s.geodesic_length for s in segments)
+
+
+def _warm_state(surfaces: list[Surface], warm_start: WrapResult | None) -> MeshWarmState | None:
+    """The warm start's mesh state, or None; refuse a warm start made on other obstacles."""
     if warm_start is None:
         return None
     if not isinstance(warm_start, WrapResult):
         raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
     warm = warm_start.warm
-    if not isinstance(warm, MeshWarmState) or warm.surface_key != surface.content_hash:
-        made_on = (f"surface {warm.surface_key[:12]}" if isinstance(warm, MeshWarmState)
+    keys = tuple(s.content_hash for s in surfaces)
+    if not isinstance(warm, MeshWarmState) or warm.surface_keys != keys:
+        made_on = (f"surface(s) {[k[:12] for k in warm.surface_keys]}" if isinstance(warm, MeshWarmState)
                    else type(warm).__name__)
-        raise InputError(f"warm_start must come from a solve on this surface {surface.name!r} "
-                         f"({surface.content_hash[:12]}); got one from {made_on}")
+        raise InputError(f"warm_start must come from a solve on this surface {[s.name for s in surfaces]} "
+                         f"({[k[:12] for k in keys]}); got one from {made_on}")
     return warm
 
 
-def _predict(model: WrapModel, warm: MeshWarmState, seed, O: np.ndarray, I: np.ndarray):
+def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
     """Extrapolate the contact points from the last two steps, when that lowers the residual;
-    returns (P, Q) or (P, Q, evaluation at them).
+    returns (contacts, evaluation at them or None).
 
     A warm start remembers the contact points of its own warm start; under a
-    steady motion P and Q move by about the same displacement again, so
-    walking them on by it leaves an O(dt**2) residual instead of O(dt), which
-    saves about one Newton iteration a step.  When the motion changes, the
+    steady motion they move by about the same displacement again, so walking
+    them on by it leaves an O(dt**2) residual instead of O(dt), which saves
+    about one Newton iteration a step.  When the motion changes, the
     prediction is kept only if its residual is smaller than the warm start's.
     """
     before = warm.previous_contacts
-    if before is None:
-        return seed
-    frames, F, V = model.frames, model.surface.faces, model.surface.vertices
+    if before is None or len(before) != 2 * len(seed):
+        return seed, None
     moved = []
-    for (face, bary), last in ((seed[0], before[0]), (seed[1], before[1])):
-        now = bary @ V[F[face]]
-        step = now - last
-        if not np.any(step):
-            return seed
-        moved.append(frames.walk(face, bary, step)[:2])
-    predicted = (moved[0], moved[1])
-    ev_seed = model.evaluate(seed[0], seed[1], O, I, jacobian=False)
-    ev_pred = model.evaluate(predicted[0], predicted[1], O, I, jacobian=False)
-    if np.linalg.norm(ev_pred.f) < np.linalg.norm(ev_seed.f):
-        return (*predicted, ev_pred)
-    return (*seed, ev_seed)
+    for j, c in enumerate(seed):
+        walker = models[c.obstacle].walker
+        new = []
+        for p, last in ((c.P, before[2 * j]), (c.Q, before[2 * j + 1])):
+            step = position(models[c.obstacle], p) - last
+            if not np.any(step):
+                return seed, None
+            new.append(walker.walk(p[0], p[1], step)[:2])
+        moved.append(Contact(c.obstacle, new[0], new[1]))
+    predicted = tuple(moved)
+    ev_seed = evaluate_chain(models, seed, O, I)
+    ev_pred = evaluate_chain(models, predicted, O, I)
+    if ev_pred.residual_norm < ev_seed.residual_norm:
+        return predicted, ev_pred
+    return seed, ev_seed
 
 
-def _starts(surface, model, O, I, start, opts, diagnostics) -> list:
-    """Marching from the closest points (the paper's start), or the shortest silhouette pairs as they are."""
-    if start == "silhouette":
-        # Already tangent at both ends (D.N = 0) and near the shortest path: Newton takes it from here.
-        return silhouette_starts(surface, O, I)
-    P0, Q0 = surface.closest_point(O), surface.closest_point(I)
-    P, Q = (P0.face, P0.bary), (Q0.face, Q0.bary)
-    m = march(model, O, I, P, Q, step=opts.marching_step, tol=opts.marching_tol,
-              max_iterations=opts.marching_max_iterations)
-    diagnostics["marching_iterations"] = diagnostics.get("marching_iterations", 0) + m.iterations
-    diagnostics["marching_converged"] = m.converged
-    return [(m.P, m.Q)]
-
-
-@dataclass
-class _Outcome:
-    ev: Evaluation
-    status: Status
-    iterations: int
-
-
-def _newton(model: WrapModel, O, I, P, Q, opts: MeshOptions, ev: Evaluation | None = None) -> _Outcome:
-    """Newton with backtracking on |f|.
-
-    The residual is only piecewise smooth (barycentric interpolation changes
-    formula across mesh edges), so a Newton direction computed on one side of
-    an edge can fail to descend.  When backtracking fails, the Jacobian is
-    taken once more just across the edge, a short way along the failed
-    direction, and that direction is tried from the current point (its
-    motion vectors Zu, Zv differ from the current ones only by that probe).
-    """
-    frames = model.frames
-    h = model.surface.mean_edge_length
-    if ev is None:
-        ev = model.evaluate(P, Q, O, I, jacobian=False)
-    r = float(np.linalg.norm(ev.f))
-
-    def step(ev_at, delta, alpha):
-        fP, bP, _ = frames.walk(P[0], P[1], alpha * (delta[0] * ev_at.P.Zu + delta[1] * ev_at.P.Zv))
-        fQ, bQ, _ = frames.walk(Q[0], Q[1], alpha * (delta[2] * ev_at.Q.Zu + delta[3] * ev_at.Q.Zv))
-        return (fP, bP), (fQ, bQ)
-
-    for iteration in range(opts.max_iterations + 1):
-        if r < opts.tol:
-            valid = ev.P.D @ ev.P.T > 0 and ev.Q.D @ ev.Q.T > 0 and _segments_clear(model.surface, ev, O, I)
-            return _Outcome(ev, Status.CONVERGED if valid else Status.INVALID_PATH, iteration)
-        if iteration == opts.max_iterations:
-            break
-        found = None
-        frame = ev
-        limit = 0.5 * model.surface.length_scale  # never step further than the surface is large
-        for attempt in range(2):
-            delta = _newton_direction(model.jacobian(frame), ev.f)
-            longest = np.abs(delta).max()
-            if longest > limit:
-                delta *= limit / longest
-            alpha = 1.0
-            for _ in range(_MAX_BACKTRACKS + 1):
-                Pn, Qn = step(frame, delta, alpha)
-                trial = model.evaluate(Pn, Qn, O, I, jacobian=False)
-                r_trial = float(np.linalg.norm(trial.f))
-                if r_trial < (1.0 - 1e-4 * alpha) * r:
-                    found = (Pn, Qn, trial, r_trial)
-                    break
-                alpha *= 0.5
-            if found is not None or attempt == 1:
-                break
-            # Across the kink: the Jacobian a tenth of an edge along the failed direction.
-            probe = min(1.0, 0.1 * h / max(longest, 1e-300))
-            Pp, Qp = step(frame, delta, probe)
-            frame = model.evaluate(Pp, Qp, O, I, jacobian=False)
-        if found is None:
-            return _Outcome(ev, Status.NEWTON_FAILED, iteration)
-        P, Q, ev, r = found
-    return _Outcome(ev, Status.NEWTON_FAILED, opts.max_iterations)
-
-
-def _segments_clear(surface: Surface, ev: Evaluation, O: np.ndarray, I: np.ndarray) -> bool:
-    """True when neither straight segment, O-P nor Q-I, passes through the surface.
-
-    Near the contact point the segment is tangent to the interpolated
-    (smooth) surface rather than to the flat faces, and may clip them: faces
-    whose centroid lies within two mean edge lengths of the contact point do
-    not count.  On a convex surface a tangent segment cannot cross it, and
-    the test is skipped.
-    """
-    if surface.is_convex:
-        return True
-    reach = 2.0 * surface.mean_edge_length
-    centroids = surface.locator.centroids
-    for end, point in ((O, ev.P.x), (I, ev.Q.x)):
-        hits = surface.locator.segment_crossings(end, point)
-        if len(hits) and np.any(np.linalg.norm(centroids[hits] - point, axis=1) > reach):
-            return False
-    return True
-
-
-def _newton_direction(J: np.ndarray, f: np.ndarray) -> np.ndarray:
-    try:
-        return np.linalg.solve(J, -f)
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(J, -f, rcond=None)[0]
-
-
-def _result(O, I, ev: Evaluation, status: Status, iterations: int, diagnostics: dict,
-            length_interpolation: str, warm: MeshWarmState) -> WrapResult:
-    if not status.ok:
-        return WrapResult(O, I, status, (), float("nan"), ev.f, iterations, False,
-                          failure=f"{status.value}: |f| = {np.linalg.norm(ev.f):.3g}", diagnostics=diagnostics,
-                          warm=warm)
-    P, Q = ev.P, ev.Q
-    lo, li = float(np.linalg.norm(P.x - O)), float(np.linalg.norm(I - Q.x))
-    g = ev.geodesic_length if length_interpolation == "hermite" else ev.linear_length
-    segment = ContactSegment(0, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
-                             ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary), g)
-    return WrapResult(O, I, status, (segment,), lo + g + li, ev.f, iterations, True, diagnostics=diagnostics,
-                      warm=warm)
+def _result(O, I, settled: _Settled, iterations: int, diagnostics: dict, warm: MeshWarmState, events,
+            opts: MeshOptions) -> WrapResult:
+    chain = settled.chain
+    diagnostics["heat_weight"] = min(ev.heat_weight for ev in chain.evaluations)
+    return WrapResult(O, I, Status.CONVERGED, settled.segments, settled.length, chain.f, iterations, True,
+                      events=events, diagnostics=diagnostics, warm=warm)

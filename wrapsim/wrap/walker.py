@@ -1,4 +1,5 @@
-"""Moving points along a triangle mesh: in-plane displacements, walked across edges.
+"""The surface walker: moving points along a triangle mesh by in-plane displacements,
+walked across edges.
 
 A surface point is (face, bary).  A displacement Z is a 3-vector in the plane
 of the point's face; :func:`walk` follows it as a straight line on the
@@ -14,14 +15,12 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import defaults
 from ..mesh.surface import Surface
 
-#: Crossing more edges than this in one walk means the step was absurd; stop there.
-MAX_CROSSINGS = 10_000
-
-
-class MeshFrames:
-    """Per-face data for walking and for derivatives of barycentric coordinates.
+class SurfaceWalker:
+    """Walks surface points along a mesh; per-face data for walking and for derivatives
+    of barycentric coordinates.
 
     Attributes
     ----------
@@ -31,7 +30,7 @@ class MeshFrames:
     """
 
     def __init__(self, surface: Surface):
-        self.surface = surface
+        # No reference to the surface itself: the solver cache is keyed weakly by it.
         self.V = surface.vertices
         self.F = surface.faces
         self.normals = surface.face_normals
@@ -71,13 +70,13 @@ class MeshFrames:
         bary : (3,) float
             Its barycentric coordinates (non-negative, summing to 1).
         travelled : float
-            Distance walked along the surface (|Z| unless MAX_CROSSINGS stopped it).
+            Distance walked along the surface (|Z| unless ``defaults.WALK_MAX_CROSSINGS`` stopped it).
         """
         bary = np.asarray(bary, dtype=np.float64).copy()
         remaining = self.in_plane(face, np.asarray(Z, dtype=np.float64))
         total = float(np.linalg.norm(remaining))
         left = total
-        for _ in range(MAX_CROSSINGS):
+        for _ in range(defaults.WALK_MAX_CROSSINGS):
             if left <= 0.0:
                 break
             rate = self.bary_rate(face, remaining)
@@ -122,11 +121,3 @@ def _clean(bary: np.ndarray) -> np.ndarray:
     """Clip round-off below zero and renormalize to sum 1."""
     b = np.maximum(bary, 0.0)
     return b / b.sum()
-
-
-def frames_of(surface: Surface) -> MeshFrames:
-    """The surface's :class:`MeshFrames`, built once and kept on the surface."""
-    frames = surface.__dict__.get("_frames")
-    if frames is None:
-        frames = surface.__dict__["_frames"] = MeshFrames(surface)
-    return frames

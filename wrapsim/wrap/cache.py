@@ -1,0 +1,41 @@
+"""Per-surface solver data (walker, contact model, tangent stencils), owned by the solver layer.
+
+The data are built once per :class:`~wrapsim.Surface` on first use and kept in
+a weak-keyed dictionary: they live as long as the surface does and are never
+written into the surface.  Nothing in a cache entry refers back to its
+surface strongly (that would keep every surface alive for ever).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+from ..mesh.surface import Surface
+from .contact_model import ContactModel
+from .walker import SurfaceWalker
+
+
+@dataclass
+class SolverCache:
+    """What the mesh solver precomputes on one surface."""
+
+    walker: SurfaceWalker
+    model: ContactModel
+
+
+_CACHE: "weakref.WeakKeyDictionary[Surface, SolverCache]" = weakref.WeakKeyDictionary()
+
+
+def solver_cache(surface: Surface) -> SolverCache:
+    """The surface's :class:`SolverCache`, built on first use."""
+    hit = _CACHE.get(surface)
+    if hit is None:
+        walker = SurfaceWalker(surface)
+        hit = _CACHE[surface] = SolverCache(walker, ContactModel(surface, walker))
+    return hit
+
+
+def model_of(surface: Surface) -> ContactModel:
+    """The surface's :class:`~wrapsim.wrap.contact_model.ContactModel` (from :func:`solver_cache`)."""
+    return solver_cache(surface).model
