@@ -75,3 +75,15 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+
+# --- global stage and strip geodesics (wrapsim/geometry/strip_geodesic.py, wrapsim/wrap/global_stage.py)
+#: Barycentric coordinates may be this far below 0 (or their sum this far from 1): round-off of a
+#: point computed on an edge; below it a coordinate counts as 0 (the point is on the edge).
+BARY_TOL = 1e-12
+#: Two unfolded points closer than this fraction of the first edge are the same funnel point.
+STRIP_POINT_RTOL = 1e-12
+#: A bend vertex is re-routed when the angle on the path's other side is below pi - this (radians):
+#: acos round-off of the wedge angles is ~1e-8, far below any angle deficit that matters.
+STRIP_ANGLE_TOL = 1e-9
+#: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
+STRIP_MAX_REROUTES = 200
