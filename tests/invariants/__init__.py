@@ -24,20 +24,21 @@ pytest's rootdir conftest puts it)::
 Modules: :mod:`.geometry` (winding numbers, distances, crossings),
 :mod:`.obstacles` (inside tolerance: the sagitta rule), :mod:`.validity`,
 :mod:`.bound` (Steiner graph), :mod:`.exact` (edge-flip geodesics),
-:mod:`.motion` (Lipschitz, finite-difference rate), :mod:`.cases`
-(shell and muscle-like cases, paper motions).
+:mod:`.motion` (Lipschitz, finite-difference rate, contact jumps), :mod:`.cases`
+(shell and muscle-like cases, paper motions), :mod:`.runs` (timed cold solves, warm motions).
 """
 
 from .bound import COLD_RTOL, HEAT_RTOL, Bound, SteinerBound, circumscribed_mesh, excess, shortest_allowance
 from .cases import MOTIONS, motion_direction, motion_endpoints, muscle_cases, shell_cases, surface_samples
 from .exact import exact_geodesic
-from .motion import Jump, largest_jump, lipschitz_slack, lipschitz_violations, rate_errors
+from .motion import Jump, contact_jumps, largest_jump, lipschitz_slack, lipschitz_violations, rate_errors
+from .runs import timed_wrap, warm_motion
 from .obstacles import EllipsoidModel, MeshModel, obstacle_model
 from .validity import Violation, is_valid, violations
 
 __all__ = [
     "Bound", "COLD_RTOL", "EllipsoidModel", "HEAT_RTOL", "Jump", "MOTIONS", "MeshModel", "SteinerBound",
-    "Violation", "circumscribed_mesh", "exact_geodesic", "excess", "is_valid", "largest_jump",
+    "Violation", "circumscribed_mesh", "contact_jumps", "exact_geodesic", "excess", "is_valid", "largest_jump",
     "lipschitz_slack", "lipschitz_violations", "motion_direction", "motion_endpoints", "muscle_cases",
-    "obstacle_model", "rate_errors", "shell_cases", "shortest_allowance", "surface_samples", "violations",
+    "obstacle_model", "rate_errors", "shell_cases", "shortest_allowance", "surface_samples", "timed_wrap", "violations", "warm_motion",
 ]

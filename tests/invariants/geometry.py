@@ -223,19 +223,28 @@ class TriangleSet:
         return dist, face
 
     def blocked_from(self, x: np.ndarray, ends: np.ndarray, t_max: float, margin: float = 1e-9) -> np.ndarray:
-        """Whether each segment x -> ends[k] meets a triangle at t in (0, t_max) (see :func:`segments_blocked`)."""
+        """Whether each segment x -> ends[k] meets a triangle at t in (0, t_max) (see :func:`segments_blocked`).
+
+        ``x`` must lie outside the closed surface the triangles form (only
+        the faces facing x are tested).
+        """
         ends = np.atleast_2d(ends)
-        if len(ends) == 0:
-            return np.zeros(0, dtype=bool)
-        s = np.asarray(x, dtype=np.float64) - self.T[:, 0]
-        A = np.cross(self.e1, s)  # u det = d . (e1 x s)
-        q = np.cross(s, self.e0)  # v det = d . q
-        tq = np.einsum("mi,mi->m", q, self.e1)  # t det
+        x = np.asarray(x, dtype=np.float64)
+        s = x - self.T[:, 0]
+        # From a point outside a closed outward-oriented surface, the first crossing enters the
+        # solid through a face whose normal faces x: only those faces can block.
+        front = np.einsum("mi,mi->m", self.n, s) > 0.0
+        if len(ends) == 0 or not front.any():
+            return np.zeros(len(ends), dtype=bool)
+        s, e0, e1, n = s[front], self.e0[front], self.e1[front], self.n[front]
+        A = np.cross(e1, s)  # u det = d . (e1 x s)
+        q = np.cross(s, e0)  # v det = d . q
+        tq = np.einsum("mi,mi->m", q, e1)  # t det
         out = np.zeros(len(ends), dtype=bool)
-        step = max(1, BLOCK // len(self.T))
+        step = max(1, BLOCK // len(s))
         for start in range(0, len(ends), step):
             D = ends[start:start + step] - x
-            det = -(D @ self.n.T)
+            det = -(D @ n.T)
             ok = np.abs(det) > 1e-300
             inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
             u = (D @ A.T) * inv

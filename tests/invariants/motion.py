@@ -92,3 +92,24 @@ def rate_errors(results, dt: float, v_origin, v_insertion=(0.0, 0.0, 0.0)) -> np
         fd = (b.length - a.length) / (2.0 * dt)
         out.append(abs(fd - r.rate(v_origin, v_insertion)))
     return np.array(out)
+
+
+def contact_jumps(results, scale: float, factor: float = 20.0, floor: float = 0.1) -> list[int]:
+    """Steps k -> k+1 where the first entry or last exit moves far more than the endpoints.
+
+    A move of the contact points larger than ``max(factor * (|dO| + |dI|),
+    floor * scale)`` means the cable went to another side of the obstacle:
+    a side switch (legitimate when the branch ended, then it must be
+    Lipschitz-continuous in length) or a lost branch.
+    """
+    out = []
+    for k in range(len(results) - 1):
+        a, b = results[k], results[k + 1]
+        if not (a.status.ok and b.status.ok and a.segments and b.segments):
+            continue
+        step = float(np.linalg.norm(np.asarray(b.origin) - a.origin) + np.linalg.norm(np.asarray(b.insertion) - a.insertion))
+        move = float(np.linalg.norm(np.asarray(b.segments[0].entry.xyz) - a.segments[0].entry.xyz)
+                     + np.linalg.norm(np.asarray(b.segments[-1].exit.xyz) - a.segments[-1].exit.xyz))
+        if move > max(factor * step, floor * scale):
+            out.append(k)
+    return out

@@ -14,7 +14,7 @@ from scipy.optimize import minimize
 import wrapsim
 from wrapsim import ContactPoint, ContactSegment, Status, WrapResult
 
-from invariants import (EllipsoidModel, MeshModel, SteinerBound, circumscribed_mesh, exact_geodesic,
+from invariants import (EllipsoidModel, contact_jumps, warm_motion, MeshModel, SteinerBound, circumscribed_mesh, exact_geodesic,
                         largest_jump, lipschitz_violations, motion_direction, motion_endpoints, muscle_cases,
                         rate_errors, shell_cases, shortest_allowance, violations)
 from invariants.geometry import (TriangleSet, polyline_length, segment_crossings, segments_blocked,
@@ -416,3 +416,38 @@ def test_cases_and_motions(unit_cube):
 def test_shortest_allowance(unit_cube):
     r = over_the_top(unit_cube)
     assert shortest_allowance(r, 2.0) == pytest.approx(2.0 * 1.005 + 0.01 * 1.0)
+
+
+def test_fast_visibility_matches_the_brute_force_test_on_a_bone():
+    femur = wrapsim.load_surface(MESHES / "femur_r.vtp")
+    model = MeshModel(femur.vertices, femur.faces)
+    rng = np.random.default_rng(8)
+    for O, _ in shell_cases(model, 3, rng):
+        ends = model.V[rng.choice(len(model.V), 200, replace=False)]
+        brute = segments_blocked(np.repeat(O[None], len(ends), axis=0), ends, model.T, 1 - 1e-9)
+        fast = model.triangles.blocked_from(O, ends, 1 - 1e-9)
+        assert fast.tolist() == brute.tolist()
+        assert 0 < brute.sum() < len(ends)  # both kinds occur
+
+
+def test_contact_jumps(unit_cube):
+    a = over_the_top(unit_cube)
+    near = over_the_top(unit_cube, entry=(0.0, 0.52, 1.0), length=a.length)
+    far = over_the_top(unit_cube, entry=(0.0, 0.1, 1.0), length=a.length)
+    assert contact_jumps([a, near], scale=1.0) == []
+    assert contact_jumps([a, far], scale=1.0) == [0]  # 0.4 moved with the endpoints still
+    assert contact_jumps([a, far], scale=1.0, floor=0.5) == []
+
+
+def test_warm_motion_on_the_analytic_sphere():
+    """The runner steps the origin along the motion and warm-starts; on a sphere the length is exact."""
+    sphere = wrapsim.Sphere(1.0)
+    O, I = np.array([-2.0, 0.1, 0.0]), np.array([2.0, 0.0, 0.1])
+    first = wrapsim.wrap(sphere, O, I)
+    results, seconds = warm_motion(sphere, first, "normal", 10, 0.01)
+    assert len(results) == 11 and len(seconds) == 10
+    for r in results:
+        exact = wrapsim.sphere_wrap(np.zeros(3), 1.0, r.origin, r.insertion)
+        assert r.length == pytest.approx(exact.length, rel=1e-6)
+    assert_allclose(results[-1].origin, O + 0.1 * motion_direction(first, "normal"), atol=1e-12)
+    assert lipschitz_violations(results) == []
