@@ -78,6 +78,8 @@ FREE_SEGMENT_DIP = 1.0
 #: ... or this fraction of the mean edge length, whichever is larger (measured tangent dips on
 #: the shipped bones: below 0.07 h; tests/invariants counts points inside beyond max(0.1 h, 1.5 s)).
 FREE_SEGMENT_DIP_FLOOR = 0.08
+#: A touch-down contact starts at the deepest of this many samples of the free segment.
+TOUCH_DOWN_SAMPLES = 17
 #: Depth samples per stretch of a free segment between two face crossings.
 FREE_SEGMENT_SAMPLES = 5
 #: Segment tests clip to the bounding sphere enlarged by this fraction (and one mean edge).

@@ -17,10 +17,12 @@ import scipy.sparse as sp
 
 from .. import defaults
 from ..checks import point as _point
+from ..checks import positive_int as _positive_int
 from ..errors import InputError, MeshError
 from ..geometry import operators
 from ..geometry.distance_table import DistanceTable
 from ..geometry.heat import HeatSolver, HeatSource
+from ..geometry.strip_geodesic import polyhedral_geodesic
 from .locate import PointLocator, SurfacePoint
 from .validation import RepairReport, check_mesh, coerce_arrays, edge_topology
 
@@ -230,18 +232,33 @@ class Surface:
     def geodesic_polyline(self, segment: Any, n: int = 64) -> np.ndarray:
         """A (k, 3) polyline on the surface along a result's contact segment, first point its entry.
 
+        The exact polyhedral geodesic between the segment's ends (strip
+        unfolding, :mod:`wrapsim.geometry.strip_geodesic`): every point lies
+        on a face, and its length is the segment's ``geodesic_length`` on
+        non-convex surfaces (within the heat method's error on convex ones).
+
         Parameters
         ----------
         segment : wrapsim.result.ContactSegment
             A contact segment of a result solved on this surface.
         n : int
-            Points requested.
+            Points requested: at least the polyline's own corners (one per crossed edge) are
+            returned, and more points are added on its straight pieces up to about ``n``.
         """
-        # Lazy: tracing lives with the solver's tangent fields (wrapsim.wrap); TODO(issue 9) move down.
-        from ..wrap.geodesic_path import trace_geodesic
-
-        return trace_geodesic(self, (segment.entry.face, segment.entry.bary),
-                              (segment.exit.face, segment.exit.bary), n)
+        n = max(_positive_int("n", n), 2)
+        path = polyhedral_geodesic(self.vertices, self.faces, (segment.entry.face, segment.entry.bary),
+                                   (segment.exit.face, segment.exit.bary))
+        pts = path.points
+        if len(pts) >= n:
+            return pts
+        # Densify: extra points on the longest pieces (each piece is straight inside one face).
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        extra = np.floor((n - len(pts)) * seg / max(seg.sum(), 1e-300)).astype(int)
+        out = [pts[0]]
+        for k in range(len(seg)):
+            t = np.linspace(0.0, 1.0, extra[k] + 2)[1:]
+            out.extend(pts[k] + t[:, None] * (pts[k + 1] - pts[k]))
+        return np.array(out)
 
     @cached_property
     def locator(self) -> PointLocator:

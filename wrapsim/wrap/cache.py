@@ -9,8 +9,9 @@ surface strongly (that would keep every surface alive for ever).
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from ..geometry.strip_geodesic import StripGeodesicSolver
 from ..mesh.surface import Surface
 from .contact_model import ContactModel
 from .walker import SurfaceWalker
@@ -22,6 +23,8 @@ class SolverCache:
 
     walker: SurfaceWalker
     model: ContactModel
+    #: Exact polyhedral geodesics between contact points (non-convex surfaces), built on first use.
+    strips: StripGeodesicSolver | None = field(default=None)
 
 
 _CACHE: "weakref.WeakKeyDictionary[Surface, SolverCache]" = weakref.WeakKeyDictionary()
@@ -34,6 +37,14 @@ def solver_cache(surface: Surface) -> SolverCache:
         walker = SurfaceWalker(surface)
         hit = _CACHE[surface] = SolverCache(walker, ContactModel(surface, walker))
     return hit
+
+
+def strip_solver(surface: Surface) -> StripGeodesicSolver:
+    """The surface's exact polyhedral geodesic solver (:mod:`wrapsim.geometry.strip_geodesic`)."""
+    cache = solver_cache(surface)
+    if cache.strips is None:
+        cache.strips = StripGeodesicSolver(surface.vertices, surface.faces, surface.face_adjacency)
+    return cache.strips
 
 
 def model_of(surface: Surface) -> ContactModel:

@@ -36,7 +36,7 @@ from ..checks import choice, point, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import model_of
+from .cache import model_of, strip_solver
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
@@ -376,7 +376,7 @@ class _Solver:
                     continue
                 if len(contacts) >= max_contacts:
                     return None
-                new = _crossing_contact(surface, index, a, b)
+                new = _crossing_contact(surface, index, a, b, deepest=True)
                 if new is None:
                     continue
                 return contacts[:k // 2] + (new,) + contacts[k // 2:]
@@ -388,7 +388,7 @@ class _Solver:
                 self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
                 return None
             return _Settled((), None, "", float(np.linalg.norm(I - O)))
-        segments = _segments(chain, self.opts)
+        segments = _segments(chain, self.opts, self.surfaces)
         length = _length(O, I, segments)
         failure = path_failure(self.surfaces, O, I, segments, length)
         if failure:
@@ -436,6 +436,16 @@ class _Solver:
         self.diagnostics["starts"] = tried
         return best
 
+    def _march(self, index, O, I):
+        """Marching on one obstacle from the surface points closest to O and I (paper §2.3)."""
+        surface, opts = self.surfaces[index], self.opts
+        P0, Q0 = surface.closest_point(O), surface.closest_point(I)
+        m = march(self.models[index], O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=opts.marching_step,
+                  tol=opts.marching_tol, max_iterations=opts.marching_max_iterations)
+        self.diagnostics["marching_iterations"] = self.diagnostics.get("marching_iterations", 0) + m.iterations
+        self.diagnostics["marching_converged"] = self.diagnostics.get("marching_converged", True) and m.converged
+        return m
+
     def _starts(self, O, I, hits):
         """Cold starts: (label, contacts)."""
         surfaces, models, opts = self.surfaces, self.models, self.opts
@@ -447,24 +457,40 @@ class _Solver:
                 crossing.append((float(t.min()), c))
         crossing.sort(key=lambda x: x[0])
         if len(surfaces) == 1:
-            surface, model = surfaces[0], models[0]
-            P0, Q0 = surface.closest_point(O), surface.closest_point(I)
-            m = march(model, O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=opts.marching_step,
-                      tol=opts.marching_tol, max_iterations=opts.marching_max_iterations)
-            self.diagnostics["marching_iterations"] = m.iterations
-            self.diagnostics["marching_converged"] = m.converged
+            m = self._march(0, O, I)
             yield "marching", (Contact(0, m.P, m.Q),)
-            for P, Q in silhouette_starts(surface, O, I):
+            for P, Q in silhouette_starts(surfaces[0], O, I):
                 yield "silhouette", (Contact(0, P, Q),)
+        elif crossing:
+            # Marching on each crossed obstacle alone, chained in the order O-I meets them.
+            chained = []
+            for _, c in crossing:
+                m = self._march(c.obstacle, O, I)
+                chained.append(Contact(c.obstacle, m.P, m.Q))
+            yield "marching", tuple(chained)
         if crossing:
             yield "crossing", tuple(c for _, c in crossing)
 
 
-def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray) -> Contact | None:
-    """A contact from where segment a-b first enters the surface to where it last leaves it."""
+def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray,
+                      deepest: bool = False) -> Contact | None:
+    """A contact from where segment a-b first enters the surface to where it last leaves it.
+
+    With one crossing only (the segment reaches a contact point from inside),
+    or with ``deepest``, the contact starts at the surface point closest to the
+    deepest sample of the segment, so that it does not sit on the neighbouring contact.
+    """
     t, faces = crossing_parameters(surface, a, b)
     if len(t) == 0:
         return None
+    if deepest or len(t) == 1:
+        samples = a + np.linspace(0.0, 1.0, defaults.TOUCH_DOWN_SAMPLES)[1:-1, None] * (b - a)
+        depth = [-surface.signed_distance(x) for x in samples]
+        k = int(np.argmax(depth))
+        if depth[k] <= 0.0:
+            return None
+        p = surface.closest_point(samples[k])
+        return Contact(index, (p.face, p.bary), (p.face, p.bary))
     lo, hi = int(np.argmin(t)), int(np.argmax(t))
     return Contact(index, _on_face(surface, int(faces[lo]), a + t[lo] * (b - a)),
                    _on_face(surface, int(faces[hi]), a + t[hi] * (b - a)))
@@ -479,10 +505,25 @@ def _on_face(surface: Surface, face: int, x: np.ndarray):
     return face, bary / bary.sum()
 
 
-def _segments(chain: ChainEvaluation, opts: MeshOptions) -> tuple[ContactSegment, ...]:
+def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[ContactSegment, ...]:
+    """The contact segments with their geodesic lengths.
+
+    ``gradient``: the gradient-corrected heat interpolation on convex
+    surfaces; on non-convex ones the exact polyhedral geodesic between the
+    contact points (:mod:`wrapsim.geometry.strip_geodesic`), because there the
+    heat field of a coarse bone misses it by up to 12 % (measured on the
+    humerus as shipped) and can undercut the chord.  ``linear``: the paper's
+    barycentric interpolation.
+    """
     out = []
     for c, ev in zip(chain.contacts, chain.evaluations):
-        g = ev.geodesic_length if opts.length_interpolation == "gradient" else ev.linear_length
+        surface = surfaces[c.obstacle]
+        if opts.length_interpolation == "linear":
+            g = ev.linear_length
+        elif surface.is_convex:
+            g = ev.geodesic_length
+        else:
+            g = strip_solver(surface).shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length
         P, Q = ev.P, ev.Q
         out.append(ContactSegment(c.obstacle, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
                                   ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary), g))

@@ -110,10 +110,13 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[
     sampled in each stretch between crossings, and the dip it may have there (the largest
     depth over allowance wins)."""
     t, faces = crossing_parameters(surface, a, b)
-    if len(t) < 2:
+    if len(t) == 0:
         return 0.0, 0.0
     order = np.argsort(t)
-    t, faces = t[order], faces[order]
+    # The stretches before the first and after the last crossing count too: a free segment may
+    # reach its contact point from inside.
+    t = np.concatenate([[0.0], t[order], [1.0]])
+    faces = np.concatenate([faces[order][:1], faces[order], faces[order][-1:]])
     length = float(np.linalg.norm(b - a))
     gap = defaults.ON_SURFACE_RTOL * surface.mean_edge_length / max(length, 1e-300)
     depth, allowance, worst = 0.0, 0.0, -np.inf
