@@ -78,10 +78,13 @@ FREE_SEGMENT_DIP = 1.0
 #: ... or this fraction of the mean edge length, whichever is larger (measured tangent dips on
 #: the shipped bones: below 0.07 h; tests/invariants counts points inside beyond max(0.1 h, 1.5 s)).
 FREE_SEGMENT_DIP_FLOOR = 0.08
+#: Lift-off test: a contact with a geodesic longer than this many mean edges is kept when the
+#: straight bypass of it crosses its surface at all (it wraps too far to be a tangent dip).
+LIFT_OFF_PROBE = 4.0
 #: A touch-down contact starts at the deepest of this many samples of the free segment.
 TOUCH_DOWN_SAMPLES = 17
-#: Depth samples per stretch of a free segment between two face crossings.
-FREE_SEGMENT_SAMPLES = 5
+#: Depth samples per inside stretch of a free segment between two face crossings.
+FREE_SEGMENT_SAMPLES = 9
 #: Segment tests clip to the bounding sphere enlarged by this fraction (and one mean edge).
 BOUNDS_MARGIN = 1e-6
 #: Random cases: endpoints in the shell between these radii, in units of the bounding radius R.

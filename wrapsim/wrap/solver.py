@@ -353,25 +353,42 @@ class _Solver:
         after = I if j == len(contacts) - 1 else position(m[contacts[j + 1].obstacle], contacts[j + 1].P)
         return before, after
 
-    def _clear(self, a, b) -> bool:
-        return all(depth <= allowed for depth, allowed in (free_segment_depth(s, a, b) for s in self.surfaces))
+    def _clear(self, a, b, a_outside: bool = False) -> bool:
+        return all(depth <= allowed for depth, allowed in
+                   (free_segment_depth(s, a, b, a_outside=a_outside) for s in self.surfaces))
 
     def _lift_off(self, contacts, chain, O, I):
-        """Drop a contact that folds back or whose neighbours see each other past it; None if none."""
+        """Drop a contact that folds back or whose neighbours see each other past it; None if none.
+
+        A contact whose geodesic is longer than ``defaults.LIFT_OFF_PROBE`` mean
+        edges and whose bypass crosses its surface at all is kept without measuring
+        the bypass's depth: it wraps too far to be a dip.
+        """
         for j, ev in enumerate(chain.evaluations):
             folds = ev.P.D @ ev.P.T <= 0.0 or ev.Q.D @ ev.Q.T <= 0.0
             before, after = self._ends(contacts, O, I, j)
-            if folds or self._clear(before, after):
+            if folds:
+                return contacts[:j] + contacts[j + 1:]
+            surface = self.surfaces[contacts[j].obstacle]
+            if ev.geodesic_length > defaults.LIFT_OFF_PROBE * surface.mean_edge_length:
+                clipped = clip_to_bounds(surface, before, after)
+                if clipped is not None and surface.locator.segment_hit_face(
+                        *clipped, first_try=surface.locator.faces_around(ev.P.face)) >= 0:
+                    continue
+            if self._clear(before, after, a_outside=j == 0):
                 return contacts[:j] + contacts[j + 1:]
         return None
 
     def _touch_down(self, contacts, chain, O, I, max_contacts):
         """Insert a contact where a free segment enters an obstacle; None if none does."""
-        ends = [O] + [x for ev in chain.evaluations for x in (ev.P.x, ev.Q.x)] + [I]
+        ends = [(O, None)] + [x for c, ev in zip(contacts, chain.evaluations)
+                              for x in ((ev.P.x, c.obstacle), (ev.Q.x, c.obstacle))] + [(I, None)]
         for k in range(0, len(ends), 2):
-            a, b = ends[k], ends[k + 1]
+            (a, on_a), (b, on_b) = ends[k], ends[k + 1]
             for index, surface in enumerate(self.surfaces):
-                depth, allowed = free_segment_depth(surface, a, b)
+                if surface.is_convex and index in (on_a, on_b):
+                    continue  # tangent at one end to a convex surface: cannot enter it
+                depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
                 if depth <= allowed:
                     continue
                 if len(contacts) >= max_contacts:
@@ -384,7 +401,7 @@ class _Solver:
 
     def _verified(self, contacts, chain, O, I) -> _Settled | None:
         if not contacts:
-            if not self._clear(O, I):
+            if not self._clear(O, I, a_outside=True):
                 self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
                 return None
             return _Settled((), None, "", float(np.linalg.norm(I - O)))

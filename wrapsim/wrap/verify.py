@@ -17,8 +17,9 @@ solver but the points it produced:
    inside it (theta the turning angle between the faces at the chord), and a
    line tangent to the circle through a point of the chord is at most that
    deep below the chords.  A free segment may be
-   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s(f))`` deep at face f,
-   s(f) the largest l theta / 8 over f's edges and h the mean edge length
+   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s)`` deep in a stretch
+   between two crossings, s the smaller s(f) of the two crossed faces, s(f)
+   the largest l theta / 8 over f's edges and h the mean edge length
    (the floor absorbs the heat method's slightly tilted tangents: measured
    dips of converged tangent segments on the shipped bones are below 0.07 h);
    depth is sampled at ``defaults.FREE_SEGMENT_SAMPLES`` points of every
@@ -100,37 +101,58 @@ def face_sagitta(surface: Surface) -> np.ndarray:
 
 
 def dip_allowance(surface: Surface, faces: np.ndarray) -> float:
-    """How deep (m) a free segment tangent to the interpolated surface may dip at these faces."""
-    s = float(face_sagitta(surface)[np.asarray(faces)].max())
+    """How deep (m) a free segment tangent to the interpolated surface may dip at these faces
+    (the smaller sagitta of the faces where the segment enters and leaves)."""
+    s = float(face_sagitta(surface)[np.asarray(faces)].min())
     return max(defaults.FREE_SEGMENT_DIP_FLOOR * surface.mean_edge_length, defaults.FREE_SEGMENT_DIP * s)
 
 
-def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """(depth, allowance): how deep segment a-b goes inside the surface (m, 0 if it stays out),
-    sampled in each stretch between crossings, and the dip it may have there (the largest
-    depth over allowance wins)."""
+def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outside: bool = False) -> tuple[float, float]:
+    """(depth, allowance): how deep segment a-b goes inside the surface (m, 0 if it stays out)
+    and the dip it may have there (the stretch with the largest depth over allowance wins).
+
+    The segment is cut at its face crossings; the first stretch is outside
+    when ``a_outside`` (a is an endpoint), else one signed distance decides,
+    and the stretches alternate from there.  Each inside stretch is sampled
+    at ``defaults.FREE_SEGMENT_SAMPLES`` evenly spaced points.
+    """
     t, faces = crossing_parameters(surface, a, b)
     if len(t) == 0:
         return 0.0, 0.0
     order = np.argsort(t)
-    # The stretches before the first and after the last crossing count too: a free segment may
-    # reach its contact point from inside.
-    t = np.concatenate([[0.0], t[order], [1.0]])
-    faces = np.concatenate([faces[order][:1], faces[order], faces[order][-1:]])
+    t, faces = t[order], faces[order]
     length = float(np.linalg.norm(b - a))
-    gap = defaults.ON_SURFACE_RTOL * surface.mean_edge_length / max(length, 1e-300)
+    h = surface.mean_edge_length
+    gap = defaults.ON_SURFACE_RTOL * h / max(length, 1e-300)
+    keep = np.concatenate([[True], np.diff(t) > gap])  # one crossing where a segment meets an edge or vertex
+    t, faces = t[keep], faces[keep]
+    # Stretches: [0, t0], [t0, t1], ..., [t_last, 1] with the faces at their ends.
+    bounds = np.concatenate([[0.0], t, [1.0]])
+    ends = np.concatenate([faces[:1], faces, faces[-1:]])
+    many = (np.arange(defaults.FREE_SEGMENT_SAMPLES) + 0.5) / defaults.FREE_SEGMENT_SAMPLES
     depth, allowance, worst = 0.0, 0.0, -np.inf
-    fractions = (np.arange(defaults.FREE_SEGMENT_SAMPLES) + 0.5) / defaults.FREE_SEGMENT_SAMPLES
-    for k in range(len(t) - 1):
-        if t[k + 1] - t[k] <= gap:
-            continue
-        d = max(-surface.signed_distance(a + (t[k] + s * (t[k + 1] - t[k])) * (b - a)) for s in fractions)
-        if d <= 0.0:
-            continue
-        allowed = dip_allowance(surface, faces[k:k + 2])
-        if d - allowed > worst:
-            depth, allowance, worst = d, allowed, d - allowed
+    inside = None
+    if a_outside:
+        inside = False
+    for k in range(len(bounds) - 1):
+        lo, hi = bounds[k], bounds[k + 1]
+        if inside is None:
+            inside = surface.signed_distance(a + 0.5 * (lo + hi) * (b - a)) < 0.0
+        if inside and hi - lo > gap:
+            d = max(-surface.signed_distance(a + (lo + f * (hi - lo)) * (b - a)) for f in many)
+            if d > 0.0:
+                allowed = dip_allowance(surface, ends[k:k + 2])
+                if d - allowed > worst:
+                    depth, allowance, worst = d, allowed, d - allowed
+        inside = not inside
     return depth, allowance
+
+
+def free_segments(O, I, segments) -> list[tuple[np.ndarray, np.ndarray, set]]:
+    """The free segments (start, end, obstacles their contact ends lie on) of a chain."""
+    ends = [(O, None)] + [x for s in segments for x in ((s.entry.xyz, s.obstacle), (s.exit.xyz, s.obstacle))] \
+        + [(I, None)]
+    return [(ends[k][0], ends[k + 1][0], {ends[k][1], ends[k + 1][1]} - {None}) for k in range(0, len(ends), 2)]
 
 
 def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments, length: float) -> str:
@@ -159,13 +181,13 @@ def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments
         if s.geodesic_length < chord * (1.0 - rtol):
             return (f"contact {j}: geodesic {s.geodesic_length:.6g} m is shorter than its chord "
                     f"{chord:.6g} m")
-    ends = [O] + [x for s in segments for x in (s.entry.xyz, s.exit.xyz)] + [I]
-    for k in range(0, len(ends), 2):
-        a, b = ends[k], ends[k + 1]
+    for k, (a, b, on) in enumerate(free_segments(O, I, segments)):
         for index, surface in enumerate(surfaces):
-            depth, allowed = free_segment_depth(surface, a, b)
+            if surface.is_convex and index in on:
+                continue  # a segment tangent to a convex surface at one end cannot enter it
+            depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
             if depth > allowed:
-                return (f"free segment {k // 2} ({np.round(a, 6).tolist()} to {np.round(b, 6).tolist()}) "
+                return (f"free segment {k} ({np.round(a, 6).tolist()} to {np.round(b, 6).tolist()}) "
                         f"is {depth:.3g} m inside obstacle {index} (allowed dip {allowed:.3g} m)")
     chord = float(np.linalg.norm(I - O))
     if length < chord * (1.0 - rtol):
