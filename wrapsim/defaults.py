@@ -87,3 +87,25 @@ STRIP_POINT_RTOL = 1e-12
 STRIP_ANGLE_TOL = 1e-9
 #: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
 STRIP_MAX_REROUTES = 200
+#: Steiner points per mesh edge in the global stage's graph (3 keeps the femur query near 5 ms;
+#: the graph length exceeds the polyhedral shortest path by O(h / (k + 1)) per contact).
+GLOBAL_EDGE_POINTS = 3
+#: Segment-versus-face tests work on at most this many (segment, face) pairs at a time (memory).
+GLOBAL_CHUNK_ELEMENTS = 2_000_000
+#: A face "faces" a viewer when the viewer is above its plane by more than -this fraction of h
+#: (round-off for viewers in the plane of a face, e.g. a bridge along a flat region).
+GLOBAL_FACING_RTOL = 1e-9
+#: A segment from a surface node is tested from this fraction of h along it (so the node's own faces
+#: count only if the segment enters the solid there).
+GLOBAL_SEGMENT_SHIFT_RTOL = 1e-6
+#: The global stage returns at most this many candidates ...
+GLOBAL_CANDIDATES = 4
+#: ... each at most this fraction longer than the shortest ...
+GLOBAL_MAX_EXCESS = 0.25
+#: ... and distinct: fewer than GLOBAL_MAX_OVERLAP of its nodes within GLOBAL_SEPARATION_RTOL h
+#: of an earlier candidate's nodes; at most GLOBAL_MAX_TRIES via-nodes are tried.
+GLOBAL_SEPARATION_RTOL = 3.0
+GLOBAL_MAX_OVERLAP = 0.5
+GLOBAL_MAX_TRIES = 40
+#: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
+GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
