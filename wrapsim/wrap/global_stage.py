@@ -1,0 +1,536 @@
+"""The global stage of a cold solve: candidate cable paths from a coarse visibility graph.
+
+The shortest cable from O to I outside a closed mesh is approximated by the
+shortest path in a graph whose every path is a valid path outside the solid:
+
+- nodes: the mesh vertices and ``edge_points`` Steiner points on each edge;
+- on-surface moves: straight segments between nodes on the boundary of a
+  common face (they lie on the face);
+- free moves between nodes ("bridges" over concavities): straight segments
+  between two nodes that are each on the contour seen from the other (the
+  only free segments a taut string uses, as it leaves and meets the surface
+  tangentially) and that cross no face;
+- per query, free moves from O to the nodes on the contour seen from O, and
+  from those seen from I to I, that cross no face.
+
+Everything but the O and I moves is precomputed once per surface by
+:func:`visibility_graph`.  :func:`cable_candidates` runs one Dijkstra search
+from O and one from I and returns the shortest graph path and a few distinct
+alternatives (paths through nodes far from the chosen ones, ranked by
+``d_O(x) + d_I(x)``), each as its length -- an upper bound on the true
+shortest length, since the graph path is itself a valid path -- and its chain
+of contact segments.  The maximal runs of on-surface moves are the contact
+segments; a run of one node is a contact point (the cable touches and lifts).
+
+Segment tests are vectorised: faces whose bounding sphere is near the segment
+(a matrix of squared distances, centroids against segments) are checked with
+Möller-Trumbore.  A segment from a surface node starts a small distance along
+the segment, so that it touches the node's own faces only if it enters the
+solid there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+from numba import njit
+from scipy.spatial import cKDTree
+
+from .. import defaults
+from ..checks import point as _point
+from ..checks import points as _points
+from ..checks import positive_int as _positive_int
+from ..errors import InputError
+from ..geometry.operators import face_normals
+from ..geometry.strip_geodesic import _mesh_arrays
+
+SurfacePointTuple = tuple  # (face: int, bary: (3,) float)
+
+
+class Candidate(NamedTuple):
+    """A cable path proposed by the global stage.
+
+    Attributes
+    ----------
+    length : float
+        Length of the graph path in metres: an upper bound on the shortest
+        cable, never below |O - I|.
+    contacts : tuple of ((int, (3,) float), (int, (3,) float))
+        Contact segments from O to I, each as (entry, exit) surface points
+        (face, barycentric coordinates); entry equals exit for a contact point.
+        Empty when the straight segment O-I misses the surface.
+    guides : tuple of (k,) int64
+        For each contact segment, the faces its on-surface moves cross (a guide
+        for :meth:`wrapsim.geometry.strip_geodesic.StripGeodesicSolver.shortest`).
+    points : (k, 3) float64
+        The graph path's polyline, O first, I last.
+    """
+
+    length: float
+    contacts: tuple
+    guides: tuple
+    points: np.ndarray
+
+
+@dataclass(eq=False)
+class VisibilityGraph:
+    """What the global stage precomputes per surface (see :func:`visibility_graph`).
+
+    Plain arrays only; the solver may cache it (e.g. in a ``weakref.WeakKeyDictionary``
+    keyed by the Surface).
+
+    Attributes
+    ----------
+    nodes : (N, 3) float64
+        Node positions: the mesh vertices first, then the edge points.
+    node_face, node_bary : (N,) int64, (N, 3) float64
+        One face holding each node and the node's barycentric coordinates in it.
+    node_faces : (N, k) int64
+        The faces holding each node, padded with -1.
+    graph : scipy.sparse.csr_matrix (N, N)
+        Upper-triangular weights of the on-surface moves and the bridges.
+    bridges : set of (int, int)
+        The free moves among the graph's edges, as (i, j) with i < j.
+    mean_edge_length : float
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    face_normals: np.ndarray
+    face_offsets: np.ndarray
+    centroids: np.ndarray
+    radii: np.ndarray
+    nodes: np.ndarray
+    node_face: np.ndarray
+    node_bary: np.ndarray
+    node_faces: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+    weights: np.ndarray
+    bridges: set
+    mean_edge_length: float
+    tree: Any = field(repr=False, default=None)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.nodes)
+
+
+# --------------------------------------------------------------------------- segment tests
+@njit(cache=True)
+def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - compiled
+    s = A.shape[0]
+    m = F.shape[0]
+    out = np.ones(s, np.bool_)
+    for k in range(s):
+        ax, ay, az = A[k, 0], A[k, 1], A[k, 2]
+        dx, dy, dz = B[k, 0] - ax, B[k, 1] - ay, B[k, 2] - az
+        dd = dx * dx + dy * dy + dz * dz
+        for f in range(m):
+            # bounding sphere of the face against the segment
+            cx, cy, cz = centroids[f, 0] - ax, centroids[f, 1] - ay, centroids[f, 2] - az
+            t = 0.0
+            if dd > 0.0:
+                t = (cx * dx + cy * dy + cz * dz) / dd
+                if t < 0.0:
+                    t = 0.0
+                elif t > 1.0:
+                    t = 1.0
+            ex, ey, ez = cx - t * dx, cy - t * dy, cz - t * dz
+            r = radii[f]
+            if ex * ex + ey * ey + ez * ez > r * r * (1.0 + 1e-9) + 1e-300:
+                continue
+            # Moller-Trumbore on the closed segment
+            i0, i1, i2 = F[f, 0], F[f, 1], F[f, 2]
+            px, py, pz = V[i0, 0], V[i0, 1], V[i0, 2]
+            e1x, e1y, e1z = V[i1, 0] - px, V[i1, 1] - py, V[i1, 2] - pz
+            e2x, e2y, e2z = V[i2, 0] - px, V[i2, 1] - py, V[i2, 2] - pz
+            hx, hy, hz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
+            det = e1x * hx + e1y * hy + e1z * hz
+            if det == 0.0:
+                continue
+            inv = 1.0 / det
+            tx, ty, tz = ax - px, ay - py, az - pz
+            u = (tx * hx + ty * hy + tz * hz) * inv
+            if u < 0.0 or u > 1.0:
+                continue
+            qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
+            v = (dx * qx + dy * qy + dz * qz) * inv
+            if v < 0.0 or u + v > 1.0:
+                continue
+            tt = (e2x * qx + e2y * qy + e2z * qz) * inv
+            if tt >= 0.0 and tt <= 1.0:
+                out[k] = False
+                break
+    return out
+
+
+@njit(cache=True)
+def _inside_kernel(V, F, X, direction):  # pragma: no cover - compiled
+    """Ray parity: X[k] inside the closed mesh when a ray from it crosses an odd number of faces."""
+    out = np.zeros(X.shape[0], np.bool_)
+    dx, dy, dz = direction[0], direction[1], direction[2]
+    for k in range(X.shape[0]):
+        ax, ay, az = X[k, 0], X[k, 1], X[k, 2]
+        count = 0
+        for f in range(F.shape[0]):
+            i0, i1, i2 = F[f, 0], F[f, 1], F[f, 2]
+            px, py, pz = V[i0, 0], V[i0, 1], V[i0, 2]
+            e1x, e1y, e1z = V[i1, 0] - px, V[i1, 1] - py, V[i1, 2] - pz
+            e2x, e2y, e2z = V[i2, 0] - px, V[i2, 1] - py, V[i2, 2] - pz
+            hx, hy, hz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
+            det = e1x * hx + e1y * hy + e1z * hz
+            if det == 0.0:
+                continue
+            inv = 1.0 / det
+            tx, ty, tz = ax - px, ay - py, az - pz
+            u = (tx * hx + ty * hy + tz * hz) * inv
+            if u < 0.0 or u > 1.0:
+                continue
+            qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
+            v = (dx * qx + dy * qy + dz * qz) * inv
+            if v < 0.0 or u + v > 1.0:
+                continue
+            if (e2x * qx + e2y * qy + e2z * qz) * inv > 0.0:
+                count += 1
+        out[k] = count % 2 == 1
+    return out
+
+
+def inside(V: np.ndarray, F: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """(k,) bool: points X (k, 3) strictly inside the closed mesh, by ray parity.
+
+    The ray direction is a fixed generic unit vector (no symmetry of a test mesh
+    makes it graze an edge).
+    """
+    d = np.array(defaults.GLOBAL_RAY_DIRECTION, dtype=np.float64)
+    return _inside_kernel(V, F, np.ascontiguousarray(X, dtype=np.float64), d / np.linalg.norm(d))
+
+
+def segments_clear(V: np.ndarray, F: np.ndarray, centroids: np.ndarray, radii: np.ndarray,
+                   A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """For each closed segment A[k]-B[k], True when it touches no face.
+
+    Faces whose bounding sphere misses the segment are skipped; the others are
+    tested with Möller-Trumbore (compiled loop, about 2 ns per segment-face pair).
+
+    Parameters
+    ----------
+    V, F : (n, 3) float64, (m, 3) int64
+    centroids, radii : (m, 3), (m,) float64
+        Bounding spheres of the faces.
+    A, B : (s, 3) float64
+        Segment ends.
+
+    Returns
+    -------
+    (s,) bool
+    """
+    A = np.ascontiguousarray(A, dtype=np.float64)
+    B = np.ascontiguousarray(B, dtype=np.float64)
+    return _segments_clear_kernel(V, F, centroids, radii, A, B)
+
+
+# --------------------------------------------------------------------------- precompute
+def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> VisibilityGraph:
+    """Precompute the graph of on-surface moves and bridges over a closed mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) array_like of float
+    F : (m, 3) array_like of int
+        Closed, consistently oriented (outward normals) triangle mesh.
+    edge_points : int, optional
+        Steiner points per edge (default ``defaults.GLOBAL_EDGE_POINTS``).
+
+    Returns
+    -------
+    VisibilityGraph
+    """
+    V, F = _mesh_arrays(V, F)
+    k = _positive_int("edge_points", defaults.GLOBAL_EDGE_POINTS if edge_points is None else edge_points) \
+        if edge_points != 0 else 0
+    n, m = len(V), len(F)
+    N_f = face_normals(V, F)
+    off = np.einsum("ij,ij->i", N_f, V[F[:, 0]])
+    tri = V[F]
+    cen = tri.mean(axis=1)
+    rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
+    # edges and the faces on each
+    e_all = np.stack([F[:, [1, 2]], F[:, [2, 0]], F[:, [0, 1]]], axis=1).reshape(-1, 2)
+    key = np.sort(e_all, axis=1)
+    edges, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    n_e = len(edges)
+    counts = np.bincount(inv, minlength=n_e)
+    if np.any(counts != 2):
+        raise InputError(f"faces must form a closed edge-manifold mesh; {int(np.sum(counts != 2))} edges are not "
+                         "in exactly 2 faces")
+    order = np.argsort(inv, kind="stable")
+    edge_faces = (order // 3).reshape(-1, 2)
+    face_edges = inv.reshape(m, 3)  # edge opposite corner c of face f
+    h = float(np.mean(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)))
+    # nodes
+    ts = np.arange(1, k + 1) / (k + 1)
+    ep = (V[edges[:, 0]][:, None, :] * (1 - ts)[None, :, None] + V[edges[:, 1]][:, None, :] * ts[None, :, None])
+    nodes = np.concatenate([V, ep.reshape(-1, 3)])
+    N = len(nodes)
+    # faces of each node (padded): vertex stars, then the two faces of each edge
+    vf_order = np.argsort(F.ravel(), kind="stable")
+    valence = np.bincount(F.ravel(), minlength=n)
+    kmax = max(int(valence.max()), 2)
+    node_faces = np.full((N, kmax), -1, np.int64)
+    start = np.concatenate([[0], np.cumsum(valence)])
+    slot = np.arange(3 * m) - np.repeat(start[:-1], valence)
+    node_faces[F.ravel()[vf_order], slot] = vf_order // 3
+    node_faces[n:, :2] = np.repeat(edge_faces, k, axis=0)
+    node_face = node_faces[:, 0].copy()
+    node_bary = np.zeros((N, 3))
+    node_bary[np.arange(n), np.argmax(F[node_face[:n]] == np.arange(n)[:, None], axis=1)] = 1.0
+    if k:
+        f0 = np.repeat(edge_faces[:, 0], k)
+        a_id, b_id = np.repeat(edges[:, 0], k), np.repeat(edges[:, 1], k)
+        t = np.tile(ts, n_e)
+        ca = np.argmax(F[f0] == a_id[:, None], axis=1)
+        cb = np.argmax(F[f0] == b_id[:, None], axis=1)
+        rows_ = np.arange(n, N)
+        node_bary[rows_, ca] = 1 - t
+        node_bary[rows_, cb] = t
+    # on-surface moves: every pair of nodes on a face's boundary
+    if k:
+        epn = n + face_edges[:, :, None] * k + np.arange(k)[None, None, :]  # (m, 3, k)
+        boundary = np.concatenate([F, epn.reshape(m, -1)], axis=1)
+    else:
+        boundary = F
+    iu, ju = np.triu_indices(boundary.shape[1], 1)
+    pi, pj = boundary[:, iu].ravel(), boundary[:, ju].ravel()
+    lo_, hi_ = np.minimum(pi, pj), np.maximum(pi, pj)
+    pair = np.sort(lo_ * N + hi_)
+    pair = pair[np.r_[True, pair[1:] != pair[:-1]]]
+    ri, rj = pair // N, pair % N
+    w = np.linalg.norm(nodes[ri] - nodes[rj], axis=1)
+    keep = w > 0
+    ri, rj, w = ri[keep], rj[keep], w[keep]
+    # bridges between vertices that see each other on their contours and cross no face
+    bi, bj = _bridges(V, F, N_f, off, cen, rad, node_faces[:n], h)
+    bw = np.linalg.norm(V[bi] - V[bj], axis=1)
+    rows = np.concatenate([ri, bi]).astype(np.int64)
+    cols = np.concatenate([rj, bj]).astype(np.int64)
+    weights = np.concatenate([w, bw])
+    bridges = set(zip(bi.tolist(), bj.tolist()))
+    return VisibilityGraph(V, F, N_f, off, cen, rad, nodes, node_face, node_bary, node_faces, rows, cols,
+                           weights, bridges, h, cKDTree(nodes))
+
+
+def _contour_mask(facing: np.ndarray, pad: np.ndarray, tol: float) -> np.ndarray:
+    """Nodes on the contour: among their faces some face the viewer (>= -tol) and some do not (<= tol)."""
+    big = np.where(pad, -np.inf, facing)
+    small = np.where(pad, np.inf, facing)
+    return (big.max(axis=-1) >= -tol) & (small.min(axis=-1) <= tol)
+
+
+def _bridges(V, F, N_f, off, cen, rad, vertex_faces, h):
+    n = len(V)
+    tol = defaults.GLOBAL_FACING_RTOL * h
+    star = np.where(vertex_faces < 0, vertex_faces[:, :1], vertex_faces)  # pad with a face already there
+    contour = np.zeros((n, n), bool)  # contour[i, j]: vertex i on the contour seen from vertex j
+    chunk = max(1, int(defaults.GLOBAL_CHUNK_ELEMENTS // max(len(F), 1)))
+    for lo in range(0, n, chunk):
+        S = N_f @ V[lo:lo + chunk].T - off[:, None]  # (m, c): height of viewer j above face f
+        big = S[star[:, 0]]
+        small = big.copy()
+        for c in range(1, star.shape[1]):
+            Sc = S[star[:, c]]
+            np.maximum(big, Sc, out=big)
+            np.minimum(small, Sc, out=small)
+        contour[:, lo:lo + chunk] = (big >= -tol) & (small <= tol)
+    mutual = np.triu(contour & contour.T, 1)
+    bi, bj = np.nonzero(mutual)
+    if len(bi) == 0:
+        return bi, bj
+    # not on a common face (those pairs are on-surface moves already)
+    share = np.zeros(len(bi), bool)
+    for c in range(vertex_faces.shape[1]):
+        fc = vertex_faces[bi, c]
+        share |= (fc[:, None] == vertex_faces[bj]).any(1) & (fc >= 0)
+    bi, bj = bi[~share], bj[~share]
+    if len(bi) == 0:
+        return bi, bj
+    a, b = V[bi], V[bj]
+    d = b - a
+    L = np.linalg.norm(d, axis=1, keepdims=True)
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * h
+    u = d / L
+    ok = segments_clear(V, F, cen, rad, a + delta * u, b - delta * u)
+    # a segment that crosses no face is all inside or all outside: ask its midpoint
+    ok[ok] = ~inside(V, F, 0.5 * (a[ok] + b[ok]))
+    return bi[ok], bj[ok]
+
+
+# --------------------------------------------------------------------------- query
+def _free_moves(g: VisibilityGraph, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes reachable from X by a straight free move, and the move lengths."""
+    tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
+    facing = g.face_normals @ X - g.face_offsets  # (m,)
+    pad = g.node_faces < 0
+    fac = facing[np.where(pad, 0, g.node_faces)]
+    cand = np.flatnonzero(_contour_mask(fac, pad, tol))
+    if len(cand) == 0:
+        return cand, np.zeros(0)
+    x = g.nodes[cand]
+    d = X - x
+    L = np.linalg.norm(d, axis=1)
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+    start = x + (delta / L)[:, None] * d
+    ok = segments_clear(g.V, g.F, g.centroids, g.radii, start, np.broadcast_to(X, start.shape))
+    return cand[ok], L[ok]
+
+
+def _chain(nodes: list[int], pred: np.ndarray) -> list[int]:
+    out = list(nodes)
+    while pred[out[-1]] >= 0:
+        out.append(int(pred[out[-1]]))
+    return out
+
+
+def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | None = None) -> list[Candidate]:
+    """Candidate cable paths from O to I, shortest first.
+
+    Parameters
+    ----------
+    graph : VisibilityGraph
+        From :func:`visibility_graph` on the obstacle's mesh.
+    O, I : (3,) array_like
+        Origin and insertion in metres, outside the solid.
+    count : int, optional
+        At most this many candidates (default ``defaults.GLOBAL_CANDIDATES``).
+
+    Returns
+    -------
+    list of Candidate
+        The shortest graph path first, then distinct alternatives no more than
+        ``defaults.GLOBAL_MAX_EXCESS`` longer.  A single candidate without
+        contacts when the segment O-I touches no face; empty when the graph
+        connects O to I by no path (no contour node visible from O or I).
+    """
+    if not isinstance(graph, VisibilityGraph):
+        raise InputError(f"graph must be a VisibilityGraph (from visibility_graph); got {type(graph).__name__}")
+    O, I = _point("O", O), _point("I", I)
+    count = _positive_int("count", defaults.GLOBAL_CANDIDATES if count is None else count)
+    g = graph
+    chord = float(np.linalg.norm(I - O))
+    if chord == 0.0 or segments_clear(g.V, g.F, g.centroids, g.radii, O[None], I[None])[0]:
+        return [Candidate(chord, (), (), np.array([O, I]))]
+    N = g.n_nodes
+    to_o, len_o = _free_moves(g, O)
+    to_i, len_i = _free_moves(g, I)
+    if len(to_o) == 0 or len(to_i) == 0:
+        return []
+    rows = np.concatenate([g.rows, np.full(len(to_o), N), np.full(len(to_i), N + 1)])
+    cols = np.concatenate([g.cols, to_o, to_i])
+    w = np.concatenate([g.weights, len_o, len_i])
+    G = sp.csr_matrix((w, (rows, cols)), shape=(N + 2, N + 2))
+    dist, pred = dijkstra(G, directed=False, indices=[N, N + 1], return_predecessors=True)
+    best = dist[0, N + 1]
+    if not np.isfinite(best):
+        return []
+    score = dist[0, :N] + dist[1, :N]
+    limit = best * (1.0 + defaults.GLOBAL_MAX_EXCESS)
+    sep = defaults.GLOBAL_SEPARATION_RTOL * g.mean_edge_length
+    masked = np.zeros(N, bool)
+    out: list[Candidate] = []
+    seen: list[np.ndarray] = []
+    path = _chain([N + 1], pred[0])[::-1]  # O ... I
+    for attempt in range(defaults.GLOBAL_MAX_TRIES):
+        inner = path[1:-1]
+        if inner and N not in inner and N + 1 not in inner:
+            pts = g.nodes[inner]
+            near = g.tree.query_ball_point(pts, sep)
+            hits = np.unique(np.concatenate([np.asarray(x, np.int64) for x in near]))
+            overlap = max((float(np.mean(masked_prev[inner])) for masked_prev in seen), default=0.0)
+            if overlap < defaults.GLOBAL_MAX_OVERLAP:
+                cand = _candidate(g, O, I, inner, chord)
+                if not any(abs(c.length - cand.length) <= 1e-12 * cand.length and len(c.contacts) == len(cand.contacts)
+                           and all(np.array_equal(a[0][1], b[0][1]) for a, b in zip(c.contacts, cand.contacts))
+                           for c in out):
+                    out.append(cand)
+                if len(out) >= count:
+                    break
+            mark = np.zeros(N, bool)
+            mark[hits] = True
+            seen.append(mark)
+            masked[hits] = True
+        # next via-node: the best score among unmasked nodes
+        s = np.where(masked, np.inf, score)
+        x = int(np.argmin(s))
+        if not np.isfinite(s[x]) or s[x] > limit:
+            break
+        masked[x] = True
+        path = _chain([x], pred[0])[::-1] + _chain([x], pred[1])[1:]
+        if path[0] != N or path[-1] != N + 1:
+            continue
+    out.sort(key=lambda c: c.length)
+    return out
+
+
+def _faces_of(g: VisibilityGraph, i: int) -> np.ndarray:
+    f = g.node_faces[i]
+    return f[f >= 0]
+
+
+def _point_in(g: VisibilityGraph, i: int, face: int) -> tuple[int, np.ndarray]:
+    """Node i as (face, bary) in a given face holding it."""
+    x = g.nodes[i]
+    T = g.V[g.F[face]]
+    # barycentric coordinates by least squares on the face's plane (exact for points on it)
+    M = np.stack([T[1] - T[0], T[2] - T[0]], axis=1)
+    uv, *_ = np.linalg.lstsq(M, x - T[0], rcond=None)
+    b = np.array([1.0 - uv.sum(), uv[0], uv[1]])
+    b[np.abs(b) < defaults.BARY_TOL] = 0.0
+    b = np.clip(b, 0.0, None)
+    if i < len(g.V):  # a vertex: exact one-hot
+        b = (g.F[face] == i).astype(float)
+    return face, b / b.sum()
+
+
+def _candidate(g: VisibilityGraph, O, I, inner: list[int], chord: float) -> Candidate:
+    pts = np.concatenate([O[None], g.nodes[inner], I[None]])
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    length = max(float(seg.sum()), chord)
+    # split into runs of on-surface moves
+    runs, cur = [], [inner[0]]
+    for a, b in zip(inner, inner[1:]):
+        if (min(a, b), max(a, b)) in g.bridges:
+            runs.append(cur)
+            cur = [b]
+        else:
+            cur.append(b)
+    runs.append(cur)
+    contacts, guides = [], []
+    for r in runs:
+        faces = []
+        for a, b in zip(r, r[1:]):
+            common = np.intersect1d(_faces_of(g, a), _faces_of(g, b))
+            faces.append(int(common[0]))
+        if faces:
+            entry = _point_in(g, r[0], faces[0])
+            exit_ = _point_in(g, r[-1], faces[-1])
+            guide = [faces[0]] + [f for p, f in zip(faces, faces[1:]) if f != p]
+        else:  # a contact point: the face the cable presses on most
+            i = r[0]
+            j = inner.index(i)
+            d_in = pts[j + 1] - pts[j]
+            d_out = pts[j + 2] - pts[j + 1]
+            d_in /= max(np.linalg.norm(d_in), 1e-300)
+            d_out /= max(np.linalg.norm(d_out), 1e-300)
+            fs = _faces_of(g, i)
+            f = int(fs[np.argmax(g.face_normals[fs] @ (d_in - d_out))])
+            entry = exit_ = _point_in(g, i, f)
+            guide = [f]
+        contacts.append((entry, exit_))
+        guides.append(np.array(guide, np.int64))
+    return Candidate(length, tuple(contacts), tuple(guides), pts)
