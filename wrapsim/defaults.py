@@ -87,7 +87,7 @@ STRIP_POINT_RTOL = 1e-12
 STRIP_ANGLE_TOL = 1e-9
 #: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
 STRIP_MAX_REROUTES = 200
-#: Steiner points per mesh edge in the global stage's graph (3 keeps the femur query near 5 ms;
+#: Steiner points per mesh edge in the global stage's graph, at most (3 on the femur: its query in ~5 ms;
 #: the graph length exceeds the polyhedral shortest path by O(h / (k + 1)) per contact).
 GLOBAL_EDGE_POINTS = 3
 #: Segment-versus-face tests work on at most this many (segment, face) pairs at a time (memory).
@@ -109,3 +109,9 @@ GLOBAL_MAX_OVERLAP = 0.5
 GLOBAL_MAX_TRIES = 40
 #: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
 GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
+#: Up to this many free moves from O (and to I) are tested before the search (a test costs about
+#: 1/1000 of a search on the femur); above it they are tested lazily, the ones a path uses.
+GLOBAL_EAGER_MOVES = 4000
+#: ... unless that would make more than this many edge points in all (then fewer per edge, >= 1):
+#: the query time grows with the node count (search and contour moves).
+GLOBAL_EDGE_POINT_BUDGET = 4500

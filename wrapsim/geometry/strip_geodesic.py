@@ -29,7 +29,7 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
+from numba import njit
 
 from .. import defaults
 from ..checks import points as _points
@@ -125,155 +125,196 @@ def _strip_array(strip: Any, F: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- kernel
-def _cross2(ax: float, ay: float, bx: float, by: float) -> float:
+@njit(cache=True)
+def _cross2(ax, ay, bx, by):  # pragma: no cover - compiled
     return ax * by - ay * bx
 
 
-def _funnel(V: np.ndarray, F: np.ndarray, strip: np.ndarray, pb: np.ndarray, qb: np.ndarray):
-    """Unfold ``strip`` and pull the string taut.
+@njit(cache=True)
+def _funnel_kernel(V, F, strip, pb, qb, eps_rel):  # pragma: no cover - compiled
+    """Unfold ``strip`` into the plane and pull the string taut (simple stupid funnel).
 
-    Returns the surface polyline (k, 3), the bend vertices and, per polyline
-    point, the strip position of a face holding it and the next point.
+    Returns the surface polyline (k, 3), its length, and the bend vertices (b,).
     """
-    s = len(strip)
-    # 2-D positions of the current face's corners, keyed by vertex id.
-    f0 = F[strip[0]]
-    a, b, c = (int(f0[0]), int(f0[1]), int(f0[2]))
-    A, B, C = V[a], V[b], V[c]
-    ab = B - A
-    lab = math.sqrt(ab @ ab)
-    ac = C - A
-    cx = float(ac @ ab) / lab
-    cr = np.cross(ab, ac)
-    cy = math.sqrt(cr @ cr) / lab
-    pos = {a: (0.0, 0.0), b: (lab, 0.0), c: (cx, cy)}
-    px = pb[0] * 0.0 + pb[1] * lab + pb[2] * cx
-    py = pb[2] * cy
-    # Portals: (Lx, Ly, Rx, Ry, Lid, Rid); portal 0 is the start point, portal s the end point.
-    portals = [(px, py, px, py, -1, -1)]
-    prev = (a, b, c)
+    s = strip.shape[0]
+    P = np.empty((s, 3, 2))  # 2-D position of each corner of each strip face
+    f0 = strip[0]
+    a, b, c = F[f0, 0], F[f0, 1], F[f0, 2]
+    abx, aby, abz = V[b, 0] - V[a, 0], V[b, 1] - V[a, 1], V[b, 2] - V[a, 2]
+    acx, acy, acz = V[c, 0] - V[a, 0], V[c, 1] - V[a, 1], V[c, 2] - V[a, 2]
+    lab = np.sqrt(abx * abx + aby * aby + abz * abz)
+    crx, cry, crz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+    P[0, 0, 0], P[0, 0, 1] = 0.0, 0.0
+    P[0, 1, 0], P[0, 1, 1] = lab, 0.0
+    P[0, 2, 0] = (acx * abx + acy * aby + acz * abz) / lab
+    P[0, 2, 1] = np.sqrt(crx * crx + cry * cry + crz * crz) / lab
+    # portals: 0 is the start point, s the end point; L/R as seen travelling along the strip
+    Lx = np.empty(s + 1)
+    Ly = np.empty(s + 1)
+    Rx = np.empty(s + 1)
+    Ry = np.empty(s + 1)
+    Lid = np.full(s + 1, -1, np.int64)
+    Rid = np.full(s + 1, -1, np.int64)
+    px = pb[0] * P[0, 0, 0] + pb[1] * P[0, 1, 0] + pb[2] * P[0, 2, 0]
+    py = pb[0] * P[0, 0, 1] + pb[1] * P[0, 1, 1] + pb[2] * P[0, 2, 1]
+    Lx[0], Ly[0], Rx[0], Ry[0] = px, py, px, py
     for i in range(1, s):
-        cur = F[strip[i]]
-        cur_set = (int(cur[0]), int(cur[1]), int(cur[2]))
-        shared = [v for v in prev if v in cur_set]
-        d = [v for v in prev if v not in cur_set][0]
-        e = [v for v in cur_set if v not in prev][0]
-        u, w = shared
-        ux, uy = pos[u]
-        wx, wy = pos[w]
-        dx, dy = pos[d]
-        ex_, ey_ = wx - ux, wy - uy
-        le = math.hypot(ex_, ey_)
-        tx, ty = ex_ / le, ey_ / le
+        fp, fc = strip[i - 1], strip[i]
+        e_k = -1
+        u = -1
+        w = -1
+        for k in range(3):
+            v = F[fc, k]
+            found = -1
+            for j in range(3):
+                if F[fp, j] == v:
+                    found = j
+            if found >= 0:
+                P[i, k, 0], P[i, k, 1] = P[i - 1, found, 0], P[i - 1, found, 1]
+                if u < 0:
+                    u = k
+                else:
+                    w = k
+            else:
+                e_k = k
+        d_j = 0
+        for j in range(3):
+            v = F[fp, j]
+            if v != F[fc, 0] and v != F[fc, 1] and v != F[fc, 2]:
+                d_j = j
+        ux, uy = P[i, u, 0], P[i, u, 1]
+        wx, wy = P[i, w, 0], P[i, w, 1]
+        dx, dy = P[i - 1, d_j, 0], P[i - 1, d_j, 1]
+        ex, ey = wx - ux, wy - uy
+        le = np.sqrt(ex * ex + ey * ey)
+        tx, ty = ex / le, ey / le
         nx, ny = -ty, tx
-        if _cross2(ex_, ey_, dx - ux, dy - uy) > 0:  # put the new corner on the other side of d
+        if _cross2(ex, ey, dx - ux, dy - uy) > 0.0:
             nx, ny = -nx, -ny
-        Vu, Ve, Vw = V[u], V[e], V[w]
-        ue = Ve - Vu
-        uw = Vw - Vu
-        luw = math.sqrt(uw @ uw)
-        along = float(ue @ uw) / luw
-        cr = np.cross(uw, ue)
-        off = math.sqrt(cr @ cr) / luw
-        pos[e] = (ux + along * tx + off * nx, uy + along * ty + off * ny)
-        # The new corner is on the side of n: left of u->w when n is the left normal of u->w.
-        if _cross2(ex_, ey_, nx, ny) > 0:  # e left of u->w: travelling towards e, u is left
-            portals.append((ux, uy, wx, wy, u, w))
+        vu, ve, vw = F[fc, u], F[fc, e_k], F[fc, w]
+        uex, uey, uez = V[ve, 0] - V[vu, 0], V[ve, 1] - V[vu, 1], V[ve, 2] - V[vu, 2]
+        uwx, uwy, uwz = V[vw, 0] - V[vu, 0], V[vw, 1] - V[vu, 1], V[vw, 2] - V[vu, 2]
+        luw = np.sqrt(uwx * uwx + uwy * uwy + uwz * uwz)
+        along = (uex * uwx + uey * uwy + uez * uwz) / luw
+        cx_, cy_, cz_ = uwy * uez - uwz * uey, uwz * uex - uwx * uez, uwx * uey - uwy * uex
+        off = np.sqrt(cx_ * cx_ + cy_ * cy_ + cz_ * cz_) / luw
+        P[i, e_k, 0] = ux + along * tx + off * nx
+        P[i, e_k, 1] = uy + along * ty + off * ny
+        if _cross2(ex, ey, nx, ny) > 0.0:  # the new corner is left of u->w: u is on the left
+            Lx[i], Ly[i], Rx[i], Ry[i], Lid[i], Rid[i] = ux, uy, wx, wy, vu, vw
         else:
-            portals.append((wx, wy, ux, uy, w, u))
-        prev = cur_set
-        if len(pos) > 8:  # keep only the current face's corners
-            pos = {v: pos[v] for v in cur_set}
-    fl = F[strip[-1]]
-    qx = sum(qb[k] * pos[int(fl[k])][0] for k in range(3))
-    qy = sum(qb[k] * pos[int(fl[k])][1] for k in range(3))
-    portals.append((qx, qy, qx, qy, -2, -2))
+            Lx[i], Ly[i], Rx[i], Ry[i], Lid[i], Rid[i] = wx, wy, ux, uy, vw, vu
+    qx = qb[0] * P[s - 1, 0, 0] + qb[1] * P[s - 1, 1, 0] + qb[2] * P[s - 1, 2, 0]
+    qy = qb[0] * P[s - 1, 0, 1] + qb[1] * P[s - 1, 1, 1] + qb[2] * P[s - 1, 2, 1]
+    Lx[s], Ly[s], Rx[s], Ry[s], Lid[s], Rid[s] = qx, qy, qx, qy, -2, -2
 
-    # Simple stupid funnel (Mononen 2010) with "left" counter-clockwise of "right".
-    eps2 = (defaults.STRIP_POINT_RTOL * max(lab, 1e-300)) ** 2
-
-    def same(x1, y1, x2, y2):
-        return (x1 - x2) ** 2 + (y1 - y2) ** 2 <= eps2
-
+    eps2 = (eps_rel * lab) ** 2
+    # funnel; path points (x, y, portal index, vertex id)
+    cap = 2 * s + 4
+    hx = np.empty(cap)
+    hy = np.empty(cap)
+    hi = np.empty(cap, np.int64)
+    hv = np.empty(cap, np.int64)
+    n_path = 1
+    hx[0], hy[0], hi[0], hv[0] = px, py, 0, -1
     apx, apy = px, py
     lx, ly, rx, ry = px, py, px, py
-    apex_i = left_i = right_i = 0
-    left_id = right_id = -1
-    path = [(px, py, 0, -1)]  # x, y, portal index, vertex id
-    n_portals = len(portals)
+    left_i = 0
+    right_i = 0
+    left_id = -1
+    right_id = -1
     i = 1
     guard = 0
-    while i < n_portals:
+    limit = 4 * (s + 1) * (s + 1) + 16
+    while i <= s and guard < limit:
         guard += 1
-        if guard > 4 * n_portals * n_portals + 16:  # pragma: no cover - the funnel always advances
-            break
-        Lx, Ly, Rx, Ry, Lid, Rid = portals[i]
-        # right side
-        if _cross2(rx - apx, ry - apy, Rx - apx, Ry - apy) >= 0.0:
-            if same(apx, apy, rx, ry) or _cross2(lx - apx, ly - apy, Rx - apx, Ry - apy) < 0.0:
-                rx, ry, right_i, right_id = Rx, Ry, i, Rid
+        pLx, pLy, pRx, pRy = Lx[i], Ly[i], Rx[i], Ry[i]
+        if _cross2(rx - apx, ry - apy, pRx - apx, pRy - apy) >= 0.0:
+            if ((apx - rx) ** 2 + (apy - ry) ** 2 <= eps2) or _cross2(lx - apx, ly - apy, pRx - apx, pRy - apy) < 0.0:
+                rx, ry, right_i, right_id = pRx, pRy, i, Rid[i]
             else:
-                apx, apy, apex_i = lx, ly, left_i
-                if not same(apx, apy, path[-1][0], path[-1][1]):
-                    path.append((apx, apy, apex_i, left_id))
+                apx, apy = lx, ly
+                if (apx - hx[n_path - 1]) ** 2 + (apy - hy[n_path - 1]) ** 2 > eps2:
+                    hx[n_path], hy[n_path], hi[n_path], hv[n_path] = apx, apy, left_i, left_id
+                    n_path += 1
                 rx, ry, right_i, right_id = lx, ly, left_i, left_id
-                i = apex_i + 1
+                i = left_i + 1
                 continue
-        # left side
-        if _cross2(lx - apx, ly - apy, Lx - apx, Ly - apy) <= 0.0:
-            if same(apx, apy, lx, ly) or _cross2(rx - apx, ry - apy, Lx - apx, Ly - apy) > 0.0:
-                lx, ly, left_i, left_id = Lx, Ly, i, Lid
+        if _cross2(lx - apx, ly - apy, pLx - apx, pLy - apy) <= 0.0:
+            if ((apx - lx) ** 2 + (apy - ly) ** 2 <= eps2) or _cross2(rx - apx, ry - apy, pLx - apx, pLy - apy) > 0.0:
+                lx, ly, left_i, left_id = pLx, pLy, i, Lid[i]
             else:
-                apx, apy, apex_i = rx, ry, right_i
-                if not same(apx, apy, path[-1][0], path[-1][1]):
-                    path.append((apx, apy, apex_i, right_id))
+                apx, apy = rx, ry
+                if (apx - hx[n_path - 1]) ** 2 + (apy - hy[n_path - 1]) ** 2 > eps2:
+                    hx[n_path], hy[n_path], hi[n_path], hv[n_path] = apx, apy, right_i, right_id
+                    n_path += 1
                 lx, ly, left_i, left_id = rx, ry, right_i, right_id
-                i = apex_i + 1
+                i = right_i + 1
                 continue
         i += 1
-    if not same(qx, qy, path[-1][0], path[-1][1]) or len(path) == 1:
-        path.append((qx, qy, s, -2))
-    else:
-        path[-1] = (qx, qy, s, -2)
+    if n_path > 1 and (qx - hx[n_path - 1]) ** 2 + (qy - hy[n_path - 1]) ** 2 <= eps2:
+        n_path -= 1
+    hx[n_path], hy[n_path], hi[n_path], hv[n_path] = qx, qy, s, -2
+    n_path += 1
 
-    # Back to the surface: the start, one point per portal, the end.
-    P0 = pb @ V[F[strip[0]]]
-    P1 = qb @ V[F[strip[-1]]]
-    out = [P0]
-    where = [0]  # strip position of a face holding the point and the segment after it
-    bends = []
+    # back to the surface: the start, one point per portal, the end
+    pts = np.empty((s + 1, 3))
+    f_first, f_last = strip[0], strip[s - 1]
+    for c3 in range(3):
+        pts[0, c3] = pb[0] * V[F[f_first, 0], c3] + pb[1] * V[F[f_first, 1], c3] + pb[2] * V[F[f_first, 2], c3]
+    n_pts = 1
+    bends = np.empty(n_path, np.int64)
+    n_b = 0
     k = 0
     for i in range(1, s):
-        Lx, Ly, Rx, Ry, Lid, Rid = portals[i]
-        while k + 1 < len(path) - 1 and path[k + 1][2] <= i:
+        while k + 1 < n_path - 1 and hi[k + 1] <= i:
             k += 1
-            vid = path[k][3]
-            if vid >= 0:
-                bends.append(vid)
-        ax_, ay_, ai, aid = path[k]
-        bx_, by_, bi, bid = path[k + 1] if k + 1 < len(path) else path[k]
-        if aid >= 0 and aid in (Lid, Rid):
-            x = V[aid]
-        elif bid >= 0 and bid in (Lid, Rid) and bi == i:
-            x = V[bid]
+            if hv[k] >= 0:
+                bends[n_b] = hv[k]
+                n_b += 1
+        aid = hv[k]
+        x0 = 0.0
+        x1 = 0.0
+        x2 = 0.0
+        if aid >= 0 and (aid == Lid[i] or aid == Rid[i]):
+            x0, x1, x2 = V[aid, 0], V[aid, 1], V[aid, 2]
         else:
-            dxp, dyp = bx_ - ax_, by_ - ay_
-            den = _cross2(dxp, dyp, Lx - Rx, Ly - Ry)
-            t = _cross2(dxp, dyp, ax_ - Rx, ay_ - Ry) / den if den != 0.0 else 0.5
-            t = min(max(t, 0.0), 1.0)
-            x = V[Rid] + t * (V[Lid] - V[Rid]) if 0.0 < t < 1.0 else (V[Rid] if t <= 0.0 else V[Lid])
-        if not np.array_equal(x, out[-1]):
-            out.append(x)
-            where.append(i)
-        else:
-            where[-1] = i
-    if not np.array_equal(P1, out[-1]) or len(out) == 1:
-        out.append(P1)
-        where.append(s - 1)
-    pts = np.array(out)
-    seg = np.diff(pts, axis=0)
-    length = float(np.sqrt(np.einsum("ij,ij->i", seg, seg)).sum())
-    return length, pts, np.array(bends, np.int64)
+            ax_, ay_ = hx[k], hy[k]
+            dxp, dyp = hx[k + 1] - ax_, hy[k + 1] - ay_
+            den = _cross2(dxp, dyp, Lx[i] - Rx[i], Ly[i] - Ry[i])
+            t = 0.5
+            if den != 0.0:
+                t = _cross2(dxp, dyp, ax_ - Rx[i], ay_ - Ry[i]) / den
+            if t <= 0.0:
+                x0, x1, x2 = V[Rid[i], 0], V[Rid[i], 1], V[Rid[i], 2]
+            elif t >= 1.0:
+                x0, x1, x2 = V[Lid[i], 0], V[Lid[i], 1], V[Lid[i], 2]
+            else:
+                r_, l_ = Rid[i], Lid[i]
+                x0 = V[r_, 0] + t * (V[l_, 0] - V[r_, 0])
+                x1 = V[r_, 1] + t * (V[l_, 1] - V[r_, 1])
+                x2 = V[r_, 2] + t * (V[l_, 2] - V[r_, 2])
+        if x0 != pts[n_pts - 1, 0] or x1 != pts[n_pts - 1, 1] or x2 != pts[n_pts - 1, 2]:
+            pts[n_pts, 0], pts[n_pts, 1], pts[n_pts, 2] = x0, x1, x2
+            n_pts += 1
+    q0 = qb[0] * V[F[f_last, 0], 0] + qb[1] * V[F[f_last, 1], 0] + qb[2] * V[F[f_last, 2], 0]
+    q1 = qb[0] * V[F[f_last, 0], 1] + qb[1] * V[F[f_last, 1], 1] + qb[2] * V[F[f_last, 2], 1]
+    q2 = qb[0] * V[F[f_last, 0], 2] + qb[1] * V[F[f_last, 1], 2] + qb[2] * V[F[f_last, 2], 2]
+    if n_pts == 1 or q0 != pts[n_pts - 1, 0] or q1 != pts[n_pts - 1, 1] or q2 != pts[n_pts - 1, 2]:
+        pts[n_pts, 0], pts[n_pts, 1], pts[n_pts, 2] = q0, q1, q2
+        n_pts += 1
+    length = 0.0
+    for j in range(n_pts - 1):
+        d0 = pts[j + 1, 0] - pts[j, 0]
+        d1 = pts[j + 1, 1] - pts[j, 1]
+        d2 = pts[j + 1, 2] - pts[j, 2]
+        length += np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    return length, pts[:n_pts].copy(), bends[:n_b].copy()
+
+
+def _funnel(V: np.ndarray, F: np.ndarray, strip: np.ndarray, pb: np.ndarray, qb: np.ndarray):
+    """Length, polyline and bend vertices of the taut string in ``strip`` (compiled kernel)."""
+    return _funnel_kernel(V, F, np.ascontiguousarray(strip, dtype=np.int64), pb, qb, defaults.STRIP_POINT_RTOL)
 
 
 def strip_geodesic(V: Any, F: Any, strip: Sequence[int], p_bary: Any, q_bary: Any) -> StripPath:
@@ -311,6 +352,99 @@ def strip_geodesic(V: Any, F: Any, strip: Sequence[int], p_bary: Any, q_bary: An
     return StripPath(length, pts, s, bends)
 
 
+# --------------------------------------------------------------------------- graph search
+@njit(cache=True)
+def bounded_dijkstra(indptr, indices, data, src, src_dist, dst, dst_dist, excess):  # pragma: no cover
+    """Multi-source Dijkstra from virtual node S (edges S -> src[k] of length src_dist[k]) that
+    also tracks the virtual target T (edges dst[k] -> T of length dst_dist[k]).
+
+    Stops once the settled distance exceeds (1 + excess) * d(S, T): every node x with
+    d(S, x) <= (1 + excess) d(S, T) is then settled.  Returns dist, pred (-1 at the sources and
+    unsettled nodes), d(S, T) and the node before T.
+    """
+    n = indptr.shape[0] - 1
+    dist = np.full(n, np.inf)
+    pred = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    off = np.full(n, np.inf)
+    for k in range(dst.shape[0]):
+        if dst_dist[k] < off[dst[k]]:
+            off[dst[k]] = dst_dist[k]
+    cap = indices.shape[0] + src.shape[0] + 1
+    hd = np.empty(cap)
+    hn = np.empty(cap, np.int64)
+    size = 0
+    for k in range(src.shape[0]):
+        u = src[k]
+        if src_dist[k] < dist[u]:
+            dist[u] = src_dist[k]
+    for u in range(n):
+        if dist[u] < np.inf:
+            # push
+            i = size
+            size += 1
+            hd[i] = dist[u]
+            hn[i] = u
+            while i > 0:
+                parent = (i - 1) // 2
+                if hd[parent] <= hd[i]:
+                    break
+                hd[parent], hd[i] = hd[i], hd[parent]
+                hn[parent], hn[i] = hn[i], hn[parent]
+                i = parent
+    best = np.inf
+    best_node = -1
+    while size > 0:
+        d = hd[0]
+        u = hn[0]
+        size -= 1
+        hd[0] = hd[size]
+        hn[0] = hn[size]
+        i = 0
+        while True:
+            l = 2 * i + 1
+            if l >= size:
+                break
+            c = l
+            if l + 1 < size and hd[l + 1] < hd[l]:
+                c = l + 1
+            if hd[i] <= hd[c]:
+                break
+            hd[c], hd[i] = hd[i], hd[c]
+            hn[c], hn[i] = hn[i], hn[c]
+            i = c
+        if done[u] or d > dist[u]:
+            continue
+        if d > (1.0 + excess) * best:
+            break
+        done[u] = True
+        if d + off[u] < best:
+            best = d + off[u]
+            best_node = u
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            nd = d + data[e]
+            if nd < dist[v]:
+                dist[v] = nd
+                pred[v] = u
+                i = size
+                size += 1
+                hd[i] = nd
+                hn[i] = v
+                while i > 0:
+                    parent = (i - 1) // 2
+                    if hd[parent] <= hd[i]:
+                        break
+                    hd[parent], hd[i] = hd[i], hd[parent]
+                    hn[parent], hn[i] = hn[i], hn[parent]
+                    i = parent
+    for u in range(n):
+        if not done[u]:
+            dist[u] = np.inf
+            pred[u] = -1
+    return dist, pred, best, best_node
+
+
 # --------------------------------------------------------------------------- solver
 class StripGeodesicSolver:
     """Locally shortest polyhedral geodesics between surface points of one mesh.
@@ -346,7 +480,14 @@ class StripGeodesicSolver:
         rows = np.repeat(np.arange(m), 3)
         cols = self.adjacency.ravel()
         w = np.linalg.norm(c[rows] - c[cols], axis=1)
-        self.dual = sp.csr_matrix((np.maximum(w, 1e-300), (rows, cols)), shape=(m, m))
+        dual = sp.csr_matrix((np.maximum(w, 1e-300), (rows, cols)), shape=(m, m))
+        dual.sort_indices()
+        self._indptr = dual.indptr.astype(np.int64)
+        self._indices = dual.indices.astype(np.int64)
+        self._data = dual.data.astype(np.float64)
+        self._Fl = F.tolist()
+        self._adjl = self.adjacency.tolist()
+        self._angl = self.angles.tolist()
         order = np.argsort(F.ravel(), kind="stable")
         self.vertex_faces = (order // 3).astype(np.int64)
         self.vertex_start = np.concatenate([[0], np.cumsum(np.bincount(F.ravel(), minlength=len(V)))])
@@ -380,14 +521,13 @@ class StripGeodesicSolver:
             raise InputError(f"{name} must be (face, bary); got {point!r}") from exc
         return _face_index(f"{name} face", face, len(self.F)), _bary(f"{name} bary", bary)
 
-    def _dual_path(self, sources: np.ndarray, targets: np.ndarray, limit: float) -> list[int]:
-        dist, pred, _ = dijkstra(self.dual, indices=sources, min_only=True, return_predecessors=True,
-                                 limit=limit)
-        t = targets[np.argmin(dist[targets])]
-        if not np.isfinite(dist[t]):
-            dist, pred, _ = dijkstra(self.dual, indices=sources, min_only=True, return_predecessors=True)
-            t = targets[np.argmin(dist[targets])]
-        path = [int(t)]
+    def _dual_path(self, sources: np.ndarray, targets: np.ndarray) -> list[int]:
+        """Faces of a shortest dual-graph path from any of ``sources`` to any of ``targets``."""
+        src = np.asarray(sources, np.int64)
+        dst = np.asarray(targets, np.int64)
+        _, pred, _, last = bounded_dijkstra(self._indptr, self._indices, self._data, src, np.zeros(len(src)),
+                                            dst, np.zeros(len(dst)), 0.0)
+        path = [int(last)]
         while pred[path[-1]] >= 0:
             path.append(int(pred[path[-1]]))
         return path[::-1]
@@ -399,11 +539,11 @@ class StripGeodesicSolver:
             g = out[-1]
             if f == g:
                 continue
-            if f in self.adjacency[g]:
+            if f in self._adjl[g]:
                 out.append(f)
                 continue
             c = self.centroids
-            bridge = self._dual_path(np.array([g]), np.array([f]), 4.0 * float(np.linalg.norm(c[f] - c[g])) + 1e-300)
+            bridge = self._dual_path(np.array([g]), np.array([f]))
             out.extend(bridge[1:])
         return out
 
@@ -425,14 +565,15 @@ class StripGeodesicSolver:
     def _trim(self, strip: list[int], ws: dict, wt: dict) -> list[int]:
         """Start at the last face holding the start point, end at the first holding the end point."""
         vs, vt = set(ws), set(wt)
+        Fl = self._Fl
         first = 0
         for i, f in enumerate(strip):
-            if vs <= set(self.F[f].tolist()):
+            if vs.issubset(Fl[f]):
                 first = i
         strip = strip[first:]
         last = len(strip) - 1
         for i in range(len(strip) - 1, -1, -1):
-            if vt <= set(self.F[strip[i]].tolist()):
+            if vt.issubset(Fl[strip[i]]):
                 last = i
         return strip[:last + 1]
 
@@ -444,11 +585,11 @@ class StripGeodesicSolver:
         return math.acos(min(1.0, max(-1.0, float(a @ b) / (na * nb))))
 
     def _corner(self, f: int, v: int) -> float:
-        return float(self.angles[f][list(self.F[f]).index(v)])
+        return self._angl[f][self._Fl[f].index(v)]
 
     def _reroute(self, strip: list[int], pts: np.ndarray, bends: np.ndarray) -> list[int] | None:
         """The strip re-routed around the bend vertex with the smallest other-side angle, or None."""
-        F = self.F
+        F = self._Fl
         best = None
         for v in bends.tolist():
             inside = [i for i, f in enumerate(strip) if v in F[f]]
@@ -480,9 +621,9 @@ class StripGeodesicSolver:
         # walk around v from fa, away from the edge (v, e_in), until fb
         fan, f, came = [], fa, e_in
         for _ in range(len(self._star(v)) + 1):
-            fv = list(F[f])
+            fv = F[f]
             other_corner = [x for x in fv if x != v and x != came][0]
-            nxt_face = int(self.adjacency[f][fv.index(came)])  # across the edge (v, other_corner)
+            nxt_face = self._adjl[f][fv.index(came)]  # across the edge (v, other_corner)
             came, f = other_corner, nxt_face
             if f == fb:
                 break
@@ -522,8 +663,7 @@ class StripGeodesicSolver:
         if g is not None:
             strip = self._connect([fs] + g + [ft])
         else:
-            chord = float(np.linalg.norm(bs @ self.V[self.F[fs]] - bt @ self.V[self.F[ft]]))
-            strip = self._dual_path(src, dst, 4.0 * chord + 4.0 * float(np.max(np.abs(self.centroids[src[0]] - self.V[self.F[src[0]]]))) + 1e-300)
+            strip = self._dual_path(src, dst)
         strip = self._trim(self._without_loops(strip), ws, wt)
         best = None
         for _ in range(defaults.STRIP_MAX_REROUTES):

@@ -36,7 +36,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
 from numba import njit
 from scipy.spatial import cKDTree
 
@@ -46,7 +45,7 @@ from ..checks import points as _points
 from ..checks import positive_int as _positive_int
 from ..errors import InputError
 from ..geometry.operators import face_normals
-from ..geometry.strip_geodesic import _mesh_arrays
+from ..geometry.strip_geodesic import _mesh_arrays, bounded_dijkstra
 
 SurfacePointTuple = tuple  # (face: int, bary: (3,) float)
 
@@ -114,6 +113,9 @@ class VisibilityGraph:
     bridges: set
     mean_edge_length: float
     tree: Any = field(repr=False, default=None)
+    indptr: np.ndarray = field(repr=False, default=None)
+    indices: np.ndarray = field(repr=False, default=None)
+    data: np.ndarray = field(repr=False, default=None)
 
     @property
     def n_nodes(self) -> int:
@@ -245,15 +247,15 @@ def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> Visib
     F : (m, 3) array_like of int
         Closed, consistently oriented (outward normals) triangle mesh.
     edge_points : int, optional
-        Steiner points per edge (default ``defaults.GLOBAL_EDGE_POINTS``).
+        Steiner points per edge, >= 0.  Default: ``defaults.GLOBAL_EDGE_POINT_BUDGET``
+        points in all, between 1 and ``defaults.GLOBAL_EDGE_POINTS`` per edge (3 on the
+        shipped bones but the pelvis, 2 there, 1 on the 2562-vertex ellipsoid).
 
     Returns
     -------
     VisibilityGraph
     """
     V, F = _mesh_arrays(V, F)
-    k = _positive_int("edge_points", defaults.GLOBAL_EDGE_POINTS if edge_points is None else edge_points) \
-        if edge_points != 0 else 0
     n, m = len(V), len(F)
     N_f = face_normals(V, F)
     off = np.einsum("ij,ij->i", N_f, V[F[:, 0]])
@@ -266,6 +268,12 @@ def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> Visib
     edges, inv = np.unique(key, axis=0, return_inverse=True)
     inv = inv.ravel()
     n_e = len(edges)
+    if edge_points is None:
+        k = int(min(defaults.GLOBAL_EDGE_POINTS, max(1, round(defaults.GLOBAL_EDGE_POINT_BUDGET / n_e))))
+    elif edge_points == 0 and not isinstance(edge_points, bool):
+        k = 0
+    else:
+        k = _positive_int("edge_points", edge_points)
     counts = np.bincount(inv, minlength=n_e)
     if np.any(counts != 2):
         raise InputError(f"faces must form a closed edge-manifold mesh; {int(np.sum(counts != 2))} edges are not "
@@ -322,8 +330,11 @@ def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> Visib
     cols = np.concatenate([rj, bj]).astype(np.int64)
     weights = np.concatenate([w, bw])
     bridges = set(zip(bi.tolist(), bj.tolist()))
+    G = sp.csr_matrix((np.r_[weights, weights], (np.r_[rows, cols], np.r_[cols, rows])), shape=(N, N))
+    G.sort_indices()
     return VisibilityGraph(V, F, N_f, off, cen, rad, nodes, node_face, node_bary, node_faces, rows, cols,
-                           weights, bridges, h, cKDTree(nodes))
+                           weights, bridges, h, cKDTree(nodes), G.indptr.astype(np.int64),
+                           G.indices.astype(np.int64), G.data.astype(np.float64))
 
 
 def _contour_mask(facing: np.ndarray, pad: np.ndarray, tol: float) -> np.ndarray:
@@ -372,26 +383,44 @@ def _bridges(V, F, N_f, off, cen, rad, vertex_faces, h):
 
 
 # --------------------------------------------------------------------------- query
-def _free_moves(g: VisibilityGraph, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes reachable from X by a straight free move, and the move lengths."""
-    tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
-    facing = g.face_normals @ X - g.face_offsets  # (m,)
-    pad = g.node_faces < 0
-    fac = facing[np.where(pad, 0, g.node_faces)]
-    cand = np.flatnonzero(_contour_mask(fac, pad, tol))
-    if len(cand) == 0:
-        return cand, np.zeros(0)
-    x = g.nodes[cand]
-    d = X - x
-    L = np.linalg.norm(d, axis=1)
-    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
-    start = x + (delta / L)[:, None] * d
-    ok = segments_clear(g.V, g.F, g.centroids, g.radii, start, np.broadcast_to(X, start.shape))
-    return cand[ok], L[ok]
+class _FreeMoves:
+    """Straight moves between a point X and the nodes on the contour seen from X, checked lazily."""
+
+    def __init__(self, g: VisibilityGraph, X: np.ndarray):
+        tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
+        facing = g.face_normals @ X - g.face_offsets
+        pad = g.node_faces < 0
+        fac = facing[np.where(pad, 0, g.node_faces)]
+        self.g, self.X = g, X
+        self.nodes = np.flatnonzero(_contour_mask(fac, pad, tol))
+        self.length = np.linalg.norm(g.nodes[self.nodes] - X, axis=1)
+        self.state = np.zeros(len(self.nodes), np.int8)  # 0 unknown, 1 clear, -1 blocked
+        self.index = {int(v): k for k, v in enumerate(self.nodes)}
+
+    def usable(self) -> tuple[np.ndarray, np.ndarray]:
+        keep = self.state >= 0
+        return self.nodes[keep], self.length[keep]
+
+    def check(self, nodes) -> np.ndarray:
+        """Verify the moves to ``nodes`` (those not yet known); True where clear."""
+        k = np.array([self.index[int(v)] for v in nodes], np.int64)
+        todo = k[self.state[k] == 0]
+        if len(todo):
+            g = self.g
+            x = g.nodes[self.nodes[todo]]
+            d = self.X - x
+            delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+            start = x + (delta / self.length[todo])[:, None] * d
+            ok = segments_clear(g.V, g.F, g.centroids, g.radii, start, np.broadcast_to(self.X, start.shape))
+            self.state[todo] = np.where(ok, 1, -1)
+        return self.state[k] > 0
+
+    def check_all(self) -> None:
+        self.check(self.nodes[self.state == 0])
 
 
-def _chain(nodes: list[int], pred: np.ndarray) -> list[int]:
-    out = list(nodes)
+def _chain(node: int, pred: np.ndarray) -> list[int]:
+    out = [int(node)]
     while pred[out[-1]] >= 0:
         out.append(int(pred[out[-1]]))
     return out
@@ -405,7 +434,7 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
     graph : VisibilityGraph
         From :func:`visibility_graph` on the obstacle's mesh.
     O, I : (3,) array_like
-        Origin and insertion in metres, outside the solid.
+        Origin and insertion in metres, outside the solid (not checked here).
     count : int, optional
         At most this many candidates (default ``defaults.GLOBAL_CANDIDATES``).
 
@@ -416,6 +445,13 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
         ``defaults.GLOBAL_MAX_EXCESS`` longer.  A single candidate without
         contacts when the segment O-I touches no face; empty when the graph
         connects O to I by no path (no contour node visible from O or I).
+
+    Notes
+    -----
+    The moves from O and to I are verified lazily: the search runs with every
+    contour node's move, the moves the shortest path uses are tested, blocked
+    ones are dropped and the search repeats (each round tests two segments);
+    an alternative whose end moves are blocked is dropped.
     """
     if not isinstance(graph, VisibilityGraph):
         raise InputError(f"graph must be a VisibilityGraph (from visibility_graph); got {type(graph).__name__}")
@@ -425,54 +461,62 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
     chord = float(np.linalg.norm(I - O))
     if chord == 0.0 or segments_clear(g.V, g.F, g.centroids, g.radii, O[None], I[None])[0]:
         return [Candidate(chord, (), (), np.array([O, I]))]
-    N = g.n_nodes
-    to_o, len_o = _free_moves(g, O)
-    to_i, len_i = _free_moves(g, I)
-    if len(to_o) == 0 or len(to_i) == 0:
-        return []
-    rows = np.concatenate([g.rows, np.full(len(to_o), N), np.full(len(to_i), N + 1)])
-    cols = np.concatenate([g.cols, to_o, to_i])
-    w = np.concatenate([g.weights, len_o, len_i])
-    G = sp.csr_matrix((w, (rows, cols)), shape=(N + 2, N + 2))
-    dist, pred = dijkstra(G, directed=False, indices=[N, N + 1], return_predecessors=True)
-    best = dist[0, N + 1]
-    if not np.isfinite(best):
-        return []
-    score = dist[0, :N] + dist[1, :N]
-    limit = best * (1.0 + defaults.GLOBAL_MAX_EXCESS)
+    from_o, to_i = _FreeMoves(g, O), _FreeMoves(g, I)
+    # testing a move costs ~1/1000 of a search: test them all unless there are very many
+    for moves in (from_o, to_i):
+        if len(moves.nodes) <= defaults.GLOBAL_EAGER_MOVES:
+            moves.check_all()
+    excess = defaults.GLOBAL_MAX_EXCESS
+    for rounds in range(defaults.GLOBAL_MAX_TRIES + 1):
+        if rounds == defaults.GLOBAL_MAX_TRIES:  # many blocked moves: verify them all at once
+            from_o.check_all()
+            to_i.check_all()
+        so, lo = from_o.usable()
+        si, li = to_i.usable()
+        if len(so) == 0 or len(si) == 0:
+            return []
+        d_o, p_o, best, last = bounded_dijkstra(g.indptr, g.indices, g.data, so, lo, si, li, excess)
+        if last < 0:
+            return []
+        path = _chain(last, p_o)[::-1]
+        ok_o = from_o.check([path[0]])[0]
+        ok_i = to_i.check([path[-1]])[0]
+        if ok_o and ok_i:
+            break
+    d_i, p_i, _, _ = bounded_dijkstra(g.indptr, g.indices, g.data, si, li, so, lo, excess)
+    out = [_candidate(g, O, I, path, chord)]
+    if count == 1:
+        return out
+    score = d_o + d_i
+    limit = best * (1.0 + excess)
     sep = defaults.GLOBAL_SEPARATION_RTOL * g.mean_edge_length
-    masked = np.zeros(N, bool)
-    out: list[Candidate] = []
-    seen: list[np.ndarray] = []
-    path = _chain([N + 1], pred[0])[::-1]  # O ... I
-    for attempt in range(defaults.GLOBAL_MAX_TRIES):
-        inner = path[1:-1]
-        if inner and N not in inner and N + 1 not in inner:
-            pts = g.nodes[inner]
-            near = g.tree.query_ball_point(pts, sep)
-            hits = np.unique(np.concatenate([np.asarray(x, np.int64) for x in near]))
-            overlap = max((float(np.mean(masked_prev[inner])) for masked_prev in seen), default=0.0)
-            if overlap < defaults.GLOBAL_MAX_OVERLAP:
-                cand = _candidate(g, O, I, inner, chord)
-                if not any(abs(c.length - cand.length) <= 1e-12 * cand.length and len(c.contacts) == len(cand.contacts)
-                           and all(np.array_equal(a[0][1], b[0][1]) for a, b in zip(c.contacts, cand.contacts))
-                           for c in out):
-                    out.append(cand)
-                if len(out) >= count:
-                    break
-            mark = np.zeros(N, bool)
-            mark[hits] = True
-            seen.append(mark)
-            masked[hits] = True
-        # next via-node: the best score among unmasked nodes
+    masked = ~(score <= limit)
+    chosen = np.zeros(g.n_nodes, bool)
+
+    def near(nodes):
+        hits = g.tree.query_ball_point(g.nodes[nodes], sep)
+        return np.unique(np.concatenate([np.asarray(x, np.int64) for x in hits]))
+
+    mark = near(path)
+    chosen[mark] = True
+    masked[mark] = True
+    for _ in range(defaults.GLOBAL_MAX_TRIES):
+        if len(out) >= count:
+            break
         s = np.where(masked, np.inf, score)
         x = int(np.argmin(s))
-        if not np.isfinite(s[x]) or s[x] > limit:
+        if not np.isfinite(s[x]):
             break
+        path = _chain(x, p_o)[::-1] + _chain(x, p_i)[1:]
+        hits = near(path)
+        masked[hits] = True
         masked[x] = True
-        path = _chain([x], pred[0])[::-1] + _chain([x], pred[1])[1:]
-        if path[0] != N or path[-1] != N + 1:
+        if np.mean(chosen[path]) >= defaults.GLOBAL_MAX_OVERLAP:
             continue
+        if not (from_o.check([path[0]])[0] and to_i.check([path[-1]])[0]):
+            continue
+        out.append(_candidate(g, O, I, path, chord))
+        chosen[hits] = True
     out.sort(key=lambda c: c.length)
     return out
 
@@ -498,6 +542,7 @@ def _point_in(g: VisibilityGraph, i: int, face: int) -> tuple[int, np.ndarray]:
 
 
 def _candidate(g: VisibilityGraph, O, I, inner: list[int], chord: float) -> Candidate:
+    """The candidate for the graph path O -> inner nodes -> I."""
     pts = np.concatenate([O[None], g.nodes[inner], I[None]])
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     length = max(float(seg.sum()), chord)
