@@ -124,9 +124,12 @@ def test_agrees_with_edge_flip_geodesics(bone):
         assert r.length >= np.linalg.norm(V[a] - V[b]) * (1 - 1e-14)
         rel.append(r.length / peer_length - 1)
     rel = np.array(rel)
-    # Both are locally shortest paths; on these coarse meshes a few pairs have two local minima
-    # of different lengths, found one by each method.  Most must agree to 1 %.
-    assert np.mean(np.abs(rel) <= 0.01) >= 0.7, rel
+    # Both are locally shortest paths.  On these coarse meshes a few pairs have two local minima of
+    # different lengths; the solver tries three strips (dual graph, both sides of the shortest edge
+    # path) and keeps the shortest, so it is never more than 1 % longer than edge flips, and agrees
+    # to 1 % on most pairs (it is shorter on the rest).
+    assert np.all(rel <= 0.01), rel
+    assert np.mean(np.abs(rel) <= 0.01) >= 0.9, rel
 
 
 def test_random_paths_are_surface_paths_at_least_the_chord(bone):

@@ -486,6 +486,17 @@ class StripGeodesicSolver:
         self._indices = dual.indices.astype(np.int64)
         self._data = dual.data.astype(np.float64)
         self._Fl = F.tolist()
+        # vertex graph over the mesh edges, and the face holding each directed edge
+        e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+        fid = np.tile(np.arange(m), 3)
+        self._directed_face = dict(zip(map(tuple, e.tolist()), fid.tolist()))
+        vg = sp.csr_matrix((np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1), (e[:, 0], e[:, 1])),
+                           shape=(len(V), len(V)))
+        vg = ((vg + vg.T) * 0.5).tocsr()
+        vg.sort_indices()
+        self._vptr = vg.indptr.astype(np.int64)
+        self._vidx = vg.indices.astype(np.int64)
+        self._vlen = vg.data.astype(np.float64)
         self._adjl = self.adjacency.tolist()
         self._angl = self.angles.tolist()
         order = np.argsort(F.ravel(), kind="stable")
@@ -617,20 +628,61 @@ class StripGeodesicSolver:
         if best is None:
             return None
         _, v, a, b, e_in = best
-        fa, fb = strip[a], strip[b]
-        # walk around v from fa, away from the edge (v, e_in), until fb
-        fan, f, came = [], fa, e_in
+        fan = self._fan(v, strip[a], e_in, strip[b])
+        if fan is None:  # pragma: no cover - a closed manifold's star is a cycle
+            return None
+        return strip[:a + 1] + fan + strip[b:]
+
+    def _fan(self, v: int, start: int, came: int, stop: int) -> list[int] | None:
+        """Faces strictly between ``start`` and ``stop`` walking around vertex ``v`` from
+        ``start`` away from its edge (v, came)."""
+        F = self._Fl
+        fan, f = [], start
         for _ in range(len(self._star(v)) + 1):
             fv = F[f]
             other_corner = [x for x in fv if x != v and x != came][0]
             nxt_face = self._adjl[f][fv.index(came)]  # across the edge (v, other_corner)
             came, f = other_corner, nxt_face
-            if f == fb:
-                break
+            if f == stop:
+                return fan
             fan.append(f)
-        else:  # pragma: no cover - a closed manifold's star is a cycle
-            return None
-        return strip[:a + 1] + fan + strip[b:]
+        return None
+
+    def _edge_path_strips(self, ws: dict, wt: dict, fs: int, ft: int) -> list[list[int]]:
+        """Two strips along a shortest path over mesh edges: the faces on its left, on its right."""
+        V = self.V
+        xs = sum(w * V[v] for v, w in ws.items())
+        xt = sum(w * V[v] for v, w in wt.items())
+        src = np.array(self._Fl[fs], np.int64)
+        dst = np.array(self._Fl[ft], np.int64)
+        _, pred, _, last = bounded_dijkstra(self._vptr, self._vidx, self._vlen, src,
+                                            np.linalg.norm(V[src] - xs, axis=1), dst,
+                                            np.linalg.norm(V[dst] - xt, axis=1), 0.0)
+        path = [int(last)]
+        while pred[path[-1]] >= 0:
+            path.append(int(pred[path[-1]]))
+        path.reverse()
+        if len(path) < 2:
+            return []
+        out = []
+        for side in (0, 1):
+            faces = []
+            for u, w in zip(path, path[1:]):
+                a, b = (u, w) if side == 0 else (w, u)
+                faces.append(self._directed_face[(a, b)])
+            strip = [fs]
+            prev = None
+            for i, f in enumerate(faces):
+                if prev is not None and f != prev:
+                    fan = self._fan(path[i], prev, path[i - 1], f)
+                    if fan is None:  # pragma: no cover
+                        break
+                    strip.extend(fan)
+                strip.append(f)
+                prev = f
+            strip.append(ft)
+            out.append(self._connect(strip))
+        return out
 
     # -- the query ---------------------------------------------------------------
     def shortest(self, source: Any, target: Any, guide: Sequence[int] | None = None) -> StripPath:
@@ -661,9 +713,18 @@ class StripGeodesicSolver:
             return StripPath(*_funnel(self.V, self.F, np.array([f]), self._bary_in(f, ws), self._bary_in(f, wt))[:2],
                              np.array([f]), np.zeros(0, np.int64))
         if g is not None:
-            strip = self._connect([fs] + g + [ft])
+            starts = [self._connect([fs] + g + [ft])]
         else:
-            strip = self._dual_path(src, dst)
+            starts = [self._dual_path(src, dst)] + self._edge_path_strips(ws, wt, fs, ft)
+        best = None
+        for strip in starts:
+            path = self._pull(strip, ws, wt)
+            if best is None or path.length < best.length:
+                best = path
+        return best
+
+    def _pull(self, strip: list[int], ws: dict, wt: dict) -> StripPath:
+        """Pull the string taut in ``strip`` and re-route it until no bend vertex has a shortcut."""
         strip = self._trim(self._without_loops(strip), ws, wt)
         best = None
         for _ in range(defaults.STRIP_MAX_REROUTES):
