@@ -101,7 +101,7 @@ GLOBAL_SEGMENT_SHIFT_RTOL = 1e-6
 #: The global stage returns at most this many candidates ...
 GLOBAL_CANDIDATES = 4
 #: ... each at most this fraction longer than the shortest ...
-GLOBAL_MAX_EXCESS = 0.25
+GLOBAL_MAX_EXCESS = 0.15
 #: ... and distinct: fewer than GLOBAL_MAX_OVERLAP of its nodes within GLOBAL_SEPARATION_RTOL h
 #: of an earlier candidate's nodes; at most GLOBAL_MAX_TRIES via-nodes are tried.
 GLOBAL_SEPARATION_RTOL = 3.0
@@ -109,9 +109,9 @@ GLOBAL_MAX_OVERLAP = 0.5
 GLOBAL_MAX_TRIES = 40
 #: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
 GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
-#: Up to this many free moves from O (and to I) are tested before the search (a test costs about
-#: 1/1000 of a search on the femur); above it they are tested lazily, the ones a path uses.
-GLOBAL_EAGER_MOVES = 4000
+#: The global stage first tests the free moves from O (and to I) of the nodes x with the this many
+#: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
+GLOBAL_FIRST_MOVES = 48
 #: ... unless that would make more than this many edge points in all (then fewer per edge, >= 1):
 #: the query time grows with the node count (search and contour moves).
 GLOBAL_EDGE_POINT_BUDGET = 4500

@@ -247,3 +247,31 @@ def test_bad_inputs(cube):
         visibility_graph(cube.vertices, cube.faces[:-1])
     with pytest.raises(InputError, match="faces must have shape"):
         visibility_graph(cube.vertices, cube.faces[:, :2])
+
+
+def test_grazing_cables_stay_grazing(bone_graph):
+    # A 10 cm segment tangent to the bone at a random point, lowered by 0.1 h into it and nowhere
+    # deeper than 0.2 h: the shortest cable barely bends over the bone.  Going the long way round a
+    # bone of radius r would add about pi r (> 30 % here).  The graph's path zigzags through Steiner
+    # points h / 4 apart (7 mm on the tibia, h = 2.9 cm): measured up to 8.5 % over |O - I| there,
+    # under 1 % on the finer bones; it must stay under 10 %.
+    s, g = bone_graph
+    rng = np.random.default_rng(9)
+    done = 0
+    while done < 8:
+        f = int(rng.integers(0, s.n_faces))
+        x = rng.dirichlet(np.ones(3)) @ s.vertices[s.faces[f]]
+        n = s.face_normals[f]
+        t = np.cross(n, rng.normal(size=3))
+        t /= np.linalg.norm(t)
+        O, I = x - 0.1 * s.mean_edge_length * n - 0.05 * t, x - 0.1 * s.mean_edge_length * n + 0.05 * t
+        if s.signed_distance(O) <= 1e-3 or s.signed_distance(I) <= 1e-3:
+            continue
+        # grazing: the segment dips nowhere deeper than 0.2 h into the bone
+        depth = -min(s.signed_distance(p) for p in np.linspace(O, I, 101))
+        if not 0 < depth <= 0.2 * s.mean_edge_length:
+            continue
+        done += 1
+        best = cable_candidates(g, O, I)[0]
+        assert np.linalg.norm(O - I) <= best.length <= 1.10 * np.linalg.norm(O - I)
+        assert_outside(s, best)

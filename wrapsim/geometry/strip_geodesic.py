@@ -486,6 +486,7 @@ class StripGeodesicSolver:
         self._indices = dual.indices.astype(np.int64)
         self._data = dual.data.astype(np.float64)
         self._Fl = F.tolist()
+        self._Vl = V.tolist()
         # vertex graph over the mesh edges, and the face holding each directed edge
         e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
         fid = np.tile(np.arange(m), 3)
@@ -588,12 +589,16 @@ class StripGeodesicSolver:
                 last = i
         return strip[:last + 1]
 
-    def _wedge_angle(self, v: int, x: np.ndarray, y: np.ndarray) -> float:
-        a, b = x - self.V[v], y - self.V[v]
-        na, nb = math.sqrt(a @ a), math.sqrt(b @ b)
+    def _wedge_angle(self, v: int, x, y) -> float:
+        """Angle at vertex v between the directions to points x and y (< pi: inside one face)."""
+        o = self._Vl[v]
+        ax, ay, az = x[0] - o[0], x[1] - o[1], x[2] - o[2]
+        bx, by, bz = y[0] - o[0], y[1] - o[1], y[2] - o[2]
+        na = math.sqrt(ax * ax + ay * ay + az * az)
+        nb = math.sqrt(bx * bx + by * by + bz * bz)
         if na == 0.0 or nb == 0.0:
             return 0.0
-        return math.acos(min(1.0, max(-1.0, float(a @ b) / (na * nb))))
+        return math.acos(min(1.0, max(-1.0, (ax * bx + ay * by + az * bz) / (na * nb))))
 
     def _corner(self, f: int, v: int) -> float:
         return self._angl[f][self._Fl[f].index(v)]
@@ -613,14 +618,14 @@ class StripGeodesicSolver:
             j = int(np.flatnonzero(np.all(pts == self.V[v], axis=1))[0])
             if j == 0 or j == len(pts) - 1:
                 continue
-            prev, nxt = pts[j - 1], pts[j + 1]
+            prev, nxt = pts[j - 1].tolist(), pts[j + 1].tolist()
             for a, b in runs:
                 if a == b:
                     continue
                 fa, fb = strip[a], strip[b]
                 e_in = [x for x in F[fa] if x != v and x in F[strip[a + 1]]][0]
                 e_out = [x for x in F[fb] if x != v and x in F[strip[b - 1]]][0]
-                beta = (self._wedge_angle(v, prev, self.V[e_in]) + self._wedge_angle(v, self.V[e_out], nxt)
+                beta = (self._wedge_angle(v, prev, self._Vl[e_in]) + self._wedge_angle(v, self._Vl[e_out], nxt)
                         + sum(self._corner(strip[i], v) for i in range(a + 1, b)))
                 other = self.angle_sum[v] - beta
                 if other < math.pi - defaults.STRIP_ANGLE_TOL and (best is None or other < best[0]):

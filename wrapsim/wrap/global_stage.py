@@ -394,16 +394,17 @@ class _FreeMoves:
         self.g, self.X = g, X
         self.nodes = np.flatnonzero(_contour_mask(fac, pad, tol))
         self.length = np.linalg.norm(g.nodes[self.nodes] - X, axis=1)
-        self.state = np.zeros(len(self.nodes), np.int8)  # 0 unknown, 1 clear, -1 blocked
-        self.index = {int(v): k for k, v in enumerate(self.nodes)}
+        self.state = np.zeros(len(self.nodes), np.int8)  # 0 unknown, 1 clear, -1 blocked or useless
+        self.index = np.full(g.n_nodes, -1, np.int64)
+        self.index[self.nodes] = np.arange(len(self.nodes))
 
-    def usable(self) -> tuple[np.ndarray, np.ndarray]:
-        keep = self.state >= 0
+    def usable(self, verified: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        keep = self.state > 0 if verified else self.state >= 0
         return self.nodes[keep], self.length[keep]
 
     def check(self, nodes) -> np.ndarray:
         """Verify the moves to ``nodes`` (those not yet known); True where clear."""
-        k = np.array([self.index[int(v)] for v in nodes], np.int64)
+        k = self.index[np.asarray(nodes, np.int64)]
         todo = k[self.state[k] == 0]
         if len(todo):
             g = self.g
@@ -448,10 +449,11 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
 
     Notes
     -----
-    The moves from O and to I are verified lazily: the search runs with every
-    contour node's move, the moves the shortest path uses are tested, blocked
-    ones are dropped and the search repeats (each round tests two segments);
-    an alternative whose end moves are blocked is dropped.
+    Only the free moves from O and to I that can be part of a path within
+    ``1 + GLOBAL_MAX_EXCESS`` of the optimum are tested: the ``GLOBAL_FIRST_MOVES``
+    with the smallest bound ``|O - x| + |x - I|`` first, which gives an upper bound
+    on the optimum; the moves whose bound exceeds it by more than the excess are
+    skipped.
     """
     if not isinstance(graph, VisibilityGraph):
         raise InputError(f"graph must be a VisibilityGraph (from visibility_graph); got {type(graph).__name__}")
@@ -462,27 +464,35 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
     if chord == 0.0 or segments_clear(g.V, g.F, g.centroids, g.radii, O[None], I[None])[0]:
         return [Candidate(chord, (), (), np.array([O, I]))]
     from_o, to_i = _FreeMoves(g, O), _FreeMoves(g, I)
-    # testing a move costs ~1/1000 of a search: test them all unless there are very many
-    for moves in (from_o, to_i):
-        if len(moves.nodes) <= defaults.GLOBAL_EAGER_MOVES:
-            moves.check_all()
+    if len(from_o.nodes) == 0 or len(to_i.nodes) == 0:
+        return []
     excess = defaults.GLOBAL_MAX_EXCESS
-    for rounds in range(defaults.GLOBAL_MAX_TRIES + 1):
-        if rounds == defaults.GLOBAL_MAX_TRIES:  # many blocked moves: verify them all at once
-            from_o.check_all()
-            to_i.check_all()
-        so, lo = from_o.usable()
-        si, li = to_i.usable()
-        if len(so) == 0 or len(si) == 0:
-            return []
-        d_o, p_o, best, last = bounded_dijkstra(g.indptr, g.indices, g.data, so, lo, si, li, excess)
-        if last < 0:
-            return []
-        path = _chain(last, p_o)[::-1]
-        ok_o = from_o.check([path[0]])[0]
-        ok_i = to_i.check([path[-1]])[0]
-        if ok_o and ok_i:
-            break
+    # A path through node x is at least |O - x| + |x - I|.  Test the moves with the smallest such
+    # bound first; the best path they allow bounds the optimum from above, and every move whose
+    # bound exceeds (1 + excess) times it can be left out untested.
+    lb_o = from_o.length + np.linalg.norm(g.nodes[from_o.nodes] - I, axis=1)
+    lb_i = to_i.length + np.linalg.norm(g.nodes[to_i.nodes] - O, axis=1)
+    first = defaults.GLOBAL_FIRST_MOVES
+    from_o.check(from_o.nodes[np.argsort(lb_o)[:first]])
+    to_i.check(to_i.nodes[np.argsort(lb_i)[:first]])
+    so, lo = from_o.usable(verified=True)
+    si, li = to_i.usable(verified=True)
+    upper = np.inf
+    if len(so) and len(si):
+        upper = bounded_dijkstra(g.indptr, g.indices, g.data, so, lo, si, li, 0.0)[2]
+    if np.isfinite(upper):
+        from_o.state[(from_o.state == 0) & (lb_o > (1.0 + excess) * upper)] = -1
+        to_i.state[(to_i.state == 0) & (lb_i > (1.0 + excess) * upper)] = -1
+    from_o.check_all()
+    to_i.check_all()
+    so, lo = from_o.usable(verified=True)
+    si, li = to_i.usable(verified=True)
+    if len(so) == 0 or len(si) == 0:
+        return []
+    d_o, p_o, best, last = bounded_dijkstra(g.indptr, g.indices, g.data, so, lo, si, li, excess)
+    if last < 0:
+        return []
+    path = _chain(last, p_o)[::-1]
     d_i, p_i, _, _ = bounded_dijkstra(g.indptr, g.indices, g.data, si, li, so, lo, excess)
     out = [_candidate(g, O, I, path, chord)]
     if count == 1:
@@ -512,8 +522,6 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
         masked[hits] = True
         masked[x] = True
         if np.mean(chosen[path]) >= defaults.GLOBAL_MAX_OVERLAP:
-            continue
-        if not (from_o.check([path[0]])[0] and to_i.check([path[-1]])[0]):
             continue
         out.append(_candidate(g, O, I, path, chord))
         chosen[hits] = True
