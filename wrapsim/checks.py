@@ -127,3 +127,18 @@ def rotation(name: str, value: Any) -> np.ndarray:
 def option(name: str, value: Any, *, integer: bool = False) -> float:
     """A solver option: positive and finite (and an integer when asked)."""
     return positive_int(name, value) if integer else positive(name, value)
+
+
+# --- non_negative_int ---
+def non_negative_int(name: str, value: Any) -> int:
+    """``value`` as an int >= 0 (bools and non-integral floats refused)."""
+    if isinstance(value, bool):
+        raise InputError(f"{name} must be a non-negative integer; got {value!r}")
+    try:
+        v = int(value)
+        integral = v == value
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InputError(f"{name} must be a non-negative integer; got {value!r}") from exc
+    if not integral or v < 0:
+        raise InputError(f"{name} must be a non-negative integer; got {value!r}")
+    return v

@@ -14,6 +14,18 @@ ZERO_AREA_RTOL = 1e-12
 MERGE_RTOL = 1e-9
 #: How many offending indices an error message lists.
 MAX_REPORTED = 5
+#: An edge is convex when the neighbour's far corner is at most this fraction of h above the face's
+#: plane (round-off of the plane test on unit-size meshes is ~1e-15; 1e-9 leaves room for coordinates
+#: read from float32 files).
+CONVEX_EDGE_RTOL = 1e-9
+#: File suffixes whose readers return every triangle's corners separately (STL has no shared
+#: vertices): exactly coincident vertices are welded on load, and reported.
+WELD_SUFFIXES = (".stl",)
+
+#: A surface point's barycentric coordinates may be this far below 0 (round-off of a projection) ...
+BARY_NEGATIVE_TOL = 1e-12
+#: ... and sum to 1 within this.
+BARY_SUM_TOL = 1e-9
 
 # --- heat method -----------------------------------------------------------
 #: Heat time t = HEAT_TIME_FACTOR * h**2.  Crane et al. (2013) use 1; 2 measured best over the
@@ -26,6 +38,12 @@ POISSON_SHIFT = 1e-8
 HEAT_SCALE = 1e250
 #: Faces with a corner's heat below this (or not positive) get X from a larger t.
 HEAT_FLOOR = 1e-290
+#: Face gradients are rescaled by their largest entry before squaring when that entry reaches this
+#: (its square would overflow float64, max ~1e308).
+HEAT_GRADIENT_RESCALE = 1e150
+#: A squared face-gradient norm at or below this (float64's normal range ends near 1e-308, with
+#: margin for the rescaling) has no usable direction: the guarded path takes over.
+HEAT_GRADIENT_NORM2_FLOOR = 1e-280
 #: Each underflow fallback multiplies t by this (the kernel's decay length doubles) ...
 HEAT_FALLBACK_GROWTH = 4.0
 #: ... at most this many times.
@@ -37,6 +55,11 @@ DISTANCE_MATRIX_MAX_BYTES = 2 * 1024**3
 DISTANCE_MATRIX_AUTO_BYTES = 64 * 1024**2
 #: Default number of distance rows kept by the on-demand row cache.
 ROW_CACHE_SIZE = 4096
+#: A precomputation estimated to take longer than this (seconds) says so on one line of stderr.
+BUILD_NOTICE_SECONDS = 1.0
+#: Columns per batched heat solve (distance table) keep the (3m, k) gradient block under this
+#: many bytes: 64 MiB holds 273 columns on the 2562-vertex ellipsoid and stays cache-friendly.
+DISTANCE_BATCH_BYTES = 64 * 1024**2
 
 # --- wrapping solver -------------------------------------------------------
 NEWTON_TOL = 1e-8

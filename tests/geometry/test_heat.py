@@ -162,7 +162,7 @@ def test_bad_sources(sphere_2562, source, message):
 
 def test_bad_time_factor():
     V, F = wrapsim.load_surface("sphere-162").vertices, wrapsim.load_surface("sphere-162").faces
-    with pytest.raises(wrapsim.InputError, match="time_factor must be a positive finite number"):
+    with pytest.raises(wrapsim.InputError, match="time_factor must be positive and finite"):
         HeatSolver(V, F, time_factor=0.0)
 
 
@@ -189,7 +189,7 @@ def test_row_cache_serves_and_evicts():
     from wrapsim.geometry.distance_table import DistanceTable
 
     s = wrapsim.load_surface("sphere-162", distance_mode="rows")
-    table = DistanceTable(s, mode="rows", cache_rows=4)
+    table = DistanceTable(s.heat, mode="rows", cache_rows=4)
     rows = table.rows([3, 5, 3])
     np.testing.assert_allclose(rows[0], s.distance(3), rtol=1e-6)
     np.testing.assert_array_equal(rows[0], rows[2])
@@ -197,7 +197,11 @@ def test_row_cache_serves_and_evicts():
     assert list(table._cache) == [10, 11, 12, 13]  # 3 and 5 were evicted, least recently used first
     big = table.rows(list(range(8)))  # a request larger than the cache still works
     np.testing.assert_allclose(big[7], s.distance(7), rtol=1e-6)
-    with pytest.raises(wrapsim.InputError, match="cache_rows must be at least 1"):
-        DistanceTable(s, mode="rows", cache_rows=0)
-    with pytest.raises(wrapsim.InputError, match="mode must be 'matrix' or 'rows'"):
-        DistanceTable(s, mode="dense")
+    with pytest.raises(wrapsim.InputError, match="cache_rows must be a positive integer"):
+        DistanceTable(s.heat, mode="rows", cache_rows=0)
+    with pytest.raises(wrapsim.InputError, match="mode must be one of 'matrix', 'rows'"):
+        DistanceTable(s.heat, mode="dense")
+    with pytest.raises(wrapsim.InputError, match="needs the heat solver; got heat=None"):
+        DistanceTable(None, mode="rows")
+    with pytest.raises(wrapsim.InputError, match=r"matrix must have shape \(n, n\); got \(3, 4\)"):
+        DistanceTable(None, mode="matrix", matrix=np.zeros((3, 4), np.float32))

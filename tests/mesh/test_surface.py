@@ -25,11 +25,12 @@ def test_builtin_shapes():
     a, b, c = ELLIPSOID_RADII
     x, y, z = e.vertices.T
     np.testing.assert_allclose((x / a) ** 2 + (y / b) ** 2 + (z / c) ** 2, 1.0, rtol=1e-14)
-    with pytest.raises(ValueError, match="unknown built-in surface"):
+    with pytest.raises(wrapsim.InputError, match="unknown built-in surface"):
         from wrapsim.mesh.builtin import builtin_arrays
         builtin_arrays("sphere-7")
-    with pytest.raises(ValueError, match="non-negative integer"):
-        icosphere(-1)
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(wrapsim.InputError, match="subdivisions must be a non-negative integer"):
+            icosphere(bad)
 
 
 @pytest.mark.parametrize("suffix", [".stl", ".obj", ".ply", ".off", ".glb"])
@@ -39,13 +40,18 @@ def test_trimesh_formats_round_trip(tmp_path, suffix):
     V, F = icosphere(2)
     path = tmp_path / f"ball{suffix}"
     trimesh.Trimesh(V, F, process=False).export(path)
-    s = wrapsim.load_surface(path, repair=(suffix == ".stl"))  # STL stores unshared corners
+    s = wrapsim.load_surface(path)  # STL stores unshared corners: welded on load, no repair needed
     assert s.n_faces == len(F) and s.n_vertices == len(V)
+    if suffix == ".stl":  # 3 corners per face, each vertex shared by 5 or 6 faces
+        assert s.repair_report.welded_vertices == 3 * len(F) - len(V)
+        assert f"welded {3 * len(F) - len(V)} coincident vertices on load" in str(s.repair_report)
+    else:
+        assert s.repair_report is None
     np.testing.assert_allclose(s.area, wrapsim.Surface(V, F).area, rtol=1e-6)
 
 
 def test_load_errors(tmp_path):
-    with pytest.raises(FileNotFoundError, match="neither a file nor a built-in surface"):
+    with pytest.raises(wrapsim.InputError, match="neither a file nor a built-in surface"):
         wrapsim.load_surface("no-such-mesh")
     bad = tmp_path / "mesh.xyz"
     bad.write_text("1 2 3")

@@ -6,7 +6,8 @@ from conftest import bone_path
 
 import wrapsim
 from wrapsim.mesh.builtin import icosphere
-from wrapsim.mesh.validation import check_mesh, repair_mesh
+from wrapsim.mesh.repair import repair_mesh
+from wrapsim.mesh.validation import check_mesh
 
 V_OCT = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
 F_OCT = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])

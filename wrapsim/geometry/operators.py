@@ -93,14 +93,15 @@ def gradient_operator(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
     )
 
 
-def divergence_operator(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+def divergence_operator(V: np.ndarray, F: np.ndarray, gradient: sp.spmatrix | None = None) -> sp.csr_matrix:
     """Integrated divergence of a per-face vector field, (n, 3m) CSR.
 
     ``D @ X.ravel()`` with X (m,3) gives ``sum_f A_f grad(phi_i) . X_f`` at
     every vertex i, so that ``L = D @ G`` (the weak form of ``-div grad``).
-    Crane et al.'s ``div X`` is ``-D @ X``.
+    Crane et al.'s ``div X`` is ``-D @ X``.  ``gradient`` is
+    :func:`gradient_operator` of the same mesh when the caller has it already.
     """
-    G = gradient_operator(V, F)
+    G = gradient_operator(V, F) if gradient is None else gradient
     A = np.repeat(face_areas(V, F), 3)
     return (G.T @ sp.diags(A)).tocsr()
 

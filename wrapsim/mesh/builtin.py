@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import non_negative_int
+from ..errors import InputError
+
 #: Semi-axes of the built-in ``ellipsoid`` along x, y and z, in metres.
 ELLIPSOID_RADII = (1.0, 0.75, 0.5)
 
@@ -36,8 +39,7 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     F : (m, 3) int64
         Faces, counter-clockwise seen from outside (outward normals).
     """
-    if int(subdivisions) != subdivisions or subdivisions < 0:
-        raise ValueError(f"subdivisions must be a non-negative integer; got {subdivisions!r}")
+    subdivisions = non_negative_int("subdivisions", subdivisions)
     g = (1.0 + 5.0**0.5) / 2.0
     V = np.array(
         [[-1, g, 0], [1, g, 0], [-1, -g, 0], [1, -g, 0],
@@ -53,7 +55,7 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
         dtype=np.int64,
     )
     V /= np.linalg.norm(V, axis=1, keepdims=True)
-    for _ in range(int(subdivisions)):
+    for _ in range(subdivisions):
         V, F = _subdivide_on_sphere(V, F)
     return V, F
 
@@ -91,7 +93,7 @@ def builtin_arrays(name: str) -> tuple[np.ndarray, np.ndarray]:
         count = name.removeprefix("sphere-")
         if count.isdigit() and int(count) in _SPHERE_LEVELS:
             return icosphere(_SPHERE_LEVELS[int(count)])
-    raise ValueError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
+    raise InputError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
 
 
 def builtin_shape(name: str, scale: float = 1.0):
