@@ -13,14 +13,14 @@ Sections, each a table in docs/results.md:
    (potpourri3d's ``EdgeFlipGeodesicSolver``, shortened from the Dijkstra
    path; 8 sources x 40 targets).
 3. *Speed against potpourri3d*, interleaved in one process: build (wrapsim:
-   constructing ``HeatSolver(V, F)``; potpourri3d: ``MeshHeatMethodDistanceSolver``)
-   and per-query time (wrapsim: ``Surface.distance(i)``'s work,
-   ``heat.distance(surface.heat_source(i))``; potpourri3d: ``compute_distance(i)``).
+   constructing ``HeatSolver(V, F)``: operators and two sparse Cholesky factors; potpourri3d:
+   ``MeshHeatMethodDistanceSolver``) and per-query time (wrapsim: ``Surface.distance(i)``'s work,
+   ``heat.distance(parse_source(i, ...))``; potpourri3d: ``compute_distance(i)``).
    Rounds x queries, medians and IQRs; ratio = wrapsim / potpourri3d of the
    per-round medians.
 4. *Underflow guard* on the femur subdivided three times (29058 vertices).
 5. *Closest-point queries* (``Surface.closest_point``).
-6. *All-pairs distance matrix*: build time and memory.
+6. *All-pairs distance matrix*: build time, memory, and reading it back from the disk cache.
 
 Run from the repository root::
 
@@ -47,7 +47,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import potpourri3d as pp3d  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
-from scipy.sparse.linalg import splu  # noqa: E402
+from scipy.sparse.linalg import splu  # noqa: E402  (section 4: the raw heat step, independent of wrapsim's solver)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -55,8 +55,10 @@ from _record import library_commit, record  # noqa: E402
 
 import wrapsim  # noqa: E402
 from wrapsim import defaults  # noqa: E402
-from wrapsim.geometry.distance_table import DistanceTable  # noqa: E402
-from wrapsim.geometry.heat import HeatSolver  # noqa: E402
+from wrapsim.geometry.distance_table import build_matrix  # noqa: E402
+from wrapsim.geometry.heat import HeatSolver, _unit_direction  # noqa: E402
+from wrapsim.mesh import cache  # noqa: E402
+from wrapsim.mesh.sources import parse_source  # noqa: E402
 from wrapsim.wrap.cases import bounding_sphere, shell_points  # noqa: E402
 
 FEMUR = Path(__file__).resolve().parents[1] / "tests" / "data" / "meshes" / "femur_r.vtp"
@@ -82,7 +84,7 @@ def iqr(x) -> tuple[float, float]:
 
 
 def wrapsim_rows(surface, solver: HeatSolver, sources) -> np.ndarray:
-    return np.array([solver.distance(surface.heat_source(int(i))) for i in sources])
+    return np.array([solver.distance(solver.vertex_source(int(i))) for i in sources])
 
 
 def pp3d_rows(solver, sources) -> np.ndarray:
@@ -195,7 +197,8 @@ def time_factor(quick: bool) -> str:
 # -- 3. speed ------------------------------------------------------------------------------
 def speed(quick: bool) -> str:
     rounds, queries = (3, 5) if quick else (7, 20)
-    meshes = [(name, wrapsim.load_surface(name)) for name in ("sphere-2562", "sphere-40962", "ellipsoid")]
+    meshes = [(name, wrapsim.load_surface(name))
+              for name in ("sphere-2562", "sphere-10242", "sphere-40962", "ellipsoid")]
     meshes += [("femur_r (456)", femur(0)), ("femur_r x16 (7266)", femur(2)), ("femur_r x64 (29058)", femur(3))]
     rng = np.random.default_rng(2)
     lines = [
@@ -205,7 +208,8 @@ def speed(quick: bool) -> str:
         "random vertices, the libraries taking turns query by query.  Times are medians [IQR] over all "
         "builds or queries; ratio = wrapsim / potpourri3d (robust default) of the per-round medians, "
         "median [IQR] over rounds.  pp3d plain = `use_robust=False` (no intrinsic Delaunay "
-        "triangulation).  Issue 2's goals: per-query ratio ≤ 1.0, build ratio ≤ 2.",
+        "triangulation).  Issue 10's goals: per-query ratio ≤ 1.0 at 2562, 10242 and 40962 vertices, build "
+        "ratio ≤ 1.5.",
         "",
         "| mesh | build wrapsim ms | build pp3d ms | build pp3d plain ms | build ratio "
         "| query wrapsim ms | query pp3d ms | query pp3d plain ms | query ratio | wrapsim queries with fallback |",
@@ -213,7 +217,6 @@ def speed(quick: bool) -> str:
     ]
     for name, surface in meshes:
         V, F = arrays(surface)
-        surface.heat_source(0)  # vertex adjacency, outside the timings
         builds = {k: [] for k in ("w", "p", "q")}
         times = {k: [] for k in ("w", "p", "q")}
         build_ratio, query_ratio = [], []
@@ -231,7 +234,7 @@ def speed(quick: bool) -> str:
                     made[key] = pp3d.MeshHeatMethodDistanceSolver(V, F, use_robust=False)
                 builds[key].append(time.perf_counter() - t0)
             query = {
-                "w": lambda i: made["w"].distance(surface.heat_source(i)),
+                "w": lambda i: made["w"].distance(parse_source(i, V, F, made["w"])),
                 "p": lambda i: made["p"].compute_distance(i),
                 "q": lambda i: made["q"].compute_distance(i),
             }
@@ -264,27 +267,23 @@ def speed(quick: bool) -> str:
 
 
 def profile_query(name: str, reps: int) -> str:
-    """Where a wrapsim query's time goes, step by step."""
+    """Where a wrapsim query's time goes, step by step (the steps of HeatSolver.distance)."""
     surface = wrapsim.load_surface(name)
     h = surface.heat
-    V = surface.vertices
-    peer = pp3d.MeshHeatMethodDistanceSolver(np.array(V), np.array(surface.faces))
-    steps = {k: [] for k in ("heat_source", "heat solve", "gradient + normalize", "divergence", "Poisson solve",
+    V, F = surface.vertices, surface.faces
+    peer = pp3d.MeshHeatMethodDistanceSolver(np.array(V), np.array(F))
+    steps = {k: [] for k in ("parse source", "heat solve", "gradient + normalize", "divergence", "Poisson solve",
                              "offset, clamp", "whole query", "potpourri3d query")}
-    from wrapsim.geometry.heat import _HEAT_SCALE, _unit_directions
-
     for i in np.random.default_rng(3).choice(len(V), reps, replace=False):
         i = int(i)
         t = [time.perf_counter()]
-        src = surface.heat_source(i)
+        src = parse_source(i, V, F, h)
         t.append(time.perf_counter())
-        b = np.zeros(h.n)
-        b[src.vertices] = src.weights * (_HEAT_SCALE * h.M[src.vertices].max())
-        u = h._heat_factor(0).solve(b)
+        u = h._heat_factor(0).solve(h._rhs(src))
         t.append(time.perf_counter())
-        X, _ = _unit_directions((h.G @ u).reshape(h.m, 3, 1), u[:, None], h.F)
+        X = _unit_direction((h.G @ u).reshape(h.m, 3), u)
         t.append(time.perf_counter())
-        rhs = h.D @ X[:, :, 0].ravel()
+        rhs = h.D @ X.ravel()
         t.append(time.perf_counter())
         phi = h._poisson.solve(rhs)
         t.append(time.perf_counter())
@@ -293,7 +292,7 @@ def profile_query(name: str, reps: int) -> str:
         np.maximum(phi, 0.0, out=phi)
         t.append(time.perf_counter())
         t0 = time.perf_counter()
-        h.distance(surface.heat_source(i))
+        h.distance(parse_source(i, V, F, h))
         whole = time.perf_counter() - t0
         t0 = time.perf_counter()
         peer.compute_distance(i)
@@ -301,15 +300,9 @@ def profile_query(name: str, reps: int) -> str:
         for key, dt in zip(list(steps)[:-2], np.diff(t)):
             steps[key].append(dt)
         steps["whole query"].append(whole)
-    heat_lu, poisson_lu = h._heat[0], h._poisson
-    fill = (heat_lu.L.nnz + heat_lu.U.nnz, poisson_lu.L.nnz + poisson_lu.U.nnz)
-    lines = [
-        f"Where a wrapsim query goes on {name} (median of {reps}, ms): "
-        + ", ".join(f"{k} {np.median(v) * 1e3:.2f}" for k, v in steps.items())
-        + f".  The two SuperLU factors hold {fill[0]:,} and {fill[1]:,} non-zeros (L + U; a Cholesky "
-        f"factor would hold about half); n = {h.n:,}, m = {h.m:,}.",
-    ]
-    return "\n".join(lines)
+    return (f"Where a wrapsim query goes on {name} (median of {reps}, ms): "
+            + ", ".join(f"{k} {np.median(v) * 1e3:.2f}" for k, v in steps.items())
+            + f"; n = {h.n:,}, m = {h.m:,}.")
 
 
 # -- 4. underflow guard ------------------------------------------------------------------
@@ -427,34 +420,47 @@ def matrix(quick: bool) -> str:
     lines = [
         "### 6. All-pairs distance matrix (`Surface.distance_matrix()`, float32)",
         "",
-        "Build = all n rows in batched heat solves, after the heat solver is built (its time is in section 3). "
-        "Peak = Python-visible allocations during the build (tracemalloc: the matrix plus batch "
-        "temporaries).  Factor memory = non-zeros of the two SuperLU factors (values and row indices, "
-        "12 bytes each).  Paper §5: 25 MB for the 2562-vertex ellipsoid's symmetric float64 matrix, "
-        "15 MB for the prefactorization.",
+        "Build = all n rows in batched heat solves on the Cholesky factors, after the heat solver is built "
+        "(its time is in section 3).  Peak = Python-visible allocations during the build (tracemalloc: the "
+        "matrix plus batch temporaries).  Cached = a fresh Surface of the same mesh reading the matrix back "
+        "from the disk cache (`wrapsim.mesh.cache`, checksum verified), the heat solver not built.  Paper §5: "
+        "25 MB for the 2562-vertex ellipsoid's symmetric float64 matrix.",
         "",
-        "| mesh | vertices | build s | ms per row | matrix MB | peak MB | factor MB |",
+        "| mesh | vertices | build s | ms per row | matrix MB | peak MB | cached load s |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, make in names:
-        surface = make()
-        h = surface.heat
-        surface.heat_source(0)
-        t0 = time.perf_counter()
-        D = surface.distance_matrix()
-        build = time.perf_counter() - t0
-        nbytes = D.nbytes
-        del D
-        # Memory from a second build under tracemalloc (which slows it; not timed).
-        tracemalloc.start()
-        DistanceTable.build_matrix(surface, surface.matrix_max_bytes)
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        factor = sum(12 * (lu.L.nnz + lu.U.nnz) for lu in (h._heat[0], h._poisson))
-        n = surface.n_vertices
-        lines.append(f"| {name} | {n} | {build:.2f} | {build / n * 1e3:.2f} | {nbytes / 1e6:.1f} "
-                     f"| {peak / 1e6:.1f} | {factor / 1e6:.1f} |")
-        del surface
+    import tempfile
+
+    previous = os.environ.get("WRAPSIM_CACHE_DIR")
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["WRAPSIM_CACHE_DIR"] = tmp  # an empty cache: every first build is a real build
+        for name, make in names:
+            surface = make()
+            h = surface.heat
+            t0 = time.perf_counter()
+            D = surface.distance_matrix()
+            build = time.perf_counter() - t0
+            nbytes = D.nbytes
+            del D
+            # Memory from a second build under tracemalloc (which slows it; not timed).
+            tracemalloc.start()
+            build_matrix(h, surface.matrix_max_bytes)
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+            hits = cache.stats["hits"]
+            again = wrapsim.Surface(surface.vertices, surface.faces, name=surface.name)
+            t0 = time.perf_counter()
+            again.distance_matrix()
+            cached = time.perf_counter() - t0
+            assert cache.stats["hits"] == hits + 1 and "heat" not in again.__dict__
+            n = surface.n_vertices
+            lines.append(f"| {name} | {n} | {build:.2f} | {build / n * 1e3:.2f} | {nbytes / 1e6:.1f} "
+                         f"| {peak / 1e6:.1f} | {cached:.3f} |")
+            del surface, again
+    if previous is None:
+        os.environ.pop("WRAPSIM_CACHE_DIR", None)
+    else:
+        os.environ["WRAPSIM_CACHE_DIR"] = previous
     return "\n".join(lines)
 
 

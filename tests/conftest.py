@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,19 @@ import wrapsim
 DATA_DIR = Path(__file__).resolve().parent / "data"
 MESH_DIR = DATA_DIR / "meshes"  # copies of ../shared/data/meshes, see its README
 BONES = ["femur_r", "tibia_r", "humerus_rv", "pelvis_rv", "scapula_rv"]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _disk_cache_in_tmp(tmp_path_factory):
+    """Keep wrapsim's disk cache (wrapsim.mesh.cache) out of the user's home: one empty cache
+    directory per test session, inherited by subprocesses through the environment."""
+    old = os.environ.get("WRAPSIM_CACHE_DIR")
+    os.environ["WRAPSIM_CACHE_DIR"] = str(tmp_path_factory.mktemp("wrapsim-cache"))
+    yield
+    if old is None:
+        os.environ.pop("WRAPSIM_CACHE_DIR", None)
+    else:
+        os.environ["WRAPSIM_CACHE_DIR"] = old
 
 
 def bone_path(name: str) -> Path:
