@@ -1,6 +1,7 @@
 """A plain, non-editable install works in a fresh interpreter and does not clash with
 another distribution that owns a top-level ``envs`` package."""
 
+import os
 import subprocess
 import sys
 import zipfile
@@ -43,7 +44,8 @@ def test_installed_copy_coexists_with_a_foreign_envs_package(wheel, tmp_path):
         "obs, info = env.reset(seed=0)\n"
         "print(info['status'])\n" % str(target)
     )
-    env = {"PYTHONPATH": f"{target}:{other}", "PATH": "/usr/bin:/bin"}
+    env = {"PYTHONPATH": f"{target}:{other}", "PATH": "/usr/bin:/bin",
+           "WRAPSIM_CACHE_DIR": os.environ["WRAPSIM_CACHE_DIR"]}  # the session's tmp cache (conftest)
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, cwd=tmp_path,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr
