@@ -131,7 +131,7 @@ class HeatSolver:
         self.M = operators.lumped_mass(V, F)
         self.G = operators.gradient_operator(V, F)
         self.D = operators.divergence_operator(V, F, gradient=self.G)
-        self.ring = OneRing(V, F)
+        self.ring = OneRing(V, F, pattern=self.L)
         self.mean_edge = float(np.mean(self.ring.lengths))
         self.t = self.time_factor * self.mean_edge**2
         self._heat = {0: self._factor(sp.diags(self.M) + self.t * self.L)}

@@ -47,21 +47,19 @@ def cotangent_laplacian(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
     """Cotan stiffness matrix, (n,n) symmetric positive semi-definite, rows sum to zero.
 
     Entry (i,j) for an edge is ``-(cot a + cot b)/2`` with a, b the angles
-    opposite the edge; the diagonal makes every row sum to zero.
+    opposite the edge; the diagonal makes every row sum to zero.  Assembled in
+    one pass (off-diagonal and diagonal triplets summed together).
     """
     n = len(V)
-    rows, cols, vals = [], [], []
-    for k in range(3):
-        i, j, o = F[:, (k + 1) % 3], F[:, (k + 2) % 3], F[:, k]
-        a, b = V[i] - V[o], V[j] - V[o]
-        cot = np.einsum("ij,ij->i", a, b) / np.linalg.norm(np.cross(a, b), axis=1)
-        rows += [i, j]
-        cols += [j, i]
-        vals += [-0.5 * cot, -0.5 * cot]
-    rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
-    off = sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
-    diag = -np.asarray(off.sum(axis=1)).ravel()
-    return (off + sp.diags(diag)).tocsr()
+    i = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])  # edge opposite corner k: (k+1, k+2)
+    j = np.concatenate([F[:, 2], F[:, 0], F[:, 1]])
+    o = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    a, b = V[i] - V[o], V[j] - V[o]
+    w = 0.5 * np.einsum("ij,ij->i", a, b) / np.linalg.norm(np.cross(a, b), axis=1)
+    rows = np.concatenate([i, j, i, j])
+    cols = np.concatenate([j, i, i, j])
+    vals = np.concatenate([-w, -w, w, w])
+    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
 
 
 def lumped_mass(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -75,22 +73,19 @@ def gradient_operator(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
 
     ``(G @ u).reshape(m, 3)`` is the gradient of ``u`` on each face:
     ``grad u = sum_k u_k (N x e_k) / (2A)`` with e_k the edge opposite
-    corner k, oriented counter-clockwise.
+    corner k, oriented counter-clockwise.  Row ``3f + c`` holds component c
+    on face f, with its three entries in the columns ``F[f]``.
     """
     m, n = len(F), len(V)
     N = face_normals(V, F)
     double_area = 2.0 * face_areas(V, F)
-    rows, cols, vals = [], [], []
+    data = np.empty((m, 3, 3))  # (face, component, corner)
     for k in range(3):
         e = V[F[:, (k + 2) % 3]] - V[F[:, (k + 1) % 3]]
-        g = np.cross(N, e) / double_area[:, None]
-        for c in range(3):
-            rows.append(3 * np.arange(m) + c)
-            cols.append(F[:, k])
-            vals.append(g[:, c])
-    return sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * m, n)
-    )
+        data[:, :, k] = np.cross(N, e) / double_area[:, None]
+    indices = np.repeat(F[:, None, :], 3, axis=1)
+    indptr = np.arange(0, 9 * m + 1, 3)
+    return sp.csr_matrix((data.ravel(), indices.ravel(), indptr), shape=(3 * m, n))
 
 
 def divergence_operator(V: np.ndarray, F: np.ndarray, gradient: sp.spmatrix | None = None) -> sp.csr_matrix:
@@ -103,7 +98,8 @@ def divergence_operator(V: np.ndarray, F: np.ndarray, gradient: sp.spmatrix | No
     """
     G = gradient_operator(V, F) if gradient is None else gradient
     A = np.repeat(face_areas(V, F), 3)
-    return (G.T @ sp.diags(A)).tocsr()
+    C = sp.csc_matrix(G)  # D = G^T diag(A): the CSC arrays of G are the CSR arrays of G^T
+    return sp.csr_matrix((C.data * A[C.indices], C.indices, C.indptr), shape=(G.shape[1], G.shape[0]))
 
 
 def vertex_gradient_operator(V: np.ndarray, F: np.ndarray, normals: np.ndarray) -> sp.csr_matrix:

@@ -45,6 +45,10 @@ class OneRing:
     ----------
     V : (n, 3) float64
     F : (m, 3) int64
+    pattern : (n, n) CSR, optional
+        A matrix with sorted indices whose off-diagonal entries are exactly the
+        edges (the cotan Laplacian): its pattern is reused instead of rebuilt.
+        Ignored unless it has 2 entries per edge of a closed mesh (3m in all).
 
     Attributes
     ----------
@@ -55,15 +59,23 @@ class OneRing:
         The matching edge lengths.
     """
 
-    def __init__(self, V: np.ndarray, F: np.ndarray):
+    def __init__(self, V: np.ndarray, F: np.ndarray, pattern: sp.csr_matrix | None = None):
         n = len(V)
-        i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-        j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-        A = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
-        A.sum_duplicates()
-        A.sort_indices()
-        self.indptr = A.indptr.astype(np.int64)
-        self.indices = A.indices.astype(np.int64)
+        indptr = indices = None
+        if pattern is not None:  # reuse the sorted sparsity pattern of an edge operator (the cotan Laplacian)
+            rows = np.repeat(np.arange(n), np.diff(pattern.indptr))
+            off = pattern.indices != rows
+            if pattern.has_sorted_indices and int(off.sum()) == 3 * len(F):  # closed: 2 entries per edge
+                indices = pattern.indices[off].astype(np.int64)
+                indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[off], minlength=n))])
+        if indices is None:
+            i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+            j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+            A = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
+            A.sum_duplicates()
+            A.sort_indices()
+            indptr, indices = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+        self.indptr, self.indices = indptr, indices
         rows = np.repeat(np.arange(n), np.diff(self.indptr))
         self.lengths = np.linalg.norm(V[self.indices] - V[rows], axis=1)
 
