@@ -18,6 +18,10 @@ MAX_REPORTED = 5
 #: plane (round-off of the plane test on unit-size meshes is ~1e-15; 1e-9 leaves room for coordinates
 #: read from float32 files).
 CONVEX_EDGE_RTOL = 1e-9
+#: Closest-point queries test the faces of this many nearest centroids first, then every face whose
+#: bounding sphere could still hold a closer point.  The result is exact for any value; it only
+#: moves time between the two stages (bench_heat section 5 was measured with 8).
+LOCATE_CANDIDATES = 8
 #: File suffixes whose readers return every triangle's corners separately (STL has no shared
 #: vertices): exactly coincident vertices are welded on load, and reported.
 WELD_SUFFIXES = (".stl",)

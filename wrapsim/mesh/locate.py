@@ -14,6 +14,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .. import defaults
+
 
 class SurfacePoint(NamedTuple):
     """A point on a mesh: face index and barycentric coordinates, plus its position.
@@ -135,7 +137,7 @@ class PointLocator:
         region : int
             As in :func:`closest_on_triangles`.
         """
-        k = min(8, len(self.F))
+        k = min(defaults.LOCATE_CANDIDATES, len(self.F))
         dk, cand = self.tree.query(x, k=k)
         cand, dk = np.atleast_1d(cand), np.atleast_1d(dk)
         bary, region, d2 = closest_on_triangles(x, *(self.V[self.F[cand]].transpose(1, 0, 2)))
