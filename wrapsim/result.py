@@ -27,6 +27,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .checks import point
+from .errors import InputError
 
 
 class Status(str, enum.Enum):
@@ -206,13 +207,13 @@ class WrapResult:
         if status.ok:
             length = float(self.length)
             if not math.isfinite(length):
-                raise ValueError(f"an ok WrapResult must have a finite length; got {length}")
+                raise InputError(f"an ok WrapResult must have a finite length; got {length}")
             if self.failure:
-                raise ValueError(f"an ok WrapResult carries no failure; got {self.failure!r}")
+                raise InputError(f"an ok WrapResult carries no failure; got {self.failure!r}")
         else:
             length = math.nan
             if self.segments:
-                raise ValueError("a failed WrapResult claims no contact segments")
+                raise InputError("a failed WrapResult claims no contact segments")
             if not self.failure:
                 object.__setattr__(self, "failure", status.value.replace("_", " "))
         object.__setattr__(self, "length", length)
