@@ -208,8 +208,8 @@ def test_bad_results_are_caught(unit_cube):
     assert kinds(over_the_top(unit_cube, geodesic=0.9, length=1 + math.sqrt(2) - 0.1), unit_cube) == {
         "geodesic_below_chord"}
     assert kinds(over_the_top(unit_cube, length=3.0), unit_cube) == {"length_sum"}
-    # entry 5 cm above the top face (the surface tolerance is 1 % of the mean edge, 1.1 cm here)
-    assert "contact_off_surface" in kinds(over_the_top(unit_cube, entry=(0.0, 0.5, 1.05)), unit_cube)
+    # entry 40 cm above the top face (the surface tolerance is 1.5 sagittas of a 90-degree edge, 29 cm here)
+    assert "contact_off_surface" in kinds(over_the_top(unit_cube, entry=(0.0, 0.5, 1.4)), unit_cube)
     # the straight segment through the cube reported as a free path
     O, I = np.array([-0.5, 0.5, 0.5]), np.array([1.5, 0.5, 0.5])
     through = WrapResult(O, I, Status.NO_CONTACT, (), 2.0, np.zeros(0), 0, True)
@@ -244,7 +244,7 @@ def test_drawn_geodesics_are_checked():
     r = over_the_top(MeshModel(good.vertices, good.faces))
     assert violations(r, good) == []
     bump = np.linspace(P, Q, 9)
-    bump[4, 2] += 0.2  # 20 cm above the top face: 22 % longer
+    bump[4, 2] += 0.4  # 40 cm above the top face: 64 % longer
     assert {v.kind for v in violations(r, DrawnCube(bump))} == {"polyline_off_surface", "polyline_length"}
     assert {v.kind for v in violations(r, DrawnCube(np.linspace(P, [0.6, 0.5, 1.0], 9)))} == {
         "polyline_ends", "polyline_length"}

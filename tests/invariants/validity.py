@@ -14,9 +14,10 @@ Checks (names are the ``kind`` of a violation):
 - ``free_inside``: a straight piece enters an obstacle (depth beyond the
   tolerance of :mod:`.obstacles`); every obstacle is tested, not only the
   one the neighbouring contacts lie on.
-- ``contact_off_surface``: an entry/exit point farther than ``surface_tol``
-  from its obstacle, or (meshes) not where its face and barycentric
-  coordinates put it.
+- ``contact_off_surface``: an entry/exit point farther from its obstacle
+  than the surface tolerance (meshes: the sagitta rule of :mod:`.obstacles`,
+  since a solver may work on the interpolated surface), or (meshes) farther
+  than that from where its face and barycentric coordinates put it.
 - ``geodesic_below_chord``: a contact segment's geodesic_length shorter than
   the straight distance between its ends (impossible for any surface curve).
 - ``polyline_off_surface``, ``polyline_ends``, ``polyline_length``: the drawn
@@ -39,10 +40,8 @@ from .obstacles import obstacle_model
 
 #: Relative slack of exact identities (length sum, chord comparisons): rounding only.
 RTOL = 1e-9
-#: Distance from the surface allowed for contact points and drawn geodesics, as a fraction of the
-#: mean edge length on meshes (points are on faces up to rounding; 1 % covers drawing by
-#: interpolation inside a face) and of the smallest radius on analytic shapes.
-SURFACE_FRACTION_MESH = 0.01
+#: Distance from the surface allowed for contact points and drawn geodesics on analytic shapes, as a
+#: fraction of the smallest radius (meshes: see _surface_tol).
 SURFACE_FRACTION_ANALYTIC = 1e-4
 #: Drawn polyline length vs geodesic_length: the polyline samples the same curve, so it agrees
 #: within the drawing's own resolution; 2 % is a generous bound (issue 9 saw 3x).
@@ -68,10 +67,19 @@ def models(obstacles) -> list:
     return [obstacle_model(o) for o in items]
 
 
-def _surface_tol(model) -> float:
+def _surface_tol(model, points) -> np.ndarray:
+    """How far from the flat faces a point "on the surface" may be (m), per point.
+
+    Meshes: the inside tolerance of :mod:`.obstacles` (max of 0.1 mean edge
+    and 1.5 local sagittas): a solver may put contact points and geodesics
+    on the interpolated smooth surface (e.g. Nagata patches, issue 9 §5),
+    which departs from the flat faces by at most the sagitta.  Analytic
+    shapes: SURFACE_FRACTION_ANALYTIC of the smallest radius.
+    """
+    points = np.atleast_2d(points)
     if model.kind == "mesh":
-        return SURFACE_FRACTION_MESH * model.mean_edge
-    return SURFACE_FRACTION_ANALYTIC * model.r_min
+        return model.inside_tol(points)
+    return np.full(len(points), SURFACE_FRACTION_ANALYTIC * model.r_min)
 
 
 def violations(result, obstacles, *, check_polylines: bool = True, n: int = 64,
@@ -122,9 +130,9 @@ def violations(result, obstacles, *, check_polylines: bool = True, n: int = 64,
             out.append(Violation("bad_obstacle_index", s.obstacle, len(ms), f"segment {k}"))
             continue
         m = ms[s.obstacle]
-        tol = _surface_tol(m)
         for end, p in (("entry", s.entry), ("exit", s.exit)):
             x = np.asarray(p.xyz, float)
+            tol = float(_surface_tol(m, x)[0])
             d = float(m.surface_distance(x[None])[0])
             if d > tol:
                 out.append(Violation("contact_off_surface", d, tol, f"segment {k} {end}"))
@@ -157,14 +165,16 @@ def violations(result, obstacles, *, check_polylines: bool = True, n: int = 64,
             lines = []
         for k, (s, line) in enumerate(zip(result.segments, lines)):
             m = ms[s.obstacle]
-            tol = _surface_tol(m)
             line = np.asarray(line, float)
             if line.ndim != 2 or line.shape[1] != 3 or len(line) < 2:
                 out.append(Violation("polyline_ends", math.nan, math.nan, f"segment {k}: shape {line.shape}"))
                 continue
-            off = float(m.surface_distance(line).max())
-            if off > tol:
-                out.append(Violation("polyline_off_surface", off, tol, f"segment {k}"))
+            excess = m.surface_distance(line) - _surface_tol(m, line)
+            worst = int(np.argmax(excess))
+            if excess[worst] > 0:
+                tol = float(_surface_tol(m, line[worst])[0])
+                out.append(Violation("polyline_off_surface", float(excess[worst]) + tol, tol, f"segment {k}"))
+            tol = float(_surface_tol(m, line[[0, -1]]).min())
             ends = max(float(np.linalg.norm(line[0] - s.entry.xyz)), float(np.linalg.norm(line[-1] - s.exit.xyz)))
             if ends > tol:
                 out.append(Violation("polyline_ends", ends, tol, f"segment {k}"))
