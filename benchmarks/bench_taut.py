@@ -177,7 +177,7 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
         "a motion stops a quarter edge before the origin would reach the bone), each step warm-started "
         "from the previous ok result.  *failed* = status not ok (or an exception); *invalid* = ok but "
         "breaking an invariant (free pieces and lengths; drawn geodesics not checked here); *Lipschitz* = "
-        "steps between two ok results with |dL| > |dO| + |dI| + 2 % of the step + 1e-6 L; *largest jump* = "
+        "steps between consecutive ok results (across failed steps) with |dL| > |dO| + |dI| + 2 % of the step + 1e-6 L; *largest jump* = "
         "max |dL| / (|dO| + |dI|) (1 is the physical limit) and that step's |dL|.  Issue 9's target: "
         "0 Lipschitz violations over ≥ 2,000 warm steps per bone.",
         "",
@@ -287,7 +287,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a short run (20 cases per bone, 150 warm steps)")
     parser.add_argument("--no-record", action="store_true", help="print only; leave docs/results.md alone")
     args = parser.parse_args()
-    n_shell, n_muscle, warm_steps, n_ell = (10, 10, 150, 3) if args.quick else (100, 100, 2001, 12)
+    n_shell, n_muscle, warm_steps, n_ell = (10, 10, 150, 3) if args.quick else (100, 100, 2001, 10)
     t_start = time.perf_counter()
     surfaces = {name: wrapsim.load_surface(MESHES / f"{name}.vtp") for name in BONES}
     per_bone, per_bone_warm = {}, {}

@@ -41,34 +41,49 @@ class Jump:
         return abs(self.dL) - self.bound
 
 
+def _ok_pairs(results):
+    """(index of the later result, previous ok result, ok result) over consecutive ok results.
+
+    Failed steps in between are skipped: the later ok result is compared with
+    the last ok one before it, over the endpoints' whole displacement, so a
+    jump hidden behind a failure still counts.
+    """
+    prev = None
+    for k, r in enumerate(results):
+        if not r.status.ok:
+            continue
+        if prev is not None:
+            yield k, prev, r
+        prev = r
+
+
 def lipschitz_violations(results, slack=lipschitz_slack) -> list[Jump]:
-    """Steps k -> k+1 (both ok) whose length change exceeds the displacement plus the slack.
+    """Steps between consecutive ok results whose length change exceeds the displacement plus the slack.
 
     Parameters
     ----------
     results : sequence of WrapResult
-        Consecutive results of one motion.
+        Consecutive results of one motion (failed ones are skipped, see _ok_pairs).
     slack : callable (L0, L1, step) -> float
+
+    Returns
+    -------
+    list of Jump, ``step`` = index of the earlier result of the pair.
     """
     out = []
-    for k in range(len(results) - 1):
-        a, b = results[k], results[k + 1]
-        if not (a.status.ok and b.status.ok):
-            continue
+    for k, a, b in _ok_pairs(results):
         step = float(np.linalg.norm(np.asarray(b.origin) - a.origin) + np.linalg.norm(np.asarray(b.insertion) - a.insertion))
         dL = float(b.length - a.length)
         s = slack(a.length, b.length, step)
         if abs(dL) > step + s:
-            out.append(Jump(k, dL, step, s))
+            out.append(Jump(k - 1, dL, step, s))
     return out
 
 
 def largest_jump(results) -> tuple[float, float]:
-    """The largest |dL| / (|dO| + |dI|) over consecutive ok steps, and that step's |dL| (m)."""
+    """The largest |dL| / (|dO| + |dI|) between consecutive ok results, and that step's |dL| (m)."""
     best = (0.0, 0.0)
-    for a, b in zip(results[:-1], results[1:]):
-        if not (a.status.ok and b.status.ok):
-            continue
+    for _, a, b in _ok_pairs(results):
         step = float(np.linalg.norm(np.asarray(b.origin) - a.origin) + np.linalg.norm(np.asarray(b.insertion) - a.insertion))
         dL = abs(float(b.length - a.length))
         ratio = dL / step if step > 0 else (math.inf if dL > 0 else 0.0)

@@ -368,9 +368,14 @@ def test_lipschitz_violations():
     assert largest_jump(jumpy)[0] == pytest.approx(4.0)
     # within the stated slack (2 % of the step): not a violation
     assert lipschitz_violations(fake_motion([5.0, 4.9898], [0.01])) == []
-    # failed steps are skipped, not counted
+    # a failed step is skipped: its neighbours are compared over the whole displacement (2 cm)
     failed = WrapResult([0.01, 0, 0], [5, 0, 0], Status.NEWTON_FAILED, (), math.nan, np.zeros(0), 40, False)
     assert lipschitz_violations([ok[0], failed, ok[2]]) == []
+    # ...so a 5 cm drop hidden behind a failure is caught over the 2 cm between the ok results
+    before = WrapResult([0.01, 0, 0], [5, 0, 0], Status.NO_CONTACT, (), 4.99, np.zeros(0), 0, True)
+    after = WrapResult([0.03, 0, 0], [5, 0, 0], Status.NO_CONTACT, (), 4.94, np.zeros(0), 0, True)
+    (j,) = lipschitz_violations([before, failed, after])
+    assert j.step == 0 and j.bound == pytest.approx(0.02) and j.dL == pytest.approx(-0.05)
 
 
 def test_rate_errors_on_a_straight_cable():
