@@ -42,19 +42,19 @@ class Jump:
 
 
 def _ok_pairs(results):
-    """(index of the later result, previous ok result, ok result) over consecutive ok results.
+    """(index of the earlier result, earlier ok result, later ok result) over consecutive ok results.
 
     Failed steps in between are skipped: the later ok result is compared with
     the last ok one before it, over the endpoints' whole displacement, so a
     jump hidden behind a failure still counts.
     """
-    prev = None
+    prev, i_prev = None, -1
     for k, r in enumerate(results):
         if not r.status.ok:
             continue
         if prev is not None:
-            yield k, prev, r
-        prev = r
+            yield i_prev, prev, r
+        prev, i_prev = r, k
 
 
 def lipschitz_violations(results, slack=lipschitz_slack) -> list[Jump]:
@@ -76,7 +76,7 @@ def lipschitz_violations(results, slack=lipschitz_slack) -> list[Jump]:
         dL = float(b.length - a.length)
         s = slack(a.length, b.length, step)
         if abs(dL) > step + s:
-            out.append(Jump(k - 1, dL, step, s))
+            out.append(Jump(k, dL, step, s))
     return out
 
 
