@@ -456,3 +456,50 @@ def test_warm_motion_on_the_analytic_sphere():
         assert r.length == pytest.approx(exact.length, rel=1e-6)
     assert_allclose(results[-1].origin, O + 0.1 * motion_direction(first, "normal"), atol=1e-12)
     assert lipschitz_violations(results) == []
+
+
+def test_surface_tolerance_on_a_fine_mesh():
+    """On the 642-vertex unit sphere the tolerance is the floor 0.1 h: a point 5 cm off is caught."""
+    s = wrapsim.load_surface("sphere-642")
+    m = MeshModel(s.vertices, s.faces)
+    x = m.T[7].mean(axis=0)
+    tol = m.inside_tol([x])[0]
+    assert tol == pytest.approx(max(0.1 * m.mean_edge, 1.5 * m.face_sagitta[7]))
+    assert 0.01 < tol < 0.02  # mean edge ~0.15, sagitta ~ h^2 / 8 ~ 0.003
+    assert m.surface_distance([x + 0.05 * m.face_normals[7]])[0] == pytest.approx(0.05)
+    O = x + 0.3 * m.face_normals[7]
+    on = WrapResult(O, [3.0, 0, 0], Status.CONVERGED,
+                    (ContactSegment(0, point(x, m.face_normals[7], [0, 1, 0], 7, [1 / 3] * 3),
+                                    point(x, m.face_normals[7], [0, 1, 0], 7, [1 / 3] * 3), 0.0),),
+                    0.3 + np.linalg.norm(x - [3.0, 0, 0]), np.zeros(4), 1, True)
+    off = WrapResult(O, [3.0, 0, 0], Status.CONVERGED,
+                     (ContactSegment(0, point(x + 0.05 * m.face_normals[7], m.face_normals[7], [0, 1, 0], 7,
+                                              [1 / 3] * 3),
+                                     point(x, m.face_normals[7], [0, 1, 0], 7, [1 / 3] * 3), 0.05),),
+                     0.25 + 0.05 + np.linalg.norm(x - [3.0, 0, 0]), np.zeros(4), 1, True)
+    assert "contact_off_surface" not in kinds(on, m)
+    assert "contact_off_surface" in kinds(off, m)
+
+
+def test_other_bad_inputs(unit_cube, monkeypatch):
+    import invariants.cases
+
+    with pytest.raises(TypeError, match="no independent model"):
+        SteinerBound(object())
+    r = over_the_top(unit_cube)
+    bad_index = WrapResult(r.origin, r.insertion, r.status,
+                           (ContactSegment(3, r.segments[0].entry, r.segments[0].exit, 1.0),), r.length,
+                           np.zeros(4), 1, True)
+    assert "bad_obstacle_index" in kinds(bad_index, unit_cube)
+
+    class Broken(DrawnCube):
+        def geodesic_polyline(self, segment, n):
+            raise RuntimeError("cannot draw")
+
+    assert {v.kind for v in violations(r, Broken([]))} == {"polyline_error"}
+    assert {v.kind for v in violations(r, DrawnCube(np.zeros((1, 3))))} == {"polyline_ends"}
+    monkeypatch.setattr(invariants.cases, "MAX_DRAWS", 0)
+    with pytest.raises(RuntimeError, match="draws"):
+        shell_cases(unit_cube, 1, np.random.default_rng(0))
+    with pytest.raises(RuntimeError, match="draws"):
+        muscle_cases(unit_cube, 1, np.random.default_rng(0))
