@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from wrapsim.logs import LogWriter
-from wrapsim.logs.mcap_write import McapFileWriter
+from wrapsim.logs.mcap_file import McapFileWriter
+from wrapsim.logs.encode import state_message
 from wrapsim.logs.metadata import METADATA_NAME, encode_metadata
 from wrapsim.logs.schemas import CHANNELS, schema_bytes
 
@@ -22,20 +23,25 @@ METADATA = {
 
 
 def make_state(rng: np.random.Generator, k: int, *, contact: bool = True, reference: bool = True) -> dict:
-    """A valid /wrap/state record at step k with random (awkward) floats."""
-    state = dict(
-        t=0.02 * k, step=k,
-        origin=rng.normal(size=3), insertion=rng.normal(size=3),
-        entry=rng.normal(size=3) if contact else None, exit=rng.normal(size=3) if contact else None,
-        length=float(rng.random() * 0.3), length_rate_fd=None if k == 0 else float(rng.normal() * 1e-3),
-        length_rate_scholz=float(rng.normal()), length_ref=float(rng.random()) if reference else None,
-        length_rate_ref=float(rng.normal()) if reference else None,
-        iterations=int(rng.integers(0, 20)), residual=float(rng.random() * 1e-11),
-        converged=bool(contact), status="converged" if contact else "no_contact",
+    """A valid state in ``info`` conventions at step k with random (awkward) floats, NaN where missing."""
+    nan3 = np.full(3, np.nan)
+    return dict(
+        t=0.02 * k, step=k, origin=rng.normal(size=3), insertion=rng.normal(size=3),
+        v_origin=rng.normal(size=3) if k else np.zeros(3), v_insertion=rng.normal(size=3) if k else np.zeros(3),
+        status="converged" if contact else "no_contact", converged=bool(contact), failure="",
+        events="touch_down" if k == 1 else ("lift_off,contact_added" if k == 2 else ""),
+        contacts=1 if contact else 0,
+        entry=rng.normal(size=3) if contact else nan3, exit=rng.normal(size=3) if contact else nan3,
+        length=float(rng.random() * 0.3), geodesic_length=float(rng.random() * 0.1) if contact else 0.0,
+        length_rate_fd=np.nan if k == 0 else float(rng.normal() * 1e-3), has_length_rate_fd=k > 0,
+        length_rate_scholz=float(rng.normal()),
+        length_ref=float(rng.random()) if reference else np.nan,
+        length_rate_ref=float(rng.normal()) if reference else np.nan,
+        reference_status="converged" if reference else "", has_reference=reference,
+        target_length=float(rng.random()), target_rate=float(rng.normal()),
+        iterations=int(rng.integers(0, 20)), marching_iterations=int(rng.integers(0, 3)),
+        residual=float(rng.random() * 1e-11), fallbacks="marching" if k % 7 == 6 else "",
     )
-    if reference:
-        state["reference_status"] = "converged"
-    return state
 
 
 def write_episode(path: Path, n_steps: int, seed: int = 0, **writer_options) -> tuple[list[dict], list[tuple]]:
@@ -67,9 +73,11 @@ def craft(path: Path, messages: list[tuple[str, int, object]], *, metadata: dict
         w = McapFileWriter(f, library="test", compression="")
         if metadata is not None:
             w.add_metadata(METADATA_NAME, encode_metadata({"wrapsim_version": "test", **metadata}))
-        channels = {}
+        channels, schema_ids = {}, {}
         for topic, (name, schema) in CHANNELS.items():
-            channels[topic] = w.add_channel(topic, "json", w.add_schema(name, "jsonschema", schema_bytes(schema)))
+            if name not in schema_ids:
+                schema_ids[name] = w.add_schema(name, "jsonschema", schema_bytes(schema))
+            channels[topic] = w.add_channel(topic, "json", schema_ids[name])
         sequence = {t: 0 for t in channels}
         for topic, t_ns, payload in messages:
             data = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
@@ -84,10 +92,10 @@ def craft(path: Path, messages: list[tuple[str, int, object]], *, metadata: dict
 
 
 def state_json(k: int, seed: int = 0, **changes) -> dict:
-    """A decoded-JSON state record (plain lists and floats), with fields changed or removed (value ...)."""
+    """A decoded-JSON state message (null for missing), with fields changed or removed (value ...)."""
     rng = np.random.default_rng(seed + k)
     s = make_state(rng, k)
-    out = {key: (v.tolist() if isinstance(v, np.ndarray) else v) for key, v in s.items()}
+    out = state_message(s)
     for key, value in changes.items():
         if value is ...:
             out.pop(key)

@@ -10,7 +10,7 @@ from log_helpers import METADATA, craft, state_json, write_episode
 
 from wrapsim.errors import LogError
 from wrapsim.logs import CODES, Problem, read_log, validate_log
-from wrapsim.logs.mcap_scan import scan_mcap
+from wrapsim.logs.mcap_file import scan_mcap
 from wrapsim.logs.metadata import encode_metadata
 from wrapsim.logs.schemas import CHANNELS, schema_bytes
 
@@ -260,7 +260,7 @@ def _refresh_summary_crc(data: bytearray) -> None:
 def test_summary_offsets_and_footer_pointers_are_checked(tmp_path):
     import struct
 
-    from wrapsim.logs.mcap_scan import scan_bytes
+    from wrapsim.logs.mcap_file import scan_bytes
 
     good = bytearray(craft(tmp_path / "a.mcap", good_messages()).read_bytes())
     footer = len(good) - 8 - 29
@@ -281,7 +281,7 @@ def test_summary_offsets_and_footer_pointers_are_checked(tmp_path):
 
 
 def test_chunk_and_message_indexes_are_checked(tmp_path, monkeypatch):
-    from wrapsim.logs.mcap_write import McapFileWriter
+    from wrapsim.logs.mcap_file import McapFileWriter
 
     original = McapFileWriter.close_chunk
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import LogError
+
 #: Every problem code, with what it means.
 CODES = {
     "empty": "the file has no bytes",
@@ -46,7 +48,7 @@ class Problem:
 
     def __post_init__(self) -> None:
         if self.code not in CODES:
-            raise ValueError(f"unknown problem code {self.code!r}; expected one of {sorted(CODES)}")
+            raise LogError(f"unknown problem code {self.code!r}; expected one of {sorted(CODES)}")
 
     def __str__(self) -> str:
         where = f" (byte {self.offset})" if self.offset is not None else ""

@@ -2,7 +2,7 @@
 
 Usage::
 
-    log = read_log("logs/tangent_....mcap")
+    log = read_log("logs/ellipsoid-tangent_....mcap")
     log.metadata["dt"]                     # 0.02
     log.times                              # (k,) s, one per /wrap/state message
     log.state["length"]                    # (k,)
@@ -10,43 +10,41 @@ Usage::
     log.actions["v_origin"]                # (j, 3), exactly the floats that were written
     log.complete                           # False when the writer died before close()
 
-Conversion of ``/wrap/state`` and ``/wrap/action`` fields (in schema order):
+``log.state`` has one array per field of :data:`wrapsim.logs.state.STATE_FIELDS`,
+by kind, in the ``info`` conventions: float (k,) float64 with NaN where null;
+vec3 (k, 3) float64 with NaN rows where null; int (k,) int64; bool (k,) bool;
+str (k,) object array of str; str_list (k,) object array of str,
+comma-separated (as in ``info``).  ``log.actions`` has ``t`` (j,),
+``step`` (j,) int64, ``v_origin`` and ``v_insertion`` (j, 3).
 
-- 3-vectors (``origin``, ``entry``, ``v_origin``...): (k, 3) float64, a row of
-  NaN where the value was null;
-- numbers (``t``, ``length``, ``length_rate_fd``...): (k,) float64, NaN where null;
-- integers (``iterations``, ``step``): (k,) int64, or float64 with NaN when some
-  record lacks the field;
-- booleans (``converged``): (k,) bool;
-- strings (``status``, ``reference_status``): (k,) object array of str, None where null;
-- lists of strings (``fallbacks``): (k,) object array of tuples, None where absent.
-
-Optional fields that no record has are left out of the dict.  A file cut short
-(its writer was killed) reads up to the last complete chunk with
-``complete=False``; any other damage raises :class:`wrapsim.LogError` naming
-the file, the byte offset and what is wrong.  Use
-:func:`wrapsim.logs.validate_log` for a full report instead of an exception.
+The file is read through the ``mcap`` package's stream reader
+(``mcap.stream_reader.StreamReader``, chunk CRCs checked), which yields every
+record before the end of a file cut short (a killed writer): such a file reads
+with ``complete=False``.  A log with no ``/wrap/state`` message at all (cut
+before its first step), any other damage, or a message that does not match
+its schema raises :class:`wrapsim.LogError` naming the file and what is
+missing or wrong.  Use :func:`wrapsim.logs.validate_log` for a full report
+instead of an exception.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.exceptions import EndOfFile, McapError
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 
 from ..errors import LogError
-from .jsonschema_lite import schema_errors
-from .mcap_scan import RawMessage, scan_mcap
 from .metadata import METADATA_NAME, decode_metadata
-from .problem import Problem
-from .schemas import ACTION_SCHEMA, ACTION_TOPIC, CHANNELS, STATE_SCHEMA, STATE_TOPIC
-
-#: How many problems a LogError message lists.
-MAX_LISTED = 5
+from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC, validator
+from .state import STATE_FIELDS
 
 
 @dataclass(frozen=True)
@@ -60,17 +58,17 @@ class EpisodeLog:
     metadata : dict
         The decoded ``"wrapsim"`` metadata record (wrapsim_version, surface, solver, dt, motion, seed, ...).
     state : dict of str to numpy.ndarray
-        One array per ``/wrap/state`` field, k rows (see the module docstring).
+        One array per field of STATE_FIELDS, k rows (see the module docstring).
     actions : dict of str to numpy.ndarray
-        One array per ``/wrap/action`` field (``t`` (j,), ``v_origin`` (j, 3), ``v_insertion`` (j, 3), ...).
+        ``t`` (j,), ``step`` (j,), ``v_origin`` (j, 3), ``v_insertion`` (j, 3).
     times : (k,) float
         Simulation time of each state (s); the same as ``state["t"]``.
     counts : dict of str to int
         Messages per topic.
     complete : bool
-        True when the file was closed cleanly (it has its summary and footer).
-    problems : tuple of Problem
-        Why the file is incomplete (empty when ``complete``).
+        True when the file was closed cleanly (it has its footer).
+    problem : str
+        Why the file is incomplete ("" when ``complete``).
     """
 
     path: Path
@@ -80,14 +78,14 @@ class EpisodeLog:
     times: np.ndarray
     counts: dict
     complete: bool
-    problems: tuple = field(default=())
+    problem: str = field(default="")
 
     def __len__(self) -> int:
         return len(self.times)
 
 
 def load_json(data: bytes) -> Any:
-    """Decode a JSON message strictly (UTF-8, no NaN/Infinity tokens)."""
+    """Decode a JSON message strictly (UTF-8, no NaN/Infinity tokens); ValueError otherwise."""
     return json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
 
 
@@ -95,71 +93,53 @@ def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not valid JSON")
 
 
-def _kind(schema: dict) -> str:
-    names = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
-    kind = next(n for n in names if n != "null")
-    if kind == "array":
-        return "vec3" if schema.get("items", {}).get("type") == "number" else "list"
-    return kind
+def _column(kind: str, values: list) -> np.ndarray:
+    k = len(values)
+    if kind == "vec3":
+        a = np.full((k, 3), np.nan)
+        for i, v in enumerate(values):
+            if v is not None:
+                a[i] = v
+        return a
+    if kind == "float":
+        return np.array([np.nan if v is None else v for v in values], dtype=np.float64).reshape(k)
+    if kind == "int":
+        return np.array(values, dtype=np.int64).reshape(k)
+    if kind == "bool":
+        return np.array(values, dtype=bool).reshape(k)
+    a = np.empty(k, dtype=object)
+    a[:] = [",".join(v) for v in values] if kind == "str_list" else values
+    return a
 
 
-def columns(records: list[dict], schema: dict) -> dict[str, np.ndarray]:
-    """Turn decoded records into one array per schema property (see the module docstring).
-
-    Parameters
-    ----------
-    records : list of dict
-        Records valid under ``schema``.
-    schema : dict
-        An object schema of :mod:`wrapsim.logs.schemas`.
-    """
-    out: dict[str, np.ndarray] = {}
-    required = set(schema.get("required", ()))
-    k = len(records)
-    for name, prop in schema["properties"].items():
-        values = [r.get(name) for r in records]
-        present = sum(name in r for r in records)
-        if present == 0 and name not in required:
-            continue
-        kind = _kind(prop)
-        if kind == "vec3":
-            a = np.full((k, 3), np.nan)
-            for i, v in enumerate(values):
-                if v is not None:
-                    a[i] = v
-        elif kind == "number":
-            a = np.array([np.nan if v is None else v for v in values], dtype=np.float64).reshape(k)
-        elif kind == "integer":
-            if present == k and all(v is not None for v in values):
-                a = np.array(values, dtype=np.int64).reshape(k)
-            else:
-                a = np.array([np.nan if v is None else v for v in values], dtype=np.float64).reshape(k)
-        elif kind == "boolean" and present == k:
-            a = np.array(values, dtype=bool).reshape(k)
-        else:
-            a = np.empty(k, dtype=object)
-            for i, v in enumerate(values):
-                a[i] = tuple(v) if isinstance(v, list) else v
-        out[name] = a
-    return out
+def state_columns(records: list[dict]) -> dict[str, np.ndarray]:
+    """One array per field of STATE_FIELDS from decoded ``/wrap/state`` records (see the module docstring)."""
+    return {f.name: _column(f.kind, [r[f.name] for r in records]) for f in STATE_FIELDS}
 
 
-def _fail(path: Path, problems: list[Problem]) -> LogError:
-    listed = "; ".join(str(p) for p in problems[:MAX_LISTED])
-    more = f"; and {len(problems) - MAX_LISTED} more" if len(problems) > MAX_LISTED else ""
-    return LogError(f"{path}: not a readable wrapsim log: {listed}{more}")
+def action_columns(records: list[dict]) -> dict[str, np.ndarray]:
+    """``t``, ``step``, ``v_origin``, ``v_insertion`` arrays from decoded ``/wrap/action`` records."""
+    return {"t": _column("float", [r["t"] for r in records]), "step": _column("int", [r["step"] for r in records]),
+            "v_origin": _column("vec3", [r["v_origin"] for r in records]),
+            "v_insertion": _column("vec3", [r["v_insertion"] for r in records])}
 
 
-def _decode(path: Path, message: RawMessage, topic: str, schema: dict) -> dict:
-    try:
-        record = load_json(message.data)
-    except ValueError as e:
-        raise _fail(path, [Problem("decode", f"{topic} message #{message.sequence} is not JSON: {e}",
-                                   message.offset)]) from None
-    errors = schema_errors(record, schema, where=topic, limit=3)
-    if errors:
-        raise _fail(path, [Problem("schema", "; ".join(errors), message.offset)])
-    return record
+def _records(path: Path):
+    """Yield the records of the file in order, then (None, why it is incomplete or "")."""
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                yield record
+                if isinstance(record, Footer):
+                    yield None, ""
+                    return
+        except EndOfFile:
+            yield None, f"the file ends after {f.tell()} bytes without a footer; it was not closed cleanly"
+            return
+        except (McapError, ValueError, struct.error) as e:  # CRC mismatch, bad magic, damaged record bytes
+            raise LogError(f"{path}: must be an MCAP file readable to its end or to a cut; got "
+                           f"{type(e).__name__}: {e}") from None
+    yield None, "the file ends without a footer; it was not closed cleanly"
 
 
 def read_log(path: str | os.PathLike) -> EpisodeLog:
@@ -179,33 +159,58 @@ def read_log(path: str | os.PathLike) -> EpisodeLog:
     ------
     LogError
         When the file is empty, not MCAP, damaged other than by being cut
-        short, has no ``"wrapsim"`` metadata record, or holds a state or action
-        message that does not decode or match its schema.
+        short, has no ``"wrapsim"`` metadata record, has no ``/wrap/state``
+        message (a log cut before its first step), or holds a state or
+        action message that does not decode or match its schema.
     OSError
         When the file cannot be read at all.
     """
     path = Path(path)
-    scan = scan_mcap(path)
-    fatal = [p for p in scan.problems if p.code != "truncated"]
-    if fatal:
-        raise _fail(path, fatal)
-    records = [m for _, m in scan.metadata if m.name == METADATA_NAME]
-    if not records:
-        raise _fail(path, [Problem("missing_metadata", f"no {METADATA_NAME!r} metadata record"
-                                   + (" (the file was cut short before it)" if scan.problems else ""))])
-    metadata = decode_metadata(records[0].metadata, source=str(path))
-    channels = {**scan.summary_channels, **scan.channels}
-    schemas = {STATE_TOPIC: STATE_SCHEMA, ACTION_TOPIC: ACTION_SCHEMA}
+    size = path.stat().st_size
+    if size == 0:
+        raise LogError(f"{path}: must be a wrapsim MCAP log; got an empty file (0 bytes; was its writer killed "
+                       "before it wrote the header?)")
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    metadata = None
     decoded: dict[str, list[dict]] = {STATE_TOPIC: [], ACTION_TOPIC: []}
     counts = {topic: 0 for topic in CHANNELS}
-    for message in scan.messages:
-        channel = channels.get(message.channel_id)
-        if channel is None:
-            raise _fail(path, [Problem("unknown_channel", f"message on undefined channel {message.channel_id}",
-                                       message.offset)])
-        counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        if channel.topic in decoded:
-            decoded[channel.topic].append(_decode(path, message, channel.topic, schemas[channel.topic]))
-    state = columns(decoded[STATE_TOPIC], STATE_SCHEMA)
-    return EpisodeLog(path=path, metadata=metadata, state=state, actions=columns(decoded[ACTION_TOPIC], ACTION_SCHEMA),
-                      times=state["t"], counts=counts, complete=scan.complete, problems=tuple(scan.problems))
+    check = {STATE_TOPIC: validator(STATE_TOPIC), ACTION_TOPIC: validator(ACTION_TOPIC)}
+    problem = ""
+    for record in _records(path):
+        if isinstance(record, tuple):
+            problem = record[1]
+        elif isinstance(record, Message):
+            channel = channels.get(record.channel_id)
+            if channel is None:
+                raise LogError(f"{path}: every message must be on a defined channel; got one on channel "
+                               f"{record.channel_id} at log time {record.log_time} ns")
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic in decoded:
+                decoded[channel.topic].append(_decode(path, record, channel.topic, check[channel.topic]))
+        elif isinstance(record, Channel):
+            channels.setdefault(record.id, record)
+        elif isinstance(record, Schema):
+            schemas.setdefault(record.id, record)
+        elif isinstance(record, Metadata) and record.name == METADATA_NAME and metadata is None:
+            metadata = decode_metadata(record.metadata, source=str(path))
+    cut = f" ({problem})" if problem else ""
+    if metadata is None:
+        raise LogError(f"{path}: a wrapsim log must have its {METADATA_NAME!r} metadata record; got none{cut}")
+    if not decoded[STATE_TOPIC]:
+        raise LogError(f"{path}: a wrapsim log must have at least one {STATE_TOPIC} message (the state after "
+                       f"reset); got none in {size} bytes{cut}; the log was cut before its first step")
+    state = state_columns(decoded[STATE_TOPIC])
+    return EpisodeLog(path=path, metadata=metadata, state=state, actions=action_columns(decoded[ACTION_TOPIC]),
+                      times=state["t"], counts=counts, complete=not problem, problem=problem)
+
+
+def _decode(path: Path, message: Message, topic: str, check) -> dict:
+    try:
+        record = load_json(message.data)
+    except ValueError as e:
+        raise LogError(f"{path}: {topic} message #{message.sequence} must be UTF-8 JSON; got {e}") from None
+    error = check(record)
+    if error:
+        raise LogError(f"{path}: {topic} message #{message.sequence} must match the {topic} schema; got {error}")
+    return record

@@ -1,22 +1,31 @@
-"""``foxglove.SceneUpdate`` messages: the surface mesh, the path polyline and the contact points.
+"""``foxglove.SceneUpdate`` messages: the obstacles, the cable polyline and its contact points.
 
-A wrapsim scene has two entities in frame :data:`FRAME_ID`:
+Every entity is in frame :data:`FRAME_ID` and carries every primitive array
+Foxglove's official schema requires (empty where unused), so every message
+validates against :data:`wrapsim.logs.schemas.SCENE_UPDATE_SCHEMA`.
 
-- ``"surface"``: one ``TriangleListPrimitive`` holding the mesh (vertices as
-  ``points``, faces as ``indices``), sent once with the first scene message;
-  its lifetime is zero, so Foxglove keeps it until it is replaced.
-- ``"path"``: a ``LinePrimitive`` line strip O, P, geodesic..., Q, I and one
-  ``SpherePrimitive`` at each contact point (none without contact), replaced
-  by every later message.
+- ``/wrap/obstacles``: one entity ``"obstacle-<i>"`` per obstacle, drawn
+  as Foxglove primitives where one fits exactly (a :class:`~wrapsim.Sphere`
+  or :class:`~wrapsim.Ellipsoid` is a ``SpherePrimitive`` with its semi-axes
+  and rotation; a :class:`~wrapsim.Cylinder` is a ``CylinderPrimitive``
+  :data:`CYLINDER_LENGTH_RADII` radii long, the part a cable can touch) and
+  as a ``TriangleListPrimitive`` otherwise (a :class:`~wrapsim.Surface`'s own
+  faces; a :class:`~wrapsim.Torus` through ``to_mesh(TORUS_SUBDIVISIONS)``).
+  Its metadata names the obstacle (``kind``, ``name``).  The entity text is
+  built once per log (:func:`obstacle_entities`); each message only stamps it.
+- ``/wrap/scene``: the entity ``"path"``, a ``LinePrimitive`` line strip
+  O, P, geodesic..., Q, I and one ``SpherePrimitive`` at each contact point
+  (none without contact); each message replaces the previous one.
+
+Lifetimes are zero (an entity stays until replaced).  A viewer that seeks
+shows the last message of each topic before the seek time (Foxglove's
+backfill), which on both topics is a complete picture.
 
 Coordinates in scene messages are rounded to :data:`SCENE_QUANTUM` (0.1 µm)
 and written as integer mantissas (``62865e-7``), which is valid JSON and
 formats several times faster than the shortest float repr (see
 ``benchmarks/bench_logs.py``).  The scene is a picture; the exact values are
 in ``/wrap/state``.
-
-The builders take validated float64 arrays (see :func:`points_array`) and
-return JSON text; they are what :class:`wrapsim.logs.LogWriter` uses.
 """
 
 from __future__ import annotations
@@ -36,6 +45,10 @@ _EXPONENT = "e-7"
 _MAX_COORDINATE = 2.0**62 * SCENE_QUANTUM
 
 SURFACE_COLOR = (0.89, 0.86, 0.79, 0.55)
+#: A Cylinder (infinite) is drawn this many radii long, centred on its centre: where cables touch it.
+CYLINDER_LENGTH_RADII = 4.0
+#: A Torus is drawn as its to_mesh(TORUS_SUBDIVISIONS) (32 vertices around the tube).
+TORUS_SUBDIVISIONS = 2
 PATH_COLOR = (0.85, 0.1, 0.1, 1.0)
 ENTRY_COLOR = (0.1, 0.35, 0.9, 1.0)
 EXIT_COLOR = (0.1, 0.7, 0.2, 1.0)
@@ -123,31 +136,34 @@ def _point(xyz: list[float]) -> str:
     return _POINT % (round(x / SCENE_QUANTUM), round(y / SCENE_QUANTUM), round(z / SCENE_QUANTUM))
 
 
-def _entity(entity_id: str, t_ns: int, frame_id: str, primitives: str) -> str:
-    return (f'{{"timestamp":{stamp(t_ns)},"frame_id":{json.dumps(frame_id)},"id":{json.dumps(entity_id)},'
-            f'"lifetime":{_ZERO_DURATION},"frame_locked":false,"metadata":[],{primitives}}}')
+_PRIMITIVES = ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models")
+
+
+def _entity_body(entity_id: str, frame_id: str, metadata: dict[str, str], **primitives: list[str]) -> str:
+    """An entity's JSON without its leading ``{"timestamp":...,`` (see :func:`stamped`)."""
+    unknown = set(primitives) - set(_PRIMITIVES)
+    if unknown:  # a programming error, not a user input
+        raise InputError(f"unknown primitive kinds {sorted(unknown)}; expected some of {_PRIMITIVES}")
+    meta = ",".join(f'{{"key":{json.dumps(k)},"value":{json.dumps(v)}}}' for k, v in metadata.items())
+    arrays = ",".join(f'"{kind}":[{",".join(primitives.get(kind, ()))}]' for kind in _PRIMITIVES)
+    return (f'"frame_id":{json.dumps(frame_id)},"id":{json.dumps(entity_id)},"lifetime":{_ZERO_DURATION},'
+            f'"frame_locked":false,"metadata":[{meta}],{arrays}}}')
+
+
+def stamped(body: str, t_ns: int) -> str:
+    """The entity JSON of ``body`` (from :func:`_entity_body`) with timestamp ``t_ns``."""
+    return f'{{"timestamp":{stamp(t_ns)},{body}'
 
 
 _SURFACE_COLOR, _PATH_COLOR, _ENTRY_COLOR, _EXIT_COLOR = map(_color, (SURFACE_COLOR, PATH_COLOR, ENTRY_COLOR,
                                                                      EXIT_COLOR))
 
 
-def surface_entity(V: np.ndarray, F: np.ndarray, t_ns: int, frame_id: str = FRAME_ID) -> str:
-    """The ``"surface"`` entity: the mesh as one indexed triangle list.
-
-    Parameters
-    ----------
-    V : (n, 3) float
-        Vertex positions (m), finite.
-    F : (m, 3) int
-        Faces, zero-based indices into ``V``.
-    t_ns : int
-        Timestamp in nanoseconds.
-    """
+def triangle_list(V: np.ndarray, F: np.ndarray, color: str | None = None) -> str:
+    """A ``TriangleListPrimitive`` of the mesh (V, F): vertices as points, faces as indices."""
     indices = "[" + ",".join(map(str, F.ravel().tolist())) + "]"
-    triangle = (f'{{"pose":{_IDENTITY_POSE},"points":{_points(V)},"color":{_SURFACE_COLOR},'
-                f'"colors":[],"indices":{indices}}}')
-    return _entity("surface", t_ns, frame_id, f'"lines":[],"spheres":[],"triangles":[{triangle}]')
+    return (f'{{"pose":{_IDENTITY_POSE},"points":{_points(V)},"color":{color or _SURFACE_COLOR},'
+            f'"colors":[],"indices":{indices}}}')
 
 
 def path_entity(path_points: np.ndarray, entry: list[float] | None, exit: list[float] | None, t_ns: int,
@@ -173,7 +189,7 @@ def path_entity(path_points: np.ndarray, entry: list[float] | None, exit: list[f
         if point is not None:
             spheres.append(f'{{"pose":{{"position":{_point(point)},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},'
                            f'"size":{{"x":{d},"y":{d},"z":{d}}},"color":{color}}}')
-    return _entity("path", t_ns, frame_id, f'"lines":[{line}],"spheres":[{",".join(spheres)}],"triangles":[]')
+    return stamped(_entity_body("path", frame_id, {}, lines=[line], spheres=spheres), t_ns)
 
 
 def scene_update(entities: list[str]) -> bytes:
@@ -187,3 +203,91 @@ def default_contact_diameter(points: np.ndarray) -> float:
         return 1e-3
     diagonal = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
     return CONTACT_DIAMETER_FRACTION * diagonal if diagonal > 0 else 1e-3
+
+
+def quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of the proper rotation matrix ``R`` (3, 3) (Shepperd's method)."""
+    m = np.asarray(R, dtype=np.float64)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0:
+        s = 2.0 * np.sqrt(1.0 + trace)
+        q = ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s)
+    elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = (0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s)
+    elif m[1, 1] >= m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = ((m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s)
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = ((m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s)
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return tuple(float(v) for v in (q if q[3] >= 0 else -q))
+
+
+def _pose(centre: np.ndarray, R: np.ndarray) -> str:
+    x, y, z, w = quaternion(R)
+    return (f'{{"position":{_point(points_array("centre", np.reshape(centre, (1, 3)))[0].tolist())},'
+            f'"orientation":{{"x":{x!r},"y":{y!r},"z":{z!r},"w":{w!r}}}}}')
+
+
+def _size(x: float, y: float, z: float) -> str:
+    return f'{{"x":{float(x)!r},"y":{float(y)!r},"z":{float(z)!r}}}'
+
+
+def obstacle_primitives(obstacle: Any) -> tuple[str, dict[str, list[str]]]:
+    """(kind name, primitives by array name) drawing ``obstacle`` (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        When ``obstacle`` is neither an analytic shape nor a mesh (``.vertices`` and ``.faces``).
+    """
+    from ..analytic.shapes import Cylinder, Ellipsoid, Shape, Sphere
+
+    if isinstance(obstacle, Sphere):
+        d = 2.0 * obstacle.radius
+        return "Sphere", {"spheres": [f'{{"pose":{_pose(obstacle.centre, obstacle.rotation)},"size":{_size(d, d, d)},'
+                                      f'"color":{_SURFACE_COLOR}}}']}
+    if isinstance(obstacle, Ellipsoid):
+        size = _size(*(2.0 * np.asarray(obstacle.radii)))
+        return "Ellipsoid", {"spheres": [f'{{"pose":{_pose(obstacle.centre, obstacle.rotation)},"size":{size},'
+                                         f'"color":{_SURFACE_COLOR}}}']}
+    if isinstance(obstacle, Cylinder):
+        d = 2.0 * obstacle.radius
+        size = _size(d, d, CYLINDER_LENGTH_RADII * obstacle.radius)
+        return "Cylinder", {"cylinders": [f'{{"pose":{_pose(obstacle.centre, obstacle.rotation)},"size":{size},'
+                                          f'"bottom_scale":1.0,"top_scale":1.0,"color":{_SURFACE_COLOR}}}']}
+    if isinstance(obstacle, Shape):
+        mesh = obstacle.to_mesh(TORUS_SUBDIVISIONS)
+        return type(obstacle).__name__, {"triangles": [triangle_list(mesh.vertices, mesh.faces)]}
+    if hasattr(obstacle, "vertices") and hasattr(obstacle, "faces"):
+        V = points_array("obstacle vertices", obstacle.vertices, min_points=3)
+        return type(obstacle).__name__, {"triangles": [triangle_list(V, faces_array(obstacle.faces, len(V)))]}
+    raise InputError("each obstacle must be a wrapsim.Surface (or have .vertices and .faces) or an analytic shape "
+                     f"(Sphere, Cylinder, Ellipsoid, Torus); got {type(obstacle).__name__}")
+
+
+def obstacle_entities(obstacles: Any, frame_id: str = FRAME_ID) -> list[str]:
+    """The entity bodies ``"obstacle-<i>"`` of ``obstacles`` (stamp them with :func:`stamped`)."""
+    bodies = []
+    for i, obstacle in enumerate(obstacles):
+        kind, primitives = obstacle_primitives(obstacle)
+        name = getattr(obstacle, "name", None)
+        metadata = {"kind": kind, "name": name if isinstance(name, str) and name else kind}
+        bodies.append(_entity_body(f"obstacle-{i}", frame_id, metadata, **primitives))
+    return bodies
+
+
+def obstacle_extent(obstacles: Any) -> np.ndarray:
+    """Corner points (k, 3) bounding the drawn obstacles, for the default contact-sphere size."""
+    corners = []
+    for obstacle in obstacles:
+        if hasattr(obstacle, "vertices"):
+            V = np.asarray(obstacle.vertices, dtype=np.float64)
+            corners += [V.min(axis=0), V.max(axis=0)]
+        elif hasattr(obstacle, "bounding_sphere"):
+            c, r = obstacle.bounding_sphere()
+            corners += [np.asarray(c) - r, np.asarray(c) + r]
+    return np.array(corners, dtype=np.float64).reshape(-1, 3)

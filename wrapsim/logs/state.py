@@ -75,3 +75,54 @@ STATE_FIELDS: tuple[Field, ...] = (
 
 #: Field names in order.
 STATE_FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in STATE_FIELDS)
+
+#: The kinds a field can have (see the module docstring).
+KINDS: tuple[str, ...] = ("float", "int", "bool", "str", "vec3", "str_list")
+
+
+# --- derivations: the message, its schema, the reader's columns ---------------------------------------------------
+# Everything below is computed from STATE_FIELDS; nothing spells a field name.
+
+def _description(f: Field) -> str:
+    unit = f" ({f.unit})" if f.unit else ""
+    missing = "; null when missing" if f.nullable else ""
+    return f"{f.description}{unit}{missing}"
+
+
+def _field_schema(f: Field) -> dict:
+    if f.kind == "vec3":
+        s: dict = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+    elif f.kind == "str_list":
+        s = {"type": "array", "items": {"type": "string"}}
+    else:
+        s = {"type": {"float": "number", "int": "integer", "bool": "boolean", "str": "string"}[f.kind]}
+    if f.nullable:
+        s["type"] = [s["type"], "null"]
+    s["description"] = _description(f)
+    return s
+
+
+def state_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of the ``/wrap/state`` message, derived from :data:`STATE_FIELDS`.
+
+    Every field is required; no other field is allowed; a nullable float or
+    vec3 may be ``null``.
+    """
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "wrapsim.WrapState",
+        "description": "The state of a wrapsim environment after one step (fields: wrapsim.logs.state.STATE_FIELDS)",
+        "type": "object",
+        "properties": {f.name: _field_schema(f) for f in STATE_FIELDS},
+        "required": list(STATE_FIELD_NAMES),
+        "additionalProperties": False,
+    }
+
+
+def missing_state() -> dict:
+    """A state with every field at its "missing" value (NaN, NaN x 3, "", 0, False): a template for ``info``."""
+    import numpy as np
+
+    fill = {"float": lambda: float("nan"), "int": lambda: 0, "bool": lambda: False, "str": lambda: "",
+            "vec3": lambda: np.full(3, np.nan), "str_list": lambda: ""}
+    return {f.name: fill[f.kind]() for f in STATE_FIELDS}

@@ -7,7 +7,7 @@ It checks that
 
 - the file is MCAP, every record parses, every CRC matches, and the file was
   closed cleanly (summary, footer, closing magic);
-- every channel has a ``jsonschema`` schema that this package can check and
+- every channel has a ``jsonschema`` schema (compiled with ``fastjsonschema``) and
   ``json`` messages, and the three wrapsim channels exist with their schema names;
 - every message decodes as JSON and matches the schema stored in the file;
 - log times never decrease (in file order), and on ``/wrap/state`` and
@@ -25,14 +25,14 @@ import os
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from ..errors import LogError
-from .jsonschema_lite import check_supported, schema_errors
-from .mcap_scan import McapScan, scan_mcap
+from .mcap_file import McapScan, scan_mcap
 from .metadata import METADATA_NAME, REQUIRED_KEYS, decode_metadata
 from .problem import Problem
 from .reader import load_json
-from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC
+from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC, compiled
 
 #: At most this many problems of one code are listed; the rest are summarised in one line.
 MAX_PER_CODE = 10
@@ -102,25 +102,23 @@ class _Problems:
         return tuple(self.items)
 
 
-def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, dict | None]:
-    """Channel id -> the decoded schema its messages are checked against (None: cannot check)."""
+def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, Callable | None]:
+    """Channel id -> the compiled check of the schema stored for it (None: cannot check)."""
     schemas = {**scan.summary_schemas, **scan.schemas}
     channels = {**scan.summary_channels, **scan.channels}
-    checked: dict[int, dict | None] = {}
-    decoded: dict[int, dict | None] = {}
+    checked: dict[int, Callable | None] = {}
+    decoded: dict[int, Callable | None] = {}
     for schema_id, schema in schemas.items():
         if schema.encoding != "jsonschema":
             out.add("bad_schema", f"schema {schema.name!r} has encoding {schema.encoding!r}, expected 'jsonschema'")
             decoded[schema_id] = None
             continue
         try:
-            body = load_json(schema.data)
-            check_supported(body)
+            load_json(schema.data)
+            decoded[schema_id] = compiled(bytes(schema.data))
         except (ValueError, LogError) as e:
             out.add("bad_schema", f"schema {schema.name!r} cannot be used: {e}")
             decoded[schema_id] = None
-            continue
-        decoded[schema_id] = body
     by_topic = {}
     for channel_id, channel in channels.items():
         by_topic[channel.topic] = channel
@@ -142,7 +140,7 @@ def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, dict | None]:
     return checked
 
 
-def _check_messages(scan: McapScan, checked: dict[int, dict | None], out: _Problems) -> Counter:
+def _check_messages(scan: McapScan, checked: dict[int, Callable | None], out: _Problems) -> Counter:
     channels = {**scan.summary_channels, **scan.channels}
     counts: Counter = Counter()
     previous = None
@@ -163,11 +161,11 @@ def _check_messages(scan: McapScan, checked: dict[int, dict | None], out: _Probl
         except ValueError as e:
             out.add("decode", f"{label} is not JSON: {e}", message.offset)
             continue
-        schema = checked.get(message.channel_id)
-        if schema is not None:
-            errors = schema_errors(record, schema, where=topic, limit=3)
-            if errors:
-                out.add("schema", f"{label}: " + "; ".join(errors), message.offset)
+        check = checked.get(message.channel_id)
+        if check is not None:
+            error = check(record)
+            if error:
+                out.add("schema", f"{label}: {error}", message.offset)
                 continue
         if topic in (STATE_TOPIC, ACTION_TOPIC) and isinstance(record, dict) \
                 and isinstance(record.get("t"), (int, float)) and not isinstance(record["t"], bool):
