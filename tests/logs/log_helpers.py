@@ -109,3 +109,10 @@ def steps(seed: int, n: int):
     rng = np.random.default_rng(seed)
     for k in range(n):
         yield make_state(rng, k), rng.normal(size=3), rng.normal(size=3), rng.normal(size=(8, 3))
+
+
+def one_step_log(path: Path, metadata: dict, **writer_options) -> Path:
+    """A closed log with the state after reset only."""
+    with LogWriter(path, metadata, **writer_options) as log:
+        log.write_step(make_state(np.random.default_rng(0), 0))
+    return path

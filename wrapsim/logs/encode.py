@@ -68,8 +68,8 @@ def _float(nullable: bool) -> Converter:
             return x
         if x != x and nullable:
             return None
-        rule = "finite" if nullable or x == x else "finite (the field is not nullable)"
-        raise InputError(f"{where} must be {rule}{'; NaN marks a missing value' if nullable else ''}; got {x!r}")
+        rule = "finite; NaN marks a missing value" if nullable else "finite (the field is not nullable)"
+        raise InputError(f"{where} must be {rule}; got {x!r}")
 
     return convert
 

@@ -18,7 +18,7 @@ import re
 import secrets
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, LogError
 
 _COUNTER = itertools.count()
 _STEM = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -64,4 +64,4 @@ def episode_path(log_dir: str | os.PathLike, stem: str = "episode") -> Path:
             continue
         os.close(fd)
         return path
-    raise FileExistsError(f"could not create a fresh log file in {directory} after {_ATTEMPTS} attempts")
+    raise LogError(f"episode_path must find a fresh file name in {directory}; got {_ATTEMPTS} names taken")

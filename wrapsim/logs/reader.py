@@ -37,11 +37,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.exceptions import EndOfFile, McapError, RecordLengthLimitExceeded
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from ..errors import LogError
+from .mcap_file import MAGIC
 from .metadata import METADATA_NAME, decode_metadata
 from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC, validator
 from .state import STATE_FIELDS
@@ -124,22 +125,27 @@ def action_columns(records: list[dict]) -> dict[str, np.ndarray]:
             "v_insertion": _column("vec3", [r["v_insertion"] for r in records])}
 
 
-def _records(path: Path):
+def _records(path: Path, size: int):
     """Yield the records of the file in order, then (None, why it is incomplete or "")."""
     with open(path, "rb") as f:
+        head = f.read(len(MAGIC))
+        if head != MAGIC:
+            raise LogError(f"{path}: must start with the 8-byte MCAP magic {MAGIC!r}; got {head!r}"
+                           + (" (the file is shorter than the magic)" if len(head) < len(MAGIC) else ""))
+        f.seek(0)
         try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                yield record
-                if isinstance(record, Footer):
-                    yield None, ""
-                    return
-        except EndOfFile:
-            yield None, f"the file ends after {f.tell()} bytes without a footer; it was not closed cleanly"
+            # record_size_limit: a damaged length field must not make the reader allocate more than the file holds
+            for record in StreamReader(f, validate_crcs=True, record_size_limit=size).records:
+                yield record  # after the footer, the reader checks the closing magic
+            yield None, ""
             return
-        except (McapError, ValueError, struct.error) as e:  # CRC mismatch, bad magic, damaged record bytes
-            raise LogError(f"{path}: must be an MCAP file readable to its end or to a cut; got "
+        except (EndOfFile, RecordLengthLimitExceeded, struct.error, McapError, ValueError, MemoryError) as e:
+            # A record cut by the end of the file: the stream ran dry, or its length exceeds the file.
+            if isinstance(e, (EndOfFile, RecordLengthLimitExceeded)) or f.tell() >= size:
+                yield None, f"the file ends after {size} bytes without a footer; it was not closed cleanly"
+                return
+            raise LogError(f"{path}: must be an MCAP file readable to its end or to a cut; got "  # CRC, damaged bytes
                            f"{type(e).__name__}: {e}") from None
-    yield None, "the file ends without a footer; it was not closed cleanly"
 
 
 def read_log(path: str | os.PathLike) -> EpisodeLog:
@@ -177,7 +183,7 @@ def read_log(path: str | os.PathLike) -> EpisodeLog:
     counts = {topic: 0 for topic in CHANNELS}
     check = {STATE_TOPIC: validator(STATE_TOPIC), ACTION_TOPIC: validator(ACTION_TOPIC)}
     problem = ""
-    for record in _records(path):
+    for record in _records(path, size):
         if isinstance(record, tuple):
             problem = record[1]
         elif isinstance(record, Message):
@@ -198,8 +204,9 @@ def read_log(path: str | os.PathLike) -> EpisodeLog:
     if metadata is None:
         raise LogError(f"{path}: a wrapsim log must have its {METADATA_NAME!r} metadata record; got none{cut}")
     if not decoded[STATE_TOPIC]:
+        why = "the log was cut before its first step" if problem else "the episode was closed before its first step"
         raise LogError(f"{path}: a wrapsim log must have at least one {STATE_TOPIC} message (the state after "
-                       f"reset); got none in {size} bytes{cut}; the log was cut before its first step")
+                       f"reset); got none in {size} bytes{cut}; {why}")
     state = state_columns(decoded[STATE_TOPIC])
     return EpisodeLog(path=path, metadata=metadata, state=state, actions=action_columns(decoded[ACTION_TOPIC]),
                       times=state["t"], counts=counts, complete=not problem, problem=problem)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from log_helpers import steps
 
+from wrapsim.errors import LogError
 from wrapsim.logs import read_log, validate_log
 
 pytestmark = pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL (POSIX)")
@@ -21,10 +22,12 @@ CHILD = textwrap.dedent("""
     import sys, time
     sys.path.insert(0, sys.argv[1])
     from log_helpers import METADATA, steps
+    from wrapsim import Sphere
     from wrapsim.logs import LogWriter
 
     path, flush_every, n_flushed, n_pending = sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
-    log = LogWriter(path, METADATA, flush_every=None if flush_every == "none" else int(flush_every))
+    log = LogWriter(path, METADATA, flush_every=None if flush_every == "none" else int(flush_every),
+                    obstacles=[Sphere(0.5)])
     for k, (state, vo, vi, P) in enumerate(steps(11, n_flushed + n_pending)):
         log.write_step(state, v_origin=vo, v_insertion=vi, path_points=P)
         if k == n_flushed - 1:
@@ -57,7 +60,7 @@ def test_flushed_steps_survive_a_kill(tmp_path, flush_every, n_flushed, n_pendin
     run_and_kill(path, flush_every, n_flushed, n_pending)
     log = read_log(path)
     assert not log.complete
-    assert [p.code for p in log.problems] == ["truncated"]
+    assert "without a footer" in log.problem
     # flush_every=4 writes 20 + 3 steps: 20 are flushed by write_step or explicitly, the last 3 die with the process
     assert len(log) == n_flushed
     expected = list(steps(11, n_flushed))
@@ -65,7 +68,17 @@ def test_flushed_steps_survive_a_kill(tmp_path, flush_every, n_flushed, n_pendin
         assert log.state[field].tolist() == [s[field] for s, *_ in expected]
     np.testing.assert_array_equal(log.state["origin"], np.array([s["origin"] for s, *_ in expected]))
     np.testing.assert_array_equal(log.actions["v_origin"], np.array([vo for _, vo, _, _ in expected]))
-    assert log.counts["/wrap/scene"] == n_flushed
+    assert log.counts["/wrap/scene"] == n_flushed and log.counts["/wrap/obstacles"] == 1
     report = validate_log(path)
     assert report.codes == {"truncated"}, str(report)
     assert not report.complete and report.counts["/wrap/state"] == n_flushed
+
+
+def test_a_log_killed_before_its_first_step_says_what_is_missing(tmp_path):
+    path = tmp_path / "killed.mcap"
+    run_and_kill(path, "1", 0, 0)
+    assert path.stat().st_size > 0  # header, metadata, schemas and channels were flushed by the constructor
+    with pytest.raises(LogError, match=r"at least one /wrap/state message .*got none .*cut before its first step"):
+        read_log(path)
+    report = validate_log(path)
+    assert report.codes == {"truncated"} and report.counts["/wrap/state"] == 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from log_helpers import METADATA
+from log_helpers import METADATA, one_step_log
 
 from wrapsim import __version__
 from wrapsim.errors import InputError, LogError
@@ -44,14 +44,14 @@ def test_round_trip_is_exact():
 
 def test_round_trip_through_a_file(tmp_path):
     path = tmp_path / "ep.mcap"
-    LogWriter(path, {**METADATA, **AWKWARD}).close()
+    one_step_log(path, {**METADATA, **AWKWARD})
     metadata = read_log(path).metadata
     assert metadata == {"wrapsim_version": __version__, **METADATA, **AWKWARD}
 
 
 def test_caller_may_set_the_version(tmp_path):
     path = tmp_path / "ep.mcap"
-    LogWriter(path, {**METADATA, "wrapsim_version": "0.0.dev"}).close()
+    one_step_log(path, {**METADATA, "wrapsim_version": "0.0.dev"})
     assert read_log(path).metadata["wrapsim_version"] == "0.0.dev"
 
 

@@ -14,7 +14,7 @@ from wrapsim.logs.mcap_file import scan_mcap
 from wrapsim.logs.metadata import encode_metadata
 from wrapsim.logs.schemas import CHANNELS, schema_bytes
 
-S, A, SC = "/wrap/state", "/wrap/action", "/wrap/scene"
+S, A, SC, OB = "/wrap/state", "/wrap/action", "/wrap/scene", "/wrap/obstacles"
 
 
 def ns(t: float) -> int:
@@ -26,7 +26,7 @@ def good_messages(n: int = 3) -> list:
     for k in range(n):
         t = 0.02 * k
         out.append((S, ns(t), state_json(k)))
-        out.append((A, ns(t), {"t": t, "v_origin": [0.0, 0.0, 1.0], "v_insertion": [0.0, 0.0, 0.0]}))
+        out.append((A, ns(t), {"t": t, "step": k, "v_origin": [0.0, 0.0, 1.0], "v_insertion": [0.0, 0.0, 0.0]}))
     return out
 
 
@@ -40,7 +40,7 @@ def good(tmp_path_factory):
 def test_a_good_file(good):
     report = validate_log(good)
     assert report.ok and report.problems == () and report.complete
-    assert report.counts == {S: 13, A: 12, SC: 13}
+    assert report.counts == {S: 13, A: 12, SC: 13, OB: 0}
     assert "valid wrapsim log" in str(report)
     report.raise_if_invalid()
 
@@ -54,10 +54,10 @@ def test_a_crafted_good_file_is_good(tmp_path):
     ("backwards", [(S, ns(0.04), state_json(2, t=0.04)), (S, ns(0.02), state_json(1, t=0.02))], {},
      {"time_backwards"}, "/wrap/state message #1 has log time 20000000 ns, earlier than the previous message's"),
     ("schema", [(S, 0, state_json(0, t=0.0)), (S, ns(0.02), state_json(1, origin=[1.0, 2.0]))], {},
-     {"schema"}, "/wrap/state message #1: /wrap/state.origin: expected at least 3 items; got 2"),
-    ("schema_status", [(S, 0, state_json(0, t=0.0, status="fine"))], {}, {"schema"}, "expected one of"),
+     {"schema"}, "/wrap/state message #1: data.origin must contain at least 3 items"),
+    ("schema_status", [(S, 0, state_json(0, t=0.0, status=3))], {}, {"schema"}, "data.status must be string"),
     ("schema_scene", [(SC, 0, {"entities": [{"id": "path"}], "deletions": []})], {}, {"schema"},
-     "missing required field 'timestamp'"),
+     "data.entities[0] must contain ['arrows', 'cubes', 'cylinders', 'frame_id', 'frame_locked', 'lifetime',"),
     ("not_json", [(A, 0, b"{not json")], {}, {"decode"}, "/wrap/action message #0 is not JSON"),
     ("nan_token", [(A, 0, b'{"t": NaN, "v_origin": [0,0,0], "v_insertion": [0,0,0]}')], {}, {"decode"},
      "NaN is not valid JSON"),
@@ -82,9 +82,10 @@ def test_each_defect_is_reported_alone(tmp_path, name, messages, options, codes,
 
 def test_read_log_refuses_what_it_cannot_trust(tmp_path):
     cases = {
-        "no_metadata": (good_messages(), {"metadata": None}, "no 'wrapsim' metadata record"),
-        "schema": ([(S, 0, state_json(0, t=0.0, length="long"))], {}, r"\[schema\].*state\.length: expected number"),
-        "not_json": ([(A, 0, b"[1,")], {}, r"\[decode\]"),
+        "no_metadata": (good_messages(), {"metadata": None}, "must have its 'wrapsim' metadata record; got none"),
+        "schema": ([(S, 0, state_json(0, t=0.0, length="long"))], {},
+                   r"/wrap/state message #0 must match the /wrap/state schema; got data\.length must be number"),
+        "not_json": (good_messages(1) + [(A, 0, b"[1,")], {}, r"/wrap/action message #1 must be UTF-8 JSON"),
     }
     for name, (messages, options, message) in cases.items():
         path = craft(tmp_path / f"{name}.mcap", messages, **options)
@@ -105,12 +106,12 @@ def test_schema_stored_in_the_file_is_what_messages_are_checked_against(tmp_path
             body = {"$ref": "#/other"} if topic == S else schema
             w.add_channel(topic, "json" if topic != A else "cbor", w.add_schema(name, "jsonschema", schema_bytes(body)))
         w.add_channel("/extra", "json", 0)  # no schema: allowed, messages only need to be JSON
-        w.add_message(4, 0, 0, 0, b'{"anything": [1, 2]}')
+        w.add_message(5, 0, 0, 0, b'{"anything": [1, 2]}')
         w.finish()
     report = validate_log(path)
     assert report.codes == {"bad_schema", "bad_channel", "unknown_channel"}, str(report)
     text = str(report)
-    assert "uses unsupported keyword(s) ['$ref']" in text
+    assert "Unresolvable ref: other" in text
     assert "message encoding 'cbor'" in text
     assert "'/extra' refers to undefined schema 0" in text
 
@@ -146,7 +147,9 @@ def test_empty_and_non_mcap_files(tmp_path, content, code):
     path.write_bytes(content)
     report = validate_log(path)
     assert report.codes == {code} and not report.complete
-    with pytest.raises(LogError, match=rf"{path.name}.*\[{code}\]"):
+    expected = "must be a wrapsim MCAP log; got an empty file" if code == "empty" else \
+        "must start with the 8-byte MCAP magic"
+    with pytest.raises(LogError, match=rf"{path.name}: {expected}"):
         read_log(path)
 
 
@@ -192,11 +195,16 @@ def test_truncated_files_read_what_precedes_the_cut(good, tmp_path):
                    | ({"missing_metadata"} if n < metadata_end else set()))
         assert report.codes <= allowed, (n, str(report))
         if n < metadata_end:
-            with pytest.raises(LogError, match="no 'wrapsim' metadata record"):
+            with pytest.raises(LogError, match="must have its 'wrapsim' metadata record; got none .*without a footer"):
+                read_log(path)
+            continue
+        first = scan_mcap(good).chunks[0]
+        if n < first.offset + first.length:  # no complete chunk: no step to read, and the error says so
+            with pytest.raises(LogError, match=r"at least one /wrap/state message .* got none in .* the log was cut before its first step"):
                 read_log(path)
             continue
         log = read_log(path)
-        assert not log.complete and [p.code for p in log.problems] == ["truncated"]
+        assert not log.complete and "without a footer; it was not closed cleanly" in log.problem
         k = len(log)
         assert previous <= k <= len(full)
         previous = k
@@ -219,6 +227,7 @@ def test_every_cut_gives_a_report_or_a_log_error(good, tmp_path):
 
 def test_every_single_byte_flip_is_detected(good, tmp_path):
     data = good.read_bytes()
+    full = read_log(good)
     path = tmp_path / "flip.mcap"
     rng = np.random.default_rng(0)
     positions = sorted(set(rng.integers(0, len(data), 300).tolist()) | {0, 8, 9, len(data) - 1, len(data) - 9})
@@ -232,11 +241,14 @@ def test_every_single_byte_flip_is_detected(good, tmp_path):
             log = read_log(path)
         except LogError:
             continue
-        assert not log.complete  # only a flip that makes the file look cut short can be read
+        # the reader (mcap's stream reader, CRCs checked) never returns wrong data: a flip it does not see is in
+        # the summary section, which it does not need; validate_log reports those
+        np.testing.assert_array_equal(log.state["length"], full.state["length"][:len(log)])
+        np.testing.assert_array_equal(log.actions["v_origin"], full.actions["v_origin"][:len(log.actions["t"])])
 
 
 def test_problem_codes_are_checked():
-    with pytest.raises(ValueError, match="unknown problem code"):
+    with pytest.raises(LogError, match="unknown problem code"):
         Problem("oops", "x")
     assert str(Problem("crc", "bad", 12)) == "[crc] (byte 12) bad"
 

@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from wrapsim.errors import InputError
+from wrapsim.errors import InputError, LogError
 from wrapsim.logs import episode_path
 
 NAME = re.compile(r"(?P<stem>.+)_\d{8}-\d{6}\.\d{6}Z_p(?P<pid>\d+)_\d{4}_[0-9a-f]{6}\.mcap")
@@ -34,7 +34,7 @@ def test_a_taken_name_is_skipped_never_reused(tmp_path, monkeypatch):
     assert second.name == "x_fresh.mcap"
     assert first.read_bytes() == b"someone's log"
     monkeypatch.setattr(paths, "_candidate_name", lambda stem: first.name)
-    with pytest.raises(FileExistsError, match="after 100 attempts"):
+    with pytest.raises(LogError, match="must find a fresh file name in .*; got 100 names taken"):
         episode_path(tmp_path, "x")
 
 

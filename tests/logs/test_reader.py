@@ -4,54 +4,59 @@ from __future__ import annotations
 
 import json
 
+import jsonschema
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from log_helpers import METADATA, write_episode
+from log_helpers import METADATA, one_step_log, write_episode
 from mcap.reader import NonSeekingReader, SeekingReader
 
-from wrapsim import __version__
-from wrapsim.logs import (ACTION_TOPIC, SCENE_TOPIC, STATE_SCHEMA, STATE_TOPIC, LogWriter, read_log, validate_log)
+from wrapsim import Sphere, __version__
+from wrapsim.errors import LogError
+from wrapsim.logs import (ACTION_TOPIC, OBSTACLES_TOPIC, SCENE_TOPIC, STATE_FIELDS, STATE_TOPIC, LogWriter, read_log,
+                          validate_log)
 
 
 @pytest.fixture(scope="module")
 def episode(tmp_path_factory):
     path = tmp_path_factory.mktemp("logs") / "episode.mcap"
-    states, actions = write_episode(path, 30, seed=3)
+    states, actions = write_episode(path, 30, seed=3, obstacles=[Sphere(1.0)])
     return path, states, actions
-
-
-def _expected(states, field):
-    values = [s.get(field) for s in states]
-    if field in ("origin", "insertion", "entry", "exit"):
-        return np.array([np.full(3, np.nan) if v is None else np.asarray(v, float) for v in values])
-    return values
 
 
 def test_every_state_field_round_trips_exactly(episode):
     path, states, _ = episode
     log = read_log(path)
-    assert log.complete and log.problems == ()
+    assert log.complete and log.problem == ""
     assert len(log) == len(states) == 31
-    assert set(log.state) == set(STATE_SCHEMA["properties"]) - {"fallbacks"}  # no record has fallbacks
-    for field in ("origin", "insertion", "entry", "exit"):
-        got = log.state[field]
-        assert got.shape == (31, 3) and got.dtype == np.float64
-        # exact: equal_nan compares the NaN rows written for null
-        np.testing.assert_array_equal(got, _expected(states, field), err_msg=field)
-    for field in ("t", "length", "length_rate_fd", "length_rate_scholz", "length_ref", "length_rate_ref", "residual"):
-        expected = np.array([np.nan if v is None else v for v in _expected(states, field)])
-        np.testing.assert_array_equal(log.state[field], expected, err_msg=field)
-        assert log.state[field].dtype == np.float64
+    assert list(log.state) == [f.name for f in STATE_FIELDS]
+    for f in STATE_FIELDS:
+        got, expected = log.state[f.name], [s[f.name] for s in states]
+        if f.kind == "vec3":
+            assert got.shape == (31, 3) and got.dtype == np.float64
+            # exact, bit for bit; NaN rows (missing) compare equal with array_equal's equal_nan
+            np.testing.assert_array_equal(got, np.array(expected), err_msg=f.name)
+        elif f.kind == "float":
+            assert got.dtype == np.float64
+            np.testing.assert_array_equal(got, np.array(expected, dtype=float), err_msg=f.name)
+        else:
+            assert got.dtype == {"int": np.int64, "bool": bool, "str": object, "str_list": object}[f.kind]
+            assert got.tolist() == expected, f.name
     assert np.isnan(log.state["length_rate_fd"][0]) and not np.isnan(log.state["length_rate_fd"][1:]).any()
     assert np.isnan(log.state["entry"][3]).all() and not np.isnan(log.state["entry"][2]).any()
-    assert log.state["iterations"].tolist() == [s["iterations"] for s in states]
-    assert log.state["iterations"].dtype == np.int64 and log.state["step"].tolist() == list(range(31))
-    assert log.state["converged"].dtype == bool and log.state["converged"].tolist() == [s["converged"] for s in states]
-    assert log.state["status"].tolist() == [s["status"] for s in states]
-    assert log.state["reference_status"].tolist() == [s.get("reference_status") for s in states]
+    assert log.state["events"][2] == "lift_off,contact_added"
     np.testing.assert_array_equal(log.times, log.state["t"])
+
+
+def test_the_state_message_is_json_with_null_and_lists(episode):
+    path, states, _ = episode
+    with open(path, "rb") as f:
+        records = [json.loads(m.data) for _, _, m in SeekingReader(f).iter_messages(topics=[STATE_TOPIC])]
+    assert records[0]["length_rate_fd"] is None and records[1]["length_rate_fd"] == states[1]["length_rate_fd"]
+    assert records[3]["entry"] is None and records[3]["exit"] is None and len(records[2]["entry"]) == 3
+    assert records[2]["events"] == ["lift_off", "contact_added"] and records[0]["events"] == []
+    assert records[2]["length_ref"] is None and records[2]["reference_status"] == ""
 
 
 def test_actions_round_trip_bit_for_bit(episode):
@@ -69,7 +74,7 @@ def test_metadata_and_counts(episode):
     path, _, _ = episode
     log = read_log(path)
     assert log.metadata == {"wrapsim_version": __version__, **METADATA}
-    assert log.counts == {STATE_TOPIC: 31, ACTION_TOPIC: 30, SCENE_TOPIC: 31}
+    assert log.counts == {STATE_TOPIC: 31, ACTION_TOPIC: 30, SCENE_TOPIC: 31, OBSTACLES_TOPIC: 1}
     report = validate_log(path)
     assert report.ok, str(report)
     assert report.complete and report.counts == log.counts
@@ -80,9 +85,10 @@ def test_metadata_and_counts(episode):
 def test_any_finite_float_survives(tmp_path_factory, values):
     path = tmp_path_factory.mktemp("floats") / "a.mcap"
     with LogWriter(path, METADATA) as w:
-        w.write_action(0.0, values[:3], values[3:])
-    log = read_log(path)
-    got = np.concatenate([log.actions["v_origin"][0], log.actions["v_insertion"][0]])
+        w.write_action(0.0, 1, values[:3], values[3:])
+    with open(path, "rb") as f:
+        (record,) = [json.loads(m.data) for _, _, m in SeekingReader(f).iter_messages()]
+    got = np.array(record["v_origin"] + record["v_insertion"])
     assert got.view(np.int64).tolist() == np.array(values).view(np.int64).tolist()
 
 
@@ -104,11 +110,13 @@ def test_the_mcap_package_reads_the_same_messages(episode):
     with open(path, "rb") as f:
         streamed = _topics_and_payloads(NonSeekingReader(f, validate_crcs=True))
     assert via_index == streamed
-    assert summary.statistics.message_count == len(via_index) == 92
+    assert summary.statistics.message_count == len(via_index) == 93
     assert {(t, n, e, m) for t, n, e, m, _ in via_index} == {
         (STATE_TOPIC, "wrapsim.WrapState", "jsonschema", "json"),
         (ACTION_TOPIC, "wrapsim.WrapAction", "jsonschema", "json"),
-        (SCENE_TOPIC, "foxglove.SceneUpdate", "jsonschema", "json")}
+        (SCENE_TOPIC, "foxglove.SceneUpdate", "jsonschema", "json"),
+        (OBSTACLES_TOPIC, "foxglove.SceneUpdate", "jsonschema", "json")}
+    assert len(summary.schemas) == 3  # the two scene channels share one schema record
     lengths = [p["length"] for t, *_, p in via_index if t == STATE_TOPIC]
     assert lengths == [s["length"] for s in states]
     assert [m.name for m in metadata] == ["wrapsim"]
@@ -121,62 +129,42 @@ def test_the_mcap_package_reads_the_same_messages(episode):
 @pytest.mark.parametrize("flush_every", [None, 1, 7])
 def test_compression_and_flush_options_give_equivalent_files(tmp_path, compression, flush_every, ellipsoid):
     path = tmp_path / "ep.mcap"
-    rng = np.random.default_rng(0)
-    with LogWriter(path, METADATA, compression=compression, flush_every=flush_every, chunk_size=20_000) as w:
-        w.write_scene(0.0, path_points=rng.normal(size=(5, 3)), mesh=ellipsoid)
-        for k in range(1, 21):
-            w.write_action(0.02 * k, rng.normal(size=3), rng.normal(size=3))
+    states, _ = write_episode(path, 20, obstacles=[ellipsoid], compression=compression, flush_every=flush_every,
+                              chunk_size=20_000)
     with open(path, "rb") as f:
         reader = SeekingReader(f, validate_crcs=True)
         chunks = reader.get_summary().chunk_indexes
         messages = list(reader.iter_messages())
-    assert len(messages) == 21
+    assert len(messages) == 21 + 20 + 21 + 1
     big = [c for c in chunks if c.uncompressed_size >= 8192]
     assert big and all(c.compression == ("" if compression == "none" else compression) for c in big)
     assert all(c.compression == "" for c in chunks if c.uncompressed_size < 8192)
     assert validate_log(path).ok
-    assert len(read_log(path).actions["t"]) == 20
+    assert read_log(path).state["length"].tolist() == [s["length"] for s in states]
 
 
-def test_an_episode_without_steps(tmp_path):
+def test_an_episode_closed_without_steps_says_so(tmp_path):
     path = tmp_path / "ep.mcap"
     LogWriter(path, METADATA).close()
-    log = read_log(path)
-    assert len(log) == 0 and log.complete
-    assert log.state["origin"].shape == (0, 3) and log.state["length"].shape == (0,)
-    assert log.actions["v_origin"].shape == (0, 3)
-    assert validate_log(path).ok
+    with pytest.raises(LogError, match=r"at least one /wrap/state message.*closed before its first step"):
+        read_log(path)
+    assert validate_log(path).ok  # a valid file, just an empty episode
 
 
-def test_optional_fields_missing_in_some_records(tmp_path):
-    path = tmp_path / "ep.mcap"
-    from log_helpers import make_state
-
-    rng = np.random.default_rng(1)
-    with LogWriter(path, METADATA) as w:
-        a = make_state(rng, 0, reference=False)
-        del a["step"]
-        b = make_state(rng, 1)
-        b["fallbacks"] = ["restart"]
-        w.write_state(a)
-        w.write_state(b)
-    log = read_log(path)
-    assert log.state["step"].dtype == np.float64 and np.isnan(log.state["step"][0]) and log.state["step"][1] == 1
-    assert log.state["fallbacks"].tolist() == [None, ("restart",)]
-    assert log.state["reference_status"].tolist() == [None, "converged"]
+def test_one_step(tmp_path):
+    log = read_log(one_step_log(tmp_path / "ep.mcap", METADATA))
+    assert len(log) == 1 and log.actions["v_origin"].shape == (0, 3) and log.actions["step"].dtype == np.int64
 
 
-def test_every_written_message_matches_its_stored_schema_per_jsonschema(episode, tmp_path, ellipsoid):
-    import jsonschema
-
+def test_every_written_message_matches_its_stored_schema_per_jsonschema(episode):
     path, _, _ = episode
-    with_mesh = tmp_path / "mesh.mcap"
-    with LogWriter(with_mesh, METADATA) as w:
-        w.write_scene(0.0, path_points=np.zeros((2, 3)), mesh=ellipsoid)
-    checked = 0
-    for file in (path, with_mesh):
-        with open(file, "rb") as f:
-            for schema, _, message in SeekingReader(f).iter_messages():
-                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
-                checked += 1
+    checked, validators = 0, {}
+    with open(path, "rb") as f:
+        for schema, _, message in SeekingReader(f).iter_messages():
+            if schema.id not in validators:  # the standard validator, built once per stored schema
+                body = json.loads(schema.data)
+                jsonschema.Draft202012Validator.check_schema(body)
+                validators[schema.id] = jsonschema.Draft202012Validator(body)
+            validators[schema.id].validate(json.loads(message.data))
+            checked += 1
     assert checked == 93
