@@ -75,3 +75,20 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+
+# --- environment (wrapsim/Wrap-v0) -------------------------------------------
+#: The workspace is the ball of this many bounding radii around the obstacle; random starts
+#: lie within 3 radii (wrapsim.wrap.cases.OUTER), so an agent has one radius of room beyond them.
+ENV_WORKSPACE_RADII = 4.0
+#: A step that would leave the workspace stops this fraction of its radius inside the boundary.
+ENV_WORKSPACE_MARGIN = 0.999
+#: Random starts redrawn at most this many times until the cold solve converges.
+ENV_START_DRAWS = 100
+#: The default target length L0 (1 + A sin(2 pi t / period)): relative amplitude A ...
+ENV_TARGET_AMPLITUDE = 0.05
+#: ... and period in seconds (1 Hz, the observation's phase uses the same period).
+ENV_TARGET_PERIOD = 1.0
+#: The analytic reference solves with this geodesic integrator tolerance: on the paper's three
+#: motions it moves the reference length by < 1e-10 m (1e-7 of the mesh's own length error on the
+#: 2562-vertex ellipsoid) and takes 0.64x the time of the default 1e-10 (benchmarks/bench_env.py).
+ENV_REFERENCE_GEODESIC_TOL = 1e-8
