@@ -5,7 +5,9 @@ the ``wrapsim.envs`` package so that it never clashes with other
 distributions that own a top-level ``envs`` package.  The environments are
 thin: all geometry lives in ``wrapsim``.
 
-``import wrapsim`` registers ``wrapsim/Wrap-v0`` (see :func:`register`)::
+``import wrapsim`` registers ``wrapsim/Wrap-v0`` (see :func:`register`) by a
+string entry point: the environment module is imported only when an
+environment is made::
 
     env = gymnasium.make("wrapsim:wrapsim/Wrap-v0", surface="ellipsoid", motion="normal")
 """
@@ -13,14 +15,18 @@ thin: all geometry lives in ``wrapsim``.
 from __future__ import annotations
 
 ENV_ID = "wrapsim/Wrap-v0"
+#: Episode length given to Gymnasium's TimeLimit wrapper (50 steps of 0.02 s, paper §2.4).
+MAX_EPISODE_STEPS = 50
 
 
 def register() -> None:
-    """Register ``wrapsim/Wrap-v0`` with Gymnasium (once per process)."""
+    """Register ``wrapsim/Wrap-v0`` with Gymnasium (once per process).
+
+    ``gymnasium.make`` wraps it in ``TimeLimit(max_episode_steps=50)``;
+    ``gymnasium.make(..., max_episode_steps=N)`` sets another limit.
+    """
     import gymnasium
 
     if ENV_ID not in gymnasium.registry:
-        # No TimeLimit from the registry: the environment truncates at its own
-        # max_episode_steps (default 50), and gymnasium.make(..., max_episode_steps=N)
-        # still works (it sets both).
-        gymnasium.register(id=ENV_ID, entry_point="wrapsim.envs.wrap_env:WrapEnv")
+        gymnasium.register(id=ENV_ID, entry_point="wrapsim.envs.wrap_env:WrapEnv",
+                           max_episode_steps=MAX_EPISODE_STEPS)

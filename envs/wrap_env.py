@@ -1,26 +1,131 @@
-"""``wrapsim/Wrap-v0``: one muscle cable wrapping one obstacle, stepped at a fixed dt."""
+"""``wrapsim/Wrap-v0``: one muscle cable wrapping one obstacle, stepped at a fixed dt.
+
+This module imports wrapsim's subpackages, never the package root
+(``import wrapsim`` registers the environment by a string entry point and
+does not import this module).
+"""
 
 from __future__ import annotations
 
+import math
 from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wrapsim import __version__
+from wrapsim import checks, defaults
 from wrapsim.analytic import Shape
-from wrapsim.checks import point as _point
-from wrapsim.errors import InputError
-from wrapsim.mesh import Surface, load_surface
 from wrapsim.api import wrap
-from wrapsim.wrap.cases import bounding_sphere, motion_direction, random_cases
+from wrapsim.errors import InputError, WrapsimError
+from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
+from wrapsim.mesh import Surface, load_surface
 from wrapsim.result import Status, WrapResult
+from wrapsim.wrap.cases import bounding_sphere, motion_direction, random_cases
+
+from . import ENV_ID
 
 MOTIONS = ("tangent", "normal", "bitangent")
 MOVING = ("origin", "insertion", "both")
 #: Index of each status in the observation's status flag.
 STATUS_CODES = {status: code for code, status in enumerate(Status)}
+
+#: The observation, one row per index range: (first index, size, meaning, unit).
+OBSERVATION = (
+    (0, 3, "origin O", "m"),
+    (3, 3, "insertion I", "m"),
+    (6, 3, "entry contact point P (midpoint of O-I without contact)", "m"),
+    (9, 3, "exit contact point Q (midpoint of O-I without contact)", "m"),
+    (12, 3, "unit direction e_O from O along the cable", "1"),
+    (15, 3, "unit direction e_I along the cable into I", "1"),
+    (18, 1, "length L / L0", "1"),
+    (19, 1, "target length L*(t) / L0", "1"),
+    (20, 1, "rate dL/dt / L0 over the last step (Scholz et al. 2016)", "1/s"),
+    (21, 1, "target rate dL*/dt / L0", "1/s"),
+    (22, 1, "sin(2 pi t / target_period)", "1"),
+    (23, 1, "cos(2 pi t / target_period)", "1"),
+    (24, 1, "status flag: index of this step's wrapsim.Status", "1"),
+    (25, 1, "stale flag: 1 when this step's solve failed and the last valid path is shown", "1"),
+)
+OBS_SIZE = 26
+
+
+def _missing(kind: str) -> Any:
+    return {"float": math.nan, "vec3": np.full(3, math.nan), "str": "", "str_list": ""}[kind]
+
+
+def _coerce(field, value: Any) -> Any:
+    """One ``info`` value in the convention of :mod:`wrapsim.logs.state` for its kind."""
+    if value is None:
+        if field.kind not in ("float", "vec3", "str", "str_list"):
+            raise InputError(f"state field {field.name} ({field.kind}) cannot be missing")
+        return _missing(field.kind)
+    if field.kind == "float":
+        return float(value)
+    if field.kind == "int":
+        return int(value)
+    if field.kind == "bool":
+        return bool(value)
+    if field.kind == "str":
+        return str(getattr(value, "value", value))
+    if field.kind == "vec3":
+        return np.array(value, dtype=np.float64).reshape(3)
+    if field.kind == "str_list":
+        return value if isinstance(value, str) else ",".join(str(getattr(v, "value", v)) for v in value)
+    raise InputError(f"state field {field.name} has an unknown kind {field.kind!r}")
+
+
+def state_info(values: dict) -> dict:
+    """``info`` built from :data:`~wrapsim.logs.state.STATE_FIELDS`: exactly its keys, one type each.
+
+    ``values`` maps every field name to its value or None (missing: NaN, NaN x 3 or "").
+    """
+    if set(values) != set(STATE_FIELD_NAMES):
+        extra, lost = sorted(set(values) - set(STATE_FIELD_NAMES)), sorted(set(STATE_FIELD_NAMES) - set(values))
+        raise InputError(f"state values must have exactly the STATE_FIELDS keys; extra {extra}, missing {lost}")
+    return {f.name: _coerce(f, values[f.name]) for f in STATE_FIELDS}
+
+
+class _Target:
+    """The tracking task's target length L*(t) and its rate (m, m/s)."""
+
+    def __init__(self, target: Any, dt: float):
+        self.dt = dt
+        self.spec = target
+        if target is None or callable(target):
+            self.values = None
+        elif np.ndim(target) == 0:
+            self.values = np.array([checks.positive("target_length", target)])
+        else:
+            try:
+                values = np.array(target, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"target_length must be a number, a sequence of numbers or a function of t; "
+                                 f"got {target!r}") from exc
+            if values.ndim != 1 or len(values) == 0 or not np.all(np.isfinite(values)) or np.any(values <= 0):
+                raise InputError(f"target_length as a sequence must be a non-empty 1-D list of positive finite "
+                                 f"lengths (m); got {target!r}")
+            self.values = values
+
+    def _at(self, t: float, L0: float) -> float:
+        if self.spec is None:
+            return L0 * (1.0 + defaults.ENV_TARGET_AMPLITUDE * math.sin(2.0 * math.pi * t / defaults.ENV_TARGET_PERIOD))
+        value = self.spec(t)
+        try:
+            return checks.positive("target_length(t)", value)
+        except InputError as err:
+            raise InputError(f"target_length({t!r}) must return a positive finite length (m); got {value!r}") from err
+
+    def __call__(self, step: int, t: float, L0: float) -> tuple[float, float]:
+        """(L*, dL*/dt) at step ``step``, time ``t``."""
+        if self.values is not None:
+            v = self.values
+            if step >= len(v) - 1:  # the last value is held
+                return float(v[-1]), float((v[-1] - v[-2]) / self.dt) if step == len(v) - 1 and len(v) > 1 else 0.0
+            hi, lo = step + 1, max(step - 1, 0)
+            return float(v[step]), float((v[hi] - v[lo]) / ((hi - lo) * self.dt))
+        h = 0.5 * self.dt
+        return self._at(t, L0), (self._at(t + h, L0) - self._at(max(t - h, 0.0), L0)) / (t + h - max(t - h, 0.0))
 
 
 class WrapEnv(gym.Env):
@@ -29,59 +134,107 @@ class WrapEnv(gym.Env):
     ## Description
     Each step moves the endpoints with a constant velocity for ``dt`` seconds
     (explicit Euler), then solves the wrapping path O -> P ~ Q -> I warm-started
-    from the previous contact points (``wrapsim.wrap``), and reports its length,
-    the finite-difference rate of the length, the analytic rate of Scholz et
-    al. (2016) and, when the obstacle has an analytic twin, the reference
-    solution on the smooth shape.  Used for continuity studies (scripted
-    motions), MCAP log playback and controller prototyping.
+    from the previous contact points (:func:`wrapsim.wrap`), and reports its
+    length, the finite-difference rate of the length, the analytic rate of
+    Scholz et al. (2016) and, when the obstacle has an analytic twin, the
+    reference solution on it.  Used for continuity
+    studies (scripted motions), MCAP log playback and as a learnable tracking
+    task: move an endpoint so that the cable's length follows a target.
 
     ## Action Space
-    Endpoint velocities in m/s, ``Box(-max_speed, max_speed, (3,) or (6,), float32)``:
-    the moving endpoint's velocity, or both (origin first) when ``moving="both"``.
-    Actions are clipped to the box.  Ignored under a scripted ``motion``.
-    Endpoints stay inside a workspace ball of four bounding radii around the
-    obstacle (a step that would leave it stops at its edge).
+    ``Box(-1, 1, (3,) or (6,), float32)``: the moving endpoint's velocity in
+    units of ``max_speed`` (m/s), or both (origin first) when ``moving="both"``.
+
+    | index | meaning                                     | unit      | range   |
+    |-------|---------------------------------------------|-----------|---------|
+    | 0-2   | velocity of the moving endpoint (O, or I)   | max_speed | [-1, 1] |
+    | 3-5   | velocity of I (only with ``moving="both"``) | max_speed | [-1, 1] |
+
+    Finite values outside [-1, 1] are clipped; NaN and +-inf raise
+    :class:`wrapsim.InputError`.  Under a scripted ``motion`` the action is
+    ignored: pass None (in a vector env ``[None] * num_envs``).  The
+    endpoints stay in a workspace ball of four bounding radii around the
+    obstacle: a step that would leave it stops at its edge, and the velocity
+    reported in ``info`` is the one actually applied.
 
     ## Observation Space
-    ``Box(float32, (15,))``: origin (3), insertion (3), entry P (3), exit Q (3),
-    length (m), analytic rate dL/dt (m/s), status flag (the index of the
-    solver status in :class:`wrapsim.Status`: 0 converged, 1 no contact, ...).
-    Without contact P and Q are both the midpoint of the straight segment.
-    Every value is finite; after a failed solve the last valid path is shown.
+    ``Box(float32, (26,))``; L0 is the length after reset.
+
+    | index | meaning                                                     | unit | range |
+    |-------|-------------------------------------------------------------|------|-------|
+    | 0-2   | origin O                                                    | m    | workspace box |
+    | 3-5   | insertion I                                                 | m    | workspace box |
+    | 6-8   | entry contact point P (midpoint of O-I without contact)     | m    | workspace box |
+    | 9-11  | exit contact point Q (midpoint of O-I without contact)      | m    | workspace box |
+    | 12-14 | unit direction e_O from O along the cable                   | 1    | [-1, 1] |
+    | 15-17 | unit direction e_I along the cable into I                   | 1    | [-1, 1] |
+    | 18    | length L / L0                                               | 1    | [0, inf) |
+    | 19    | target length L*(t) / L0                                    | 1    | (0, inf) |
+    | 20    | rate dL/dt / L0 over the last step (Scholz, -e_O.v_O + e_I.v_I) | 1/s | (-inf, inf) |
+    | 21    | target rate dL*/dt / L0                                     | 1/s  | (-inf, inf) |
+    | 22    | sin(2 pi t / target_period)                                 | 1    | [-1, 1] |
+    | 23    | cos(2 pi t / target_period)                                 | 1    | [-1, 1] |
+    | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path) | 1 | {0..4} |
+    | 25    | stale flag: 1 when this step's solve failed and columns 6-21 show the last valid path | 1 | {0, 1} |
+
+    Every value is finite and nothing is clipped: a failed solve (its length
+    is NaN, see :class:`wrapsim.WrapResult`) never reaches the observation or
+    the reward; the last valid path is shown and flagged instead.
 
     ## Rewards
-    Tracking a target length profile: ``-|L - L*(t)| / L0`` per step, with
-    L0 the length after reset and ``L*`` given by ``target_length`` (a
-    number, a per-step sequence, or a function of time in seconds); by
-    default ``L0 (1 + 0.05 sin(2 pi t))``, a 5 % oscillation at 1 Hz.
+    ``-|L - L*(t)| / L0`` per step (dimensionless, at most 0), with L the
+    length of the path shown (the last valid one after a failure) and ``L*``
+    given by ``target_length``: a number, a per-step sequence (the last value
+    held), or a function of time in seconds; by default
+    ``L0 (1 + 0.05 sin(2 pi t / 1 s))``, a 5 % oscillation at 1 Hz.  The
+    zero action scores about -0.032 per step on the default target.
 
     ## Starting State
     The given ``origin`` and ``insertion`` (or ``options={"origin": ...,
-    "insertion": ...}`` at reset); otherwise drawn from ``self.np_random``
-    in a shell around the obstacle so that the segment crosses it
+    "insertion": ...}`` at reset; both or neither); otherwise drawn from
+    ``self.np_random`` in a shell of 1.2 to 3 bounding radii around the
+    obstacle so that the segment crosses it
     (:func:`wrapsim.wrap.cases.random_cases`), redrawn until the cold solve
-    converges.  Reset always solves cold (no warm start).
+    converges.  Reset always solves cold (no warm start).  Refused with
+    :class:`wrapsim.InputError`: an endpoint outside the workspace or inside
+    the obstacle, coincident endpoints, only one of the two, a start whose
+    cold solve fails, a target length that is not positive and finite.
 
     ## Episode End
-    Truncated after ``max_episode_steps`` steps (set through ``gymnasium.make``
-    as well).  Terminated when the solver fails after its own fallbacks or an
-    endpoint enters the obstacle; ``info["termination_reason"]`` says why.
+    Truncation by Gymnasium's ``TimeLimit`` wrapper: registered with
+    ``max_episode_steps=50`` (1 s), ``gymnasium.make(..., max_episode_steps=N)``
+    sets another limit; a ``WrapEnv`` made directly never truncates.
+    Terminated when an endpoint enters the obstacle (``info["status"]``
+    ``"invalid_path"``, ``info["failure"]`` says which endpoint) or the solver
+    fails after its own fallbacks (``info["failure"]`` says how).  Stepping a
+    terminated episode raises :class:`wrapsim.InputError` until ``reset()``.
+
+    ## Info
+    Exactly the fields of :data:`wrapsim.logs.state.STATE_FIELDS` on every
+    step, reset included, one type each (NaN and a ``has_*`` flag where a
+    value does not exist, ``""`` for missing strings, comma-separated strings
+    for ``events`` and ``fallbacks``), so vector envs can stack them.
 
     ## Arguments
     - ``surface``: a :class:`wrapsim.Surface`, an analytic shape, a built-in
       name (default ``"ellipsoid"``) or a mesh path.
     - ``origin``, ``insertion``: (3,) initial endpoints in metres, or None (random).
-    - ``dt=0.02`` (s), ``max_episode_steps=50``.
+    - ``dt=0.02`` (s).
     - ``motion``: None (agent control) or ``"tangent"``, ``"normal"``,
       ``"bitangent"`` (paper §2.4: along e_O, along -N_P, along B_P for the
       origin; the same at Q for the insertion), fixed at reset, at ``speed`` m/s.
     - ``moving``: ``"origin"``, ``"insertion"`` or ``"both"``.
     - ``log_dir``: None, or a folder for one MCAP log per episode.
-    - ``reference``: ``"auto"`` (the analytic twin, ``surface.analytic``, when
-      there is one), None, or a shape.
+    - ``reference``: ``"auto"`` (default: the analytic twin,
+      ``surface.analytic``, when there is one), None or a shape.  Solved every
+      step, warm-started, at ``defaults.ENV_REFERENCE_GEODESIC_TOL``; None
+      saves its cost (about 1.5 mesh steps on the 2562-vertex ellipsoid,
+      docs/results.md) when only the mesh path matters.
     - ``solver_options``: passed to :func:`wrapsim.wrap`.
     - ``max_speed=2.0`` (m/s per action component), ``target_length``,
-      ``scene_every=10`` (log the scene path every k steps: 5 Hz), ``render_mode``.
+      ``target_period=1.0`` (s), ``scene_every=1`` (log the scene every k
+      steps), ``render_mode`` (``"rgb_array"``: the obstacle, the cable on it,
+      its contact points (blue) and endpoints (black), no plotting library needed).
 
     ## Version History
     - v0: first version.
@@ -90,60 +243,60 @@ class WrapEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, surface: Any = "ellipsoid", origin: Sequence[float] | None = None,
-                 insertion: Sequence[float] | None = None, *, dt: float = 0.02, max_episode_steps: int = 50,
+                 insertion: Sequence[float] | None = None, *, dt: float = 0.02,
                  motion: str | None = None, speed: float = 0.5, moving: str = "origin",
                  log_dir: str | None = None, reference: Any = "auto", solver_options: dict | None = None,
-                 max_speed: float = 2.0, target_length: Any = None, scene_every: int = 10,
-                 render_mode: str | None = None):
+                 max_speed: float = 2.0, target_length: Any = None, target_period: float | None = None,
+                 scene_every: int = 1, render_mode: str | None = None):
         self.source = str(surface) if not isinstance(surface, (Surface, Shape)) else getattr(surface, "source", None)
         self.obstacle = surface if isinstance(surface, (Surface, Shape)) else load_surface(surface)
         self.is_mesh = isinstance(self.obstacle, Surface)
-        for name, value in (("dt", dt), ("speed", speed), ("max_speed", max_speed)):
-            if not (np.isfinite(value) and value > 0):
-                raise InputError(f"{name} must be a positive finite number; got {value!r}")
-        if isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps or max_episode_steps < 1:
-            raise InputError(f"max_episode_steps must be a positive integer; got {max_episode_steps!r}")
-        if motion is not None and motion not in MOTIONS:
-            raise InputError(f"motion must be None or one of {MOTIONS}; got {motion!r}")
-        if moving not in MOVING:
-            raise InputError(f"moving must be one of {MOVING}; got {moving!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
-        if int(scene_every) != scene_every or scene_every < 1:
-            raise InputError(f"scene_every must be a positive integer; got {scene_every!r}")
-        self.dt, self.speed, self.max_speed = float(dt), float(speed), float(max_speed)
-        self.max_episode_steps = int(max_episode_steps)
-        self.motion, self.moving = motion, moving
+        self.dt = checks.positive("dt", dt)
+        self.speed = checks.positive("speed", speed)
+        self.max_speed = checks.positive("max_speed", max_speed)
+        self.target_period = checks.positive("target_period", defaults.ENV_TARGET_PERIOD if target_period is None
+                                             else target_period)
+        if motion is not None:
+            checks.choice("motion", motion, (None, *MOTIONS))
+        self.motion = motion
+        self.moving = checks.choice("moving", moving, MOVING)
+        if render_mode is not None:
+            checks.choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
+        self.render_mode = render_mode
+        self.scene_every = checks.positive_int("scene_every", scene_every)
         self.log_dir = log_dir
         self.solver_options = dict(solver_options or {})
-        self.scene_every = int(scene_every)
-        self.render_mode = render_mode
-        self.target_length = target_length
+        self._target = _Target(target_length, self.dt)
         self.reference = self._reference(reference)
-        self.origin0 = None if origin is None else _point("origin", origin)
-        self.insertion0 = None if insertion is None else _point("insertion", insertion)
+        if (origin is None) != (insertion is None):
+            raise InputError(f"give both origin and insertion, or neither (a random start); "
+                             f"got origin={origin!r}, insertion={insertion!r}")
+        self.origin0 = None if origin is None else checks.point("origin", origin)
+        self.insertion0 = None if insertion is None else checks.point("insertion", insertion)
 
         centre, radius = self._bounds()
-        self.workspace_centre, self.workspace_radius = centre, 4.0 * radius
-        lo = centre - self.workspace_radius
-        hi = centre + self.workspace_radius
-        pos_lo, pos_hi = np.tile(lo, 4), np.tile(hi, 4)
+        self.workspace_centre = centre
+        self.workspace_radius = defaults.ENV_WORKSPACE_RADII * radius
+        for name, x in (("origin", self.origin0), ("insertion", self.insertion0)):
+            if x is not None:
+                self._check_in_workspace(name, x)
+        lo, hi = centre - self.workspace_radius, centre + self.workspace_radius
+        inf = np.inf
+        low = np.concatenate([np.tile(lo, 4), -np.ones(6), [0.0, 0.0, -inf, -inf, -1.0, -1.0, 0.0, 0.0]])
+        high = np.concatenate([np.tile(hi, 4), np.ones(6), [inf, inf, inf, inf, 1.0, 1.0, len(Status) - 1, 1.0]])
+        self.observation_space = spaces.Box(low=low.astype(np.float32), high=high.astype(np.float32),
+                                            dtype=np.float32)
         n_moving = 6 if moving == "both" else 3
-        self.rate_bound = 2.0 * np.sqrt(3.0) * max(self.max_speed, self.speed)
-        length_bound = 8.0 * self.workspace_radius
-        self.observation_space = spaces.Box(
-            low=np.concatenate([pos_lo, [0.0, -self.rate_bound, 0.0]]).astype(np.float32),
-            high=np.concatenate([pos_hi, [length_bound, self.rate_bound, len(Status) - 1]]).astype(np.float32),
-            dtype=np.float32,
-        )
-        self.action_space = spaces.Box(-self.max_speed, self.max_speed, shape=(n_moving,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_moving,), dtype=np.float32)
         self._writer = None
         self._figure = None
         self._result: WrapResult | None = None
+        self._terminated = False
+        self._seed = None
 
     # -- set-up helpers -------------------------------------------------------------
     def _reference(self, reference):
-        if reference == "auto":
+        if isinstance(reference, str) and reference == "auto":
             return getattr(self.obstacle, "analytic", None) if self.is_mesh else None
         if reference is None or isinstance(reference, Shape):
             return reference
@@ -154,101 +307,119 @@ class WrapEnv(gym.Env):
             return bounding_sphere(self.obstacle.vertices)
         return self.obstacle.bounding_sphere()
 
-    def _target(self, t: float) -> float:
-        L0, target = self._length0, self.target_length
-        if target is None:
-            return L0 * (1.0 + 0.05 * np.sin(2.0 * np.pi * t))
-        if callable(target):
-            return float(target(t))
-        if np.ndim(target) == 0:
-            return float(target)
-        return float(target[min(self._step, len(target) - 1)])
+    def _check_in_workspace(self, name: str, x: np.ndarray) -> None:
+        r = float(np.linalg.norm(x - self.workspace_centre))
+        if r > self.workspace_radius:
+            raise InputError(f"{name} must lie in the workspace, the ball of radius {self.workspace_radius:.6g} m "
+                             f"around {self.workspace_centre.tolist()}; got {x.tolist()} at {r:.6g} m")
 
     # -- Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = dict(options or {})
-        if self.spec is not None and self.spec.max_episode_steps is not None:
-            self.max_episode_steps = int(self.spec.max_episode_steps)  # gymnasium.make(..., max_episode_steps=N)
+        unknown = set(options) - {"origin", "insertion", "target_length"}
+        if unknown:
+            raise InputError(f"reset options must be among 'origin', 'insertion', 'target_length'; "
+                             f"got {sorted(unknown)}")
         if "target_length" in options:
-            self.target_length = options["target_length"]
+            self._target = _Target(options["target_length"], self.dt)
         self._close_log()
         O = options.get("origin", self.origin0)
         I = options.get("insertion", self.insertion0)
+        if ("origin" in options) != ("insertion" in options):
+            raise InputError("reset options must give both 'origin' and 'insertion', or neither")
         self._seed = seed
-        if O is not None and I is not None:
-            O, I = _point("origin", O), _point("insertion", I)
+        if O is not None:
+            O, I = checks.point("origin", O), checks.point("insertion", I)
+            self._check_in_workspace("origin", O)
+            self._check_in_workspace("insertion", I)
+            if np.array_equal(O, I):
+                raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
             result = wrap(self.obstacle, O, I, **self.solver_options)
             if not result.status.ok:
                 raise InputError(f"the cold solve from origin {O.tolist()} and insertion {I.tolist()} ended "
-                                 f"with status {result.status.value}; choose other endpoints")
+                                 f"with status {result.status.value} ({result.failure}); choose other endpoints")
         else:
-            for _ in range(100):
+            for _ in range(defaults.ENV_START_DRAWS):
                 O, I = random_cases(self.obstacle, 1, self.np_random)[0]
                 result = wrap(self.obstacle, O, I, **self.solver_options)
                 if result.status is Status.CONVERGED:
                     break
             else:
-                raise RuntimeError("no random start converged in 100 draws")
+                raise InputError(f"no random start converged in {defaults.ENV_START_DRAWS} draws with solver "
+                                 f"options {self.solver_options}; last status {result.status.value}")
         self._O, self._I = O.copy(), I.copy()
-        self._result = self._last_valid = result
+        self._result = self._shown = result
         self._length0 = result.length
         self._prev_length = result.length
         self._t, self._step = 0.0, 0
+        self._terminated = False
         self._velocities = self._scripted_velocities(result)
         self._ref = self._solve_reference(None, result) if self.reference is not None else None
-        # Under a scripted motion the velocity of the coming steps is known already.
-        self._last_info = self._info(result, fd=None, v=self._velocities or (np.zeros(3), np.zeros(3)))
+        zero = np.zeros(3)
+        info = self._info(result, fd=None, v=(zero, zero))
+        self._check_target(info)
         if self.log_dir is not None:
             self._open_log()
-            self._log(self._last_info, None)
-        return self._observation(result, 0.0, result.status), dict(self._last_info)
+            self._log(info, None)
+        return self._observation(result, info), info
 
     def step(self, action):
         if self._result is None:
-            raise RuntimeError("call reset() before step()")
+            raise InputError("call reset() before step()")
+        if self._terminated:
+            raise InputError("the episode has terminated (an endpoint entered the obstacle or the solver failed); "
+                             "call reset() before stepping again")
         if self._velocities is not None:
             v_o, v_i = self._velocities
         else:
-            a = np.clip(np.asarray(action, dtype=np.float64), -self.max_speed, self.max_speed)
-            if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
-                raise InputError(f"action must be a finite array of shape {self.action_space.shape}; got {action!r}")
-            zero = np.zeros(3)
-            v_o, v_i = {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+            v_o, v_i = self._action_velocities(action)
         O = self._clip(self._O + v_o * self.dt)
         I = self._clip(self._I + v_i * self.dt)
+        v_o, v_i = (O - self._O) / self.dt, (I - self._I) / self.dt  # what was applied
         self._step += 1
         self._t = self._step * self.dt
-        terminated, reason = False, None
+        self._O, self._I = O, I
         try:
             result = wrap(self.obstacle, O, I, warm_start=self._result, **self.solver_options)
-        except InputError as err:  # an endpoint entered the obstacle
-            result, terminated, reason = self._last_valid, True, str(err)
-        self._O, self._I = O, I
-        if not terminated and not result.status.ok:
-            terminated, reason = True, f"solver failed after its fallbacks: status {result.status.value}"
-        shown = result if result.status.ok else self._last_valid
+        except InputError as err:  # the solver refuses endpoints inside (or on) the obstacle, or equal
+            reason = f"endpoint entered the obstacle: {err}" if " inside " in str(err) else str(err)
+            result = WrapResult(O, I, Status.INVALID_PATH, (), math.nan, np.zeros(0), 0, False, failure=reason)
+        terminated = not result.status.ok
+        previous = self._shown
         if result.status.ok:
-            self._last_valid = result
-        self._result = shown
-        fd = (shown.length - self._prev_length) / self.dt
-        self._prev_length = shown.length
+            self._shown = result
+        self._result = self._shown
+        self._terminated = terminated
         if self.reference is not None and not terminated:
-            self._ref = self._solve_reference(self._ref, shown)
-        info = self._info(result, fd=fd, v=(v_o, v_i), shown=shown)
-        if terminated:
-            info["termination_reason"] = reason
-        self._last_info = info
-        truncated = self._step >= self.max_episode_steps
+            self._ref = self._solve_reference(self._ref, result)
+        elif terminated:
+            self._ref = None
+        info = self._info(result, fd=(result.length - self._prev_length) / self.dt, v=(v_o, v_i), previous=previous)
+        self._check_target(info)
+        self._prev_length = result.length
         if self._writer is not None:
             self._log(info, (v_o, v_i))
-            if terminated or truncated:
+            if terminated:
                 self._close_log()
-        reward = -abs(shown.length - self._target(self._t)) / self._length0
-        return (self._observation(shown, info["length_rate_scholz"], result.status), float(reward), terminated,
-                truncated, info)
+        reward = -abs(self._shown.length - info["target_length"]) / self._length0
+        return self._observation(result, info), float(reward), terminated, False, info
 
     # -- pieces of a step -------------------------------------------------------------
+    def _action_velocities(self, action) -> tuple[np.ndarray, np.ndarray]:
+        try:
+            a = np.array(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"action must be an array of shape {self.action_space.shape}; got {action!r}") from exc
+        if a.shape != self.action_space.shape:
+            raise InputError(f"action must have shape {self.action_space.shape}; got {a.shape}"
+                             + (" (None is only for a scripted motion)" if action is None else ""))
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"action must be finite (in [-1, 1], units of max_speed); got {a.tolist()}")
+        a = np.clip(a, -1.0, 1.0) * self.max_speed
+        zero = np.zeros(3)
+        return {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+
     def _scripted_velocities(self, result: WrapResult):
         if self.motion is None:
             return None
@@ -260,7 +431,7 @@ class WrapEnv(gym.Env):
     def _clip(self, x: np.ndarray) -> np.ndarray:
         d = x - self.workspace_centre
         r = float(np.linalg.norm(d))
-        limit = 0.999 * self.workspace_radius
+        limit = defaults.ENV_WORKSPACE_MARGIN * self.workspace_radius
         return x if r <= limit else self.workspace_centre + d * (limit / r)
 
     def _solve_reference(self, previous: WrapResult | None, mesh_result: WrapResult) -> WrapResult | None:
@@ -271,50 +442,66 @@ class WrapEnv(gym.Env):
                 mid = 0.5 * (mesh_result.entry.xyz + mesh_result.exit.xyz)
                 hint = mid + 0.5 * (mesh_result.entry.normal + mesh_result.exit.normal)
         try:
-            ref = wrap(self.reference, self._O, self._I, warm_start=previous, hint=hint)
-        except InputError:
+            return wrap(self.reference, self._O, self._I, warm_start=previous, hint=hint,
+                        geodesic_tol=defaults.ENV_REFERENCE_GEODESIC_TOL)
+        except InputError:  # an endpoint inside the twin but outside the mesh
             return None
-        return ref if ref.status.ok else None
 
-    def _info(self, result: WrapResult, *, fd, v, shown: WrapResult | None = None) -> dict:
-        shown = shown or result
+    def _info(self, result: WrapResult, *, fd: float | None, v, previous: WrapResult | None = None) -> dict:
         v_o, v_i = v
+        events = _events(previous, result)
         ref = self._ref
+        has_ref = ref is not None and ref.status.ok
+        has_fd = fd is not None and math.isfinite(fd)
+        target, target_rate = self._target(self._step, self._t, self._length0)
         d = result.diagnostics
-        info = {
-            "t": self._t,
-            "step": self._step,
-            "status": result.status.value,
-            "converged": result.converged,
+        info = state_info({
+            "t": self._t, "step": self._step, "origin": self._O, "insertion": self._I,
+            "v_origin": v_o, "v_insertion": v_i,
+            "status": result.status, "converged": result.converged, "failure": result.failure,
+            "events": events, "contacts": len(result.segments),
+            "entry": result.entry.xyz if result.in_contact else None,
+            "exit": result.exit.xyz if result.in_contact else None,
+            "length": result.length, "geodesic_length": result.geodesic_length,
+            "length_rate_fd": fd if has_fd else None, "has_length_rate_fd": has_fd,
+            "length_rate_scholz": result.rate(v_o, v_i),
+            "length_ref": ref.length if has_ref else None,
+            "length_rate_ref": ref.rate(v_o, v_i) if has_ref else None,
+            "reference_status": "" if ref is None else ref.status,
+            "has_reference": has_ref,
+            "target_length": target, "target_rate": target_rate,
             "iterations": result.iterations,
-            "residual": float(np.linalg.norm(result.residual)),
-            "length": shown.length,
-            "geodesic_length": shown.geodesic_length,
-            "length_rate_fd": fd,
-            "length_rate_scholz": shown.rate(v_o, v_i),
-            "length_ref": None if ref is None else ref.length,
-            "length_rate_ref": None if ref is None else ref.rate(v_o, v_i),
-            "reference_status": None if ref is None else ref.status.value,
-            "fallbacks": list(d.get("fallbacks", [])),
-            "marching_iterations": d.get("marching_iterations"),
-            "v_origin": v_o.copy(),
-            "v_insertion": v_i.copy(),
-        }
+            "marching_iterations": d.get("marching_iterations") or 0,
+            "residual": float(np.linalg.norm(result.residual)) if len(result.residual) else 0.0,
+            "fallbacks": tuple(d.get("fallbacks", ())),
+        })
         return info
 
-    def _observation(self, result: WrapResult, rate: float, status: Status) -> np.ndarray:
-        """Observation of the path ``result`` (the last valid one after a failure), flagged with
-        the status of this step's solve."""
-        if result.in_contact:
-            P, Q = result.entry.xyz, result.exit.xyz
+    def _check_target(self, info: dict) -> None:
+        if not (math.isfinite(info["target_length"]) and info["target_length"] > 0
+                and math.isfinite(info["target_rate"])):
+            raise InputError(f"target_length must give a positive finite length with a finite rate; got "
+                             f"{info['target_length']!r} m, {info['target_rate']!r} m/s at t = {self._t} s")
+
+    def _observation(self, result: WrapResult, info: dict) -> np.ndarray:
+        """Observation of the path shown (the last valid one after a failure), flagged with this step's status."""
+        shown = self._shown
+        if shown.in_contact:
+            P, Q = shown.entry.xyz, shown.exit.xyz
         else:
-            P = Q = 0.5 * (result.origin + result.insertion)
-        flag = STATUS_CODES[status]
-        obs = np.concatenate([self._O, self._I, P, Q, [result.length, np.clip(rate, -self.rate_bound, self.rate_bound),
-                                                      flag]])
-        obs = np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
+            P = Q = 0.5 * (shown.origin + shown.insertion)
+        e_o, e_i = shown.directions
+        v_o, v_i = info["v_origin"], info["v_insertion"]
+        L0 = self._length0
+        phase = 2.0 * math.pi * self._t / self.target_period
+        stale = 0.0 if result.status.ok else 1.0
+        obs = np.concatenate([
+            self._O, self._I, P, Q, e_o, e_i,
+            [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / L0, info["target_rate"] / L0,
+             math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale],
+        ]).astype(np.float32)
         if not np.all(np.isfinite(obs)):  # never expected: every input above is finite
-            raise FloatingPointError(f"non-finite observation {obs}")
+            raise WrapsimError(f"non-finite observation {obs.tolist()}")
         return obs
 
     # -- logs ---------------------------------------------------------------------------
@@ -332,39 +519,33 @@ class WrapEnv(gym.Env):
             "motion": {"kind": self.motion, "speed": self.speed, "moving": self.moving,
                        "max_speed": self.max_speed},
             "seed": self._seed,
-            "environment": {"id": "wrapsim/Wrap-v0", "max_episode_steps": self.max_episode_steps,
-                            "origin": self._O.tolist(), "insertion": self._I.tolist(),
+            "environment": {"id": ENV_ID, "origin": self._O.tolist(), "insertion": self._I.tolist(),
                             "reference": repr(self.reference), "scene_every": self.scene_every,
-                            "solver_options": self.solver_options, "wrapsim_version": __version__},
+                            "solver_options": self.solver_options},
         }
 
     def _open_log(self) -> None:
         from wrapsim.logs import LogWriter, episode_path
 
         stem = f"{getattr(self.obstacle, 'name', type(self.obstacle).__name__)}-{self.motion or 'agent'}"
-        self._writer = LogWriter(episode_path(self.log_dir, stem), self._metadata())
+        path = episode_path(self.log_dir, stem)
+        if _NEW_LOG_API:
+            obstacles = [self.obstacle] + ([self.reference] if self.reference is not None else [])
+            self._writer = LogWriter(path, self._metadata(), obstacles=obstacles)
+        else:
+            self._writer = LogWriter(path, self._metadata())
 
     def _log(self, info: dict, velocities) -> None:
-        r = self._result
-        state = {
-            "t": self._t, "step": self._step, "origin": self._O, "insertion": self._I,
-            "entry": r.entry.xyz if r.in_contact else None, "exit": r.exit.xyz if r.in_contact else None,
-            "length": info["length"], "length_rate_fd": info["length_rate_fd"],
-            "length_rate_scholz": info["length_rate_scholz"], "length_ref": info["length_ref"],
-            "length_rate_ref": info["length_rate_ref"], "iterations": info["iterations"],
-            "residual": info["residual"], "converged": info["converged"], "status": info["status"],
-            "reference_status": info["reference_status"], "fallbacks": info["fallbacks"],
-        }
-        scene = self._step % self.scene_every == 0
         kwargs = {}
         if velocities is not None:
             kwargs = {"v_origin": velocities[0], "v_insertion": velocities[1]}
-        self._writer.write_step(
-            state,
-            path_points=r.path_points(self.obstacle, 10) if scene else None,
-            mesh=self.obstacle if (self._step == 0 and self.is_mesh) else None,
-            **kwargs,
-        )
+        scene = self._step % self.scene_every == 0
+        points = self._shown.path_points(self.obstacle, 10) if scene else None
+        if _NEW_LOG_API:
+            self._writer.write_step(info, path_points=points, **kwargs)
+        else:
+            self._writer.write_step(_old_state(info), path_points=points,
+                                    mesh=self.obstacle if (self._step == 0 and self.is_mesh) else None, **kwargs)
 
     def _close_log(self) -> None:
         if self._writer is not None:
@@ -382,16 +563,12 @@ class WrapEnv(gym.Env):
             return None
         from wrapsim.analysis.render import render_scene
 
-        self._figure, image = render_scene(self._figure, self.obstacle, self._result)
+        self._figure, image = render_scene(self._figure, self.obstacle, self._shown)
         return image
 
     def close(self) -> None:
         self._close_log()
-        if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure["figure"])
-            self._figure = None
+        self._figure = None
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -399,3 +576,49 @@ class WrapEnv(gym.Env):
         state["_figure"] = None
         return state
 
+
+def _events(previous: WrapResult | None, result: WrapResult) -> tuple[str, ...]:
+    """The solver's topology events, plus those the contact counts show when the solver reports none.
+
+    touch_down (no contact -> contact), lift_off (contact -> none), contact_added/removed (more or
+    fewer segments); only between two valid paths.
+    """
+    events = [e.value for e in result.events]
+    if previous is None or not (previous.status.ok and result.status.ok):
+        return tuple(events)
+    before, after = len(previous.segments), len(result.segments)
+    derived = ("touch_down" if before == 0 and after > 0 else "lift_off" if before > 0 and after == 0
+               else "contact_added" if after > before else "contact_removed" if after < before else None)
+    if derived and derived not in events:
+        events.append(derived)
+    return tuple(events)
+
+
+def _new_log_api() -> bool:
+    import inspect
+
+    from wrapsim.logs import LogWriter
+
+    return "obstacles" in inspect.signature(LogWriter).parameters
+
+
+#: True when wrapsim.logs has the LogWriter(path, metadata, *, obstacles=...) API.
+_NEW_LOG_API = _new_log_api()
+
+
+def _old_state(info: dict) -> dict:
+    """The state message of the LogWriter before ``obstacles=`` (missing values as None)."""
+    def opt(x):
+        return None if np.any(np.isnan(x)) else x
+
+    old = ("t", "step", "origin", "insertion", "entry", "exit", "length", "length_rate_fd", "length_rate_scholz",
+           "length_ref", "length_rate_ref", "iterations", "residual", "converged", "status", "reference_status")
+    state = {k: info[k] for k in old}
+    for k in ("entry", "exit", "length_rate_fd", "length_ref", "length_rate_ref"):
+        state[k] = opt(state[k])
+    state["reference_status"] = info["reference_status"] or None
+    state["fallbacks"] = [f for f in info["fallbacks"].split(",") if f]
+    if not math.isfinite(info["length"]):
+        state["length"] = 0.0
+        state["length_rate_scholz"] = 0.0
+    return state
