@@ -374,9 +374,8 @@ class WrapEnv(gym.Env):
             v_o, v_i = self._velocities
         else:
             v_o, v_i = self._action_velocities(action)
-        O = self._clip(self._O + v_o * self.dt)
-        I = self._clip(self._I + v_i * self.dt)
-        v_o, v_i = (O - self._O) / self.dt, (I - self._I) / self.dt  # what was applied
+        O, v_o = self._move(self._O, v_o)
+        I, v_i = self._move(self._I, v_i)
         self._step += 1
         self._t = self._step * self.dt
         self._O, self._I = O, I
@@ -428,11 +427,17 @@ class WrapEnv(gym.Env):
         v_i = self.speed * motion_direction(result, self.motion, "insertion") if self.moving != "origin" else zero
         return v_o, v_i
 
-    def _clip(self, x: np.ndarray) -> np.ndarray:
-        d = x - self.workspace_centre
+    def _move(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The endpoint after one Euler step at velocity ``v``, and the velocity applied: ``v``, or
+        what stops it at the workspace's edge."""
+        y = x + v * self.dt
+        d = y - self.workspace_centre
         r = float(np.linalg.norm(d))
         limit = defaults.ENV_WORKSPACE_MARGIN * self.workspace_radius
-        return x if r <= limit else self.workspace_centre + d * (limit / r)
+        if r <= limit:
+            return y, v
+        y = self.workspace_centre + d * (limit / r)
+        return y, (y - x) / self.dt
 
     def _solve_reference(self, previous: WrapResult | None, mesh_result: WrapResult) -> WrapResult | None:
         """The analytic twin's solution, warm-started; its side hinted by the mesh path."""

@@ -1,4 +1,4 @@
-"""The command line: help on every subcommand, the study, analyze, replay, and clear errors."""
+"""The command line: help on every subcommand, the study, analyze, plot, replay, progress, and clear errors."""
 
 import json
 import subprocess
@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from wrapsim.analysis.continuity import log_continuity
-from wrapsim.cli import main
+from wrapsim.cli import Progress, main
 from wrapsim.logs import read_log, validate_log
 
 
-@pytest.mark.parametrize("command", [[], ["study"], ["analyze"], ["replay"], ["demo"]])
+@pytest.mark.parametrize("command", [[], ["study"], ["analyze"], ["plot"], ["replay"], ["demo"]])
 def test_help_everywhere(command, capsys):
     with pytest.raises(SystemExit) as info:
         main([*command, "--help"])
@@ -95,3 +95,79 @@ def test_replay_refuses_another_surface(study, capsys):
 def test_demo(capsys):
     assert main(["demo", "--surface", "sphere-162"]) == 0
     assert "all finite: True" in capsys.readouterr().out
+
+
+def test_replay_of_a_log_cut_before_its_first_step(study, tmp_path, capsys):
+    out, _ = study
+    data = next(out.glob("*.mcap")).read_bytes()
+    # Keep the header, metadata, schemas and channels: everything before the first state message.
+    first = data.index(b'{"t"')
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: first - 40])
+    assert main(["replay", str(cut)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("wrapsim replay: error:") and "Traceback" not in err
+    assert "cut.mcap" in err and ("no step" in err or "cut short" in err)
+    assert main(["plot", str(cut), "--out", str(tmp_path / "p.png")]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_plot_writes_a_figure_titled_by_surface_motion_and_method(study, tmp_path, capsys):
+    out, _ = study
+    logs = sorted(str(p) for p in out.glob("*.mcap"))[:2]
+    png = tmp_path / "plot.png"
+    assert main(["plot", *logs, "--out", str(png)]) == 0
+    assert str(png) in capsys.readouterr().out and png.stat().st_size > 10_000
+    from wrapsim.analysis.figure import episode_figure, episode_title
+
+    title = episode_title(read_log(logs[0]))
+    assert title.startswith("sphere-642: ") and " motion, " in title
+    assert ("paper (linear)" in title) or ("wrapsim (gradient-corrected)" in title)
+
+
+def test_figure_titles_do_not_overlap_and_axes_have_no_offset(study):
+    pytest.importorskip("matplotlib")
+    from wrapsim.analysis.figure import episode_figure
+
+    out, _ = study
+    logs = [read_log(p) for p in sorted(out.glob("*.mcap"))]
+    fig = episode_figure(logs)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    boxes = [ax.title.get_window_extent(renderer) for ax in fig.axes[: len(logs)]]
+    for a, b in zip(boxes, boxes[1:]):
+        assert a.x1 <= b.x0, "titles overlap"
+    for ax in fig.axes:
+        assert ax.yaxis.get_offset_text().get_text() == ""
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+class _Stream:
+    def __init__(self, tty):
+        self.tty, self.text = tty, ""
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_progress_is_one_line_per_update_off_a_terminal():
+    pipe = _Stream(False)
+    progress = Progress("study", stream=pipe)
+    for k in range(1, 101):
+        progress(k, 100)
+    lines = pipe.text.splitlines()
+    assert "\r" not in pipe.text and len(lines) == 11  # the first update, then one line per tenth
+    assert lines[-1].startswith("study: 100/100 (100%)")
+    term = _Stream(True)
+    progress = Progress("study", stream=term)
+    for k in range(1, 4):
+        progress(k, 3)
+    assert term.text.count("\r") == 3 and term.text.endswith("\n") and term.text.count("\n") == 1

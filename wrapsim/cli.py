@@ -2,6 +2,7 @@
 
     wrapsim study      the continuity study (the main job)
     wrapsim analyze    continuity figures of MCAP logs
+    wrapsim plot       length and rate over time of MCAP logs (PNG)
     wrapsim replay     re-run a log's actions and compare lengths
     wrapsim demo       distance-field figures of a surface
 """
@@ -12,27 +13,42 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 
 class Progress:
-    """A one-line progress bar on stderr."""
+    """Progress on stderr: a bar redrawn in place on a terminal, else one line per tenth of the work."""
 
-    def __init__(self, label: str, width: int = 30):
+    def __init__(self, label: str, width: int = 30, stream=None):
         self.label, self.width, self.start = label, width, time.perf_counter()
+        self.stream = stream if stream is not None else sys.stderr
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty and isatty())
+        self._last_tenth = -1
 
     def __call__(self, done: int, total: int) -> None:
-        filled = int(self.width * done / max(total, 1))
         elapsed = time.perf_counter() - self.start
-        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} {elapsed:5.1f}s")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        total = max(total, 1)
+        if self.tty:
+            filled = int(self.width * done / total)
+            self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} "
+                              f"{elapsed:5.1f}s")
+            if done >= total:
+                self.stream.write("\n")
+        else:
+            tenth = (10 * done) // total
+            if tenth == self._last_tenth and done < total:
+                return
+            self._last_tenth = tenth
+            self.stream.write(f"{self.label}: {done}/{total} ({100 * done // total}%) {elapsed:.1f}s\n")
+        self.stream.flush()
 
 
 def _study(args: argparse.Namespace) -> int:
-    from .study import format_table, run_study
+    from .analysis.study import run_study
+    from .analysis.table import format_table
 
     rows, png = run_study(args.surface, args.motions, args.steps, args.speed, args.out, args.seed, args.methods,
                           progress=Progress("study"))
@@ -68,8 +84,24 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from .analysis.figure import continuity_figure
+    from .errors import LogError
+    from .logs import read_log
+
+    logs = []
+    for path in args.logs:
+        log = read_log(path)
+        if len(log) == 0:
+            raise LogError(f"{path}: the log holds no step (it was cut before its first /wrap/state message)")
+        logs.append(log)
+    out = Path(args.out) if args.out else Path(args.logs[0]).with_suffix(".png")
+    print(f"figure: {continuity_figure(logs, out)}")
+    return 0
+
+
 def _replay(args: argparse.Namespace) -> int:
-    from .study import replay
+    from .analysis.replay import replay
 
     surface = None
     if args.surface:
@@ -100,7 +132,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    from .study import METHODS, MOTIONS
+    from .analysis.study import METHODS, MOTIONS
 
     top = argparse.ArgumentParser(prog="wrapsim", description="Muscle wrapping on bone meshes.")
     sub = top.add_subparsers(dest="command", required=True)
@@ -128,6 +160,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--png", help="also write a Figure-6-style PNG here")
     p.set_defaults(run=_analyze)
 
+    p = sub.add_parser("plot", help="length and rate over time of MCAP logs (PNG)",
+                       description="One column per log: the mesh and reference lengths over time, and the "
+                                   "finite-difference, Scholz and reference rates; titles name the surface, "
+                                   "motion and method.  Needs matplotlib (pip install 'wrapsim[plot]').")
+    p.add_argument("logs", nargs="+", help="MCAP log files")
+    p.add_argument("--out", help="PNG to write (default: the first log's name with .png)")
+    p.set_defaults(run=_plot)
+
     p = sub.add_parser("replay", help="re-run a log's recorded actions and compare lengths",
                        description="Rebuild the environment from a log's metadata, apply its recorded actions "
                                    "and report whether the lengths match the log exactly (exit code 1 if not).")
@@ -148,7 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (WrapsimError, FileNotFoundError) as err:
+    except (WrapsimError, OSError) as err:
+        print(f"wrapsim {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except ImportError as err:  # an optional extra that is not installed
         print(f"wrapsim {args.command}: error: {err}", file=sys.stderr)
         return 2
 
