@@ -533,12 +533,8 @@ class WrapEnv(gym.Env):
         from wrapsim.logs import LogWriter, episode_path
 
         stem = f"{getattr(self.obstacle, 'name', type(self.obstacle).__name__)}-{self.motion or 'agent'}"
-        path = episode_path(self.log_dir, stem)
-        if _NEW_LOG_API:
-            obstacles = [self.obstacle] + ([self.reference] if self.reference is not None else [])
-            self._writer = LogWriter(path, self._metadata(), obstacles=obstacles)
-        else:
-            self._writer = LogWriter(path, self._metadata())
+        # The mesh (or shape) the cable wraps; the analytic twin is not drawn over it.
+        self._writer = LogWriter(episode_path(self.log_dir, stem), self._metadata(), obstacles=[self.obstacle])
 
     def _log(self, info: dict, velocities) -> None:
         kwargs = {}
@@ -546,11 +542,7 @@ class WrapEnv(gym.Env):
             kwargs = {"v_origin": velocities[0], "v_insertion": velocities[1]}
         scene = self._step % self.scene_every == 0
         points = self._shown.path_points(self.obstacle, 10) if scene else None
-        if _NEW_LOG_API:
-            self._writer.write_step(info, path_points=points, **kwargs)
-        else:
-            self._writer.write_step(_old_state(info), path_points=points,
-                                    mesh=self.obstacle if (self._step == 0 and self.is_mesh) else None, **kwargs)
+        self._writer.write_step(info, path_points=points, **kwargs)
 
     def _close_log(self) -> None:
         if self._writer is not None:
@@ -597,33 +589,3 @@ def _events(previous: WrapResult | None, result: WrapResult) -> tuple[str, ...]:
     if derived and derived not in events:
         events.append(derived)
     return tuple(events)
-
-
-def _new_log_api() -> bool:
-    import inspect
-
-    from wrapsim.logs import LogWriter
-
-    return "obstacles" in inspect.signature(LogWriter).parameters
-
-
-#: True when wrapsim.logs has the LogWriter(path, metadata, *, obstacles=...) API.
-_NEW_LOG_API = _new_log_api()
-
-
-def _old_state(info: dict) -> dict:
-    """The state message of the LogWriter before ``obstacles=`` (missing values as None)."""
-    def opt(x):
-        return None if np.any(np.isnan(x)) else x
-
-    old = ("t", "step", "origin", "insertion", "entry", "exit", "length", "length_rate_fd", "length_rate_scholz",
-           "length_ref", "length_rate_ref", "iterations", "residual", "converged", "status", "reference_status")
-    state = {k: info[k] for k in old}
-    for k in ("entry", "exit", "length_rate_fd", "length_ref", "length_rate_ref"):
-        state[k] = opt(state[k])
-    state["reference_status"] = info["reference_status"] or None
-    state["fallbacks"] = [f for f in info["fallbacks"].split(",") if f]
-    if not math.isfinite(info["length"]):
-        state["length"] = 0.0
-        state["length_rate_scholz"] = 0.0
-    return state

@@ -107,7 +107,7 @@ def test_replay_of_a_log_cut_before_its_first_step(study, tmp_path, capsys):
     assert main(["replay", str(cut)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("wrapsim replay: error:") and "Traceback" not in err
-    assert "cut.mcap" in err and ("no step" in err or "cut short" in err)
+    assert "cut.mcap" in err and ("no step" in err or "before its first step" in err)
     assert main(["plot", str(cut), "--out", str(tmp_path / "p.png")]) == 2
     assert "Traceback" not in capsys.readouterr().err
 

@@ -333,9 +333,9 @@ def test_a_failed_solve_shows_the_last_valid_path(sphere):
         env.reset()
 
 
-def test_topology_events_reach_info(sphere):
+def test_topology_events_reach_info_and_the_log(sphere, tmp_path):
     # Lift the insertion off to the side: the cable leaves the sphere (lift_off), then comes back (touch_down).
-    env = WrapEnv(sphere, moving="insertion", max_speed=10.0, origin=O0, insertion=I0)
+    env = WrapEnv(sphere, moving="insertion", max_speed=10.0, origin=O0, insertion=I0, log_dir=tmp_path)
     env.reset()
     events = []
     for a in ([0.0, 0.0, 1.0],) * 12 + ([0.0, 0.0, -1.0],) * 12:
@@ -345,6 +345,9 @@ def test_topology_events_reach_info(sphere):
     assert "lift_off" in events and "touch_down" in events
     assert events.index("lift_off") < events.index("touch_down")
     assert all(e in ("", "lift_off", "touch_down") for e in events)
+    env.close()
+    log = read_log(next(tmp_path.glob("*.mcap")))
+    assert [str(e) for e in log.state["events"][1:]] == events
 
 
 def test_reset_clears_the_warm_start(sphere):
@@ -413,6 +416,7 @@ def test_logs_one_file_per_episode(sphere, tmp_path):
         assert validate_log(f).ok
         log = read_log(f)
         assert log.complete and len(log) == 11 and len(log.actions["t"]) == 10
+        assert log.counts["/wrap/scene"] == 11  # the cable drawn every step
         assert log.metadata["surface"]["content_hash"] == sphere.content_hash
         assert log.metadata["dt"] == 0.02 and log.metadata["motion"]["kind"] == "bitangent"
         np.testing.assert_allclose(np.diff(log.state["t"]), 0.02, rtol=1e-9)
