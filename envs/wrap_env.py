@@ -21,7 +21,8 @@ from wrapsim.errors import InputError, WrapsimError
 from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
 from wrapsim.mesh import Surface, load_surface
 from wrapsim.result import Status, WrapResult
-from wrapsim.wrap.cases import bounding_sphere, motion_direction, random_cases
+from wrapsim.wrap.cases import bounding_sphere, random_cases
+from wrapsim.wrap.motions import motion_direction
 
 from . import ENV_ID
 
