@@ -14,6 +14,22 @@ ZERO_AREA_RTOL = 1e-12
 MERGE_RTOL = 1e-9
 #: How many offending indices an error message lists.
 MAX_REPORTED = 5
+#: An edge is convex when the neighbour's far corner is at most this fraction of h above the face's
+#: plane (round-off of the plane test on unit-size meshes is ~1e-15; 1e-9 leaves room for coordinates
+#: read from float32 files).
+CONVEX_EDGE_RTOL = 1e-9
+#: Closest-point queries test the faces of this many nearest centroids first, then every face whose
+#: bounding sphere could still hold a closer point.  The result is exact for any value; it only
+#: moves time between the two stages (bench_heat section 5 was measured with 8).
+LOCATE_CANDIDATES = 8
+#: File suffixes whose readers return every triangle's corners separately (STL has no shared
+#: vertices): exactly coincident vertices are welded on load, and reported.
+WELD_SUFFIXES = (".stl",)
+
+#: A surface point's barycentric coordinates may be this far below 0 (round-off of a projection) ...
+BARY_NEGATIVE_TOL = 1e-12
+#: ... and sum to 1 within this.
+BARY_SUM_TOL = 1e-9
 
 # --- heat method -----------------------------------------------------------
 #: Heat time t = HEAT_TIME_FACTOR * h**2.  Crane et al. (2013) use 1; 2 measured best over the
@@ -26,6 +42,12 @@ POISSON_SHIFT = 1e-8
 HEAT_SCALE = 1e250
 #: Faces with a corner's heat below this (or not positive) get X from a larger t.
 HEAT_FLOOR = 1e-290
+#: Face gradients are rescaled by their largest entry before squaring when that entry reaches this
+#: (its square would overflow float64, max ~1e308).
+HEAT_GRADIENT_RESCALE = 1e150
+#: A squared face-gradient norm at or below this (float64's normal range ends near 1e-308, with
+#: margin for the rescaling) has no usable direction: the guarded path takes over.
+HEAT_GRADIENT_NORM2_FLOOR = 1e-280
 #: Each underflow fallback multiplies t by this (the kernel's decay length doubles) ...
 HEAT_FALLBACK_GROWTH = 4.0
 #: ... at most this many times.
@@ -37,6 +59,11 @@ DISTANCE_MATRIX_MAX_BYTES = 2 * 1024**3
 DISTANCE_MATRIX_AUTO_BYTES = 64 * 1024**2
 #: Default number of distance rows kept by the on-demand row cache.
 ROW_CACHE_SIZE = 4096
+#: A precomputation estimated to take longer than this (seconds) says so on one line of stderr.
+BUILD_NOTICE_SECONDS = 1.0
+#: Columns per batched heat solve (distance table) keep the (3m, k) gradient block under this
+#: many bytes: 64 MiB holds 273 columns on the 2562-vertex ellipsoid and stays cache-friendly.
+DISTANCE_BATCH_BYTES = 64 * 1024**2
 
 # --- wrapping solver (mesh) -----------------------------------------------
 #: Newton stops when |f| (paper eq. 2, dimensionless) is below this ...
@@ -134,3 +161,48 @@ STRIP_POINT_RTOL = 1e-12
 STRIP_ANGLE_TOL = 1e-9
 #: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
 STRIP_MAX_REROUTES = 200
+#: Steiner points per mesh edge in the global stage's graph, at most (3 on the femur, 2 on the pelvis;
+#: the graph length exceeds the polyhedral shortest path by O(h / (k + 1)) per contact).
+GLOBAL_EDGE_POINTS = 3
+#: ... unless that would make more than this many edge points in all (then fewer per edge, >= 1):
+#: the query time grows with the node count (search and contour moves).
+GLOBAL_EDGE_POINT_BUDGET = 4500
+#: Segment-versus-face tests work on at most this many (segment, face) pairs at a time (memory).
+GLOBAL_CHUNK_ELEMENTS = 2_000_000
+#: A face "faces" a viewer when the viewer is above its plane by more than -this fraction of h
+#: (round-off for viewers in the plane of a face, e.g. a bridge along a flat region).
+GLOBAL_FACING_RTOL = 1e-9
+#: A segment from a surface node is tested from this fraction of h along it (so the node's own faces
+#: count only if the segment enters the solid there).
+GLOBAL_SEGMENT_SHIFT_RTOL = 1e-6
+#: The global stage returns at most this many candidates ...
+GLOBAL_CANDIDATES = 4
+#: ... each at most this fraction longer than the shortest ...
+GLOBAL_MAX_EXCESS = 0.15
+#: ... and distinct: fewer than GLOBAL_MAX_OVERLAP of its nodes within GLOBAL_SEPARATION_RTOL h
+#: of an earlier candidate's nodes; at most GLOBAL_MAX_TRIES via-nodes are tried.
+GLOBAL_SEPARATION_RTOL = 3.0
+GLOBAL_MAX_OVERLAP = 0.5
+GLOBAL_MAX_TRIES = 40
+#: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
+GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
+#: The global stage first tests the free moves from O (and to I) to the GLOBAL_FIRST_MOVES nodes x with the
+#: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
+GLOBAL_FIRST_MOVES = 48
+
+# --- environment (wrapsim/Wrap-v0) -------------------------------------------
+#: The workspace is the ball of this many bounding radii around the obstacle; random starts
+#: lie within 3 radii (wrapsim.wrap.cases.OUTER), so an agent has one radius of room beyond them.
+ENV_WORKSPACE_RADII = 4.0
+#: A step that would leave the workspace stops this fraction of its radius inside the boundary.
+ENV_WORKSPACE_MARGIN = 0.999
+#: Random starts redrawn at most this many times until the cold solve converges.
+ENV_START_DRAWS = 100
+#: The default target length L0 (1 + A sin(2 pi t / period)): relative amplitude A ...
+ENV_TARGET_AMPLITUDE = 0.05
+#: ... and period in seconds (1 Hz, the observation's phase uses the same period).
+ENV_TARGET_PERIOD = 1.0
+#: The analytic reference solves with this geodesic integrator tolerance: on the paper's three
+#: motions it moves the reference length by < 1e-10 m (1e-7 of the mesh's own length error on the
+#: 2562-vertex ellipsoid) and takes 0.64x the time of the default 1e-10 (benchmarks/bench_env.py).
+ENV_REFERENCE_GEODESIC_TOL = 1e-8

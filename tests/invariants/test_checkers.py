@@ -208,8 +208,8 @@ def test_bad_results_are_caught(unit_cube):
     assert kinds(over_the_top(unit_cube, geodesic=0.9, length=1 + math.sqrt(2) - 0.1), unit_cube) == {
         "geodesic_below_chord"}
     assert kinds(over_the_top(unit_cube, length=3.0), unit_cube) == {"length_sum"}
-    # entry 5 cm above the top face (the surface tolerance is 1 % of the mean edge, 1.1 cm here)
-    assert "contact_off_surface" in kinds(over_the_top(unit_cube, entry=(0.0, 0.5, 1.05)), unit_cube)
+    # entry 40 cm above the top face (the surface tolerance is 1.5 sagittas of a 90-degree edge, 29 cm here)
+    assert "contact_off_surface" in kinds(over_the_top(unit_cube, entry=(0.0, 0.5, 1.4)), unit_cube)
     # the straight segment through the cube reported as a free path
     O, I = np.array([-0.5, 0.5, 0.5]), np.array([1.5, 0.5, 0.5])
     through = WrapResult(O, I, Status.NO_CONTACT, (), 2.0, np.zeros(0), 0, True)
@@ -244,7 +244,7 @@ def test_drawn_geodesics_are_checked():
     r = over_the_top(MeshModel(good.vertices, good.faces))
     assert violations(r, good) == []
     bump = np.linspace(P, Q, 9)
-    bump[4, 2] += 0.2  # 20 cm above the top face: 22 % longer
+    bump[4, 2] += 0.4  # 40 cm above the top face: 64 % longer
     assert {v.kind for v in violations(r, DrawnCube(bump))} == {"polyline_off_surface", "polyline_length"}
     assert {v.kind for v in violations(r, DrawnCube(np.linspace(P, [0.6, 0.5, 1.0], 9)))} == {
         "polyline_ends", "polyline_length"}
@@ -368,9 +368,14 @@ def test_lipschitz_violations():
     assert largest_jump(jumpy)[0] == pytest.approx(4.0)
     # within the stated slack (2 % of the step): not a violation
     assert lipschitz_violations(fake_motion([5.0, 4.9898], [0.01])) == []
-    # failed steps are skipped, not counted
+    # a failed step is skipped: its neighbours are compared over the whole displacement (2 cm)
     failed = WrapResult([0.01, 0, 0], [5, 0, 0], Status.NEWTON_FAILED, (), math.nan, np.zeros(0), 40, False)
     assert lipschitz_violations([ok[0], failed, ok[2]]) == []
+    # ...so a 5 cm drop hidden behind a failure is caught over the 2 cm between the ok results
+    before = WrapResult([0.01, 0, 0], [5, 0, 0], Status.NO_CONTACT, (), 4.99, np.zeros(0), 0, True)
+    after = WrapResult([0.03, 0, 0], [5, 0, 0], Status.NO_CONTACT, (), 4.94, np.zeros(0), 0, True)
+    (j,) = lipschitz_violations([before, failed, after])
+    assert j.step == 0 and j.bound == pytest.approx(0.02) and j.dL == pytest.approx(-0.05)
 
 
 def test_rate_errors_on_a_straight_cable():
@@ -451,3 +456,50 @@ def test_warm_motion_on_the_analytic_sphere():
         assert r.length == pytest.approx(exact.length, rel=1e-6)
     assert_allclose(results[-1].origin, O + 0.1 * motion_direction(first, "normal"), atol=1e-12)
     assert lipschitz_violations(results) == []
+
+
+def test_surface_tolerance_on_a_fine_mesh():
+    """On the 642-vertex unit sphere the tolerance is the floor 0.1 h: a point 5 cm off is caught."""
+    s = wrapsim.load_surface("sphere-642")
+    m = MeshModel(s.vertices, s.faces)
+    x = m.T[7].mean(axis=0)
+    tol = m.inside_tol([x])[0]
+    assert tol == pytest.approx(max(0.1 * m.mean_edge, 1.5 * m.face_sagitta[7]))
+    assert 0.01 < tol < 0.02  # mean edge ~0.15, sagitta ~ h^2 / 8 ~ 0.003
+    assert m.surface_distance([x + 0.05 * m.face_normals[7]])[0] == pytest.approx(0.05)
+    O = x + 0.3 * m.face_normals[7]
+    on = WrapResult(O, [3.0, 0, 0], Status.CONVERGED,
+                    (ContactSegment(0, point(x, m.face_normals[7], [0, 1, 0], 7, [1 / 3] * 3),
+                                    point(x, m.face_normals[7], [0, 1, 0], 7, [1 / 3] * 3), 0.0),),
+                    0.3 + np.linalg.norm(x - [3.0, 0, 0]), np.zeros(4), 1, True)
+    off = WrapResult(O, [3.0, 0, 0], Status.CONVERGED,
+                     (ContactSegment(0, point(x + 0.05 * m.face_normals[7], m.face_normals[7], [0, 1, 0], 7,
+                                              [1 / 3] * 3),
+                                     point(x, m.face_normals[7], [0, 1, 0], 7, [1 / 3] * 3), 0.05),),
+                     0.25 + 0.05 + np.linalg.norm(x - [3.0, 0, 0]), np.zeros(4), 1, True)
+    assert "contact_off_surface" not in kinds(on, m)
+    assert "contact_off_surface" in kinds(off, m)
+
+
+def test_other_bad_inputs(unit_cube, monkeypatch):
+    import invariants.cases
+
+    with pytest.raises(TypeError, match="no independent model"):
+        SteinerBound(object())
+    r = over_the_top(unit_cube)
+    bad_index = WrapResult(r.origin, r.insertion, r.status,
+                           (ContactSegment(3, r.segments[0].entry, r.segments[0].exit, 1.0),), r.length,
+                           np.zeros(4), 1, True)
+    assert "bad_obstacle_index" in kinds(bad_index, unit_cube)
+
+    class Broken(DrawnCube):
+        def geodesic_polyline(self, segment, n):
+            raise RuntimeError("cannot draw")
+
+    assert {v.kind for v in violations(r, Broken([]))} == {"polyline_error"}
+    assert {v.kind for v in violations(r, DrawnCube(np.zeros((1, 3))))} == {"polyline_ends"}
+    monkeypatch.setattr(invariants.cases, "MAX_DRAWS", 0)
+    with pytest.raises(RuntimeError, match="draws"):
+        shell_cases(unit_cube, 1, np.random.default_rng(0))
+    with pytest.raises(RuntimeError, match="draws"):
+        muscle_cases(unit_cube, 1, np.random.default_rng(0))
