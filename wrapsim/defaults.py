@@ -70,6 +70,11 @@ DISTANCE_BATCH_BYTES = 64 * 1024**2
 NEWTON_TOL = 1e-8
 #: ... and gives up after this many iterations.
 NEWTON_MAX_ITERATIONS = 100
+#: Newton stuck at a kink of the piecewise-smooth residual (no descent along the Newton
+#: direction on either side of the edge) accepts the point when |f| is below this: f holds sines of
+#: angles, and a kink of 0.01 rad changes the length by ~l * 5e-5 (relative).  Measured stalls on the
+#: shipped bones: |f| 0.002-0.008 where Newton used to report newton_failed.
+NEWTON_STALL_TOL = 1e-2
 #: Below this tolerance |f| is round-off (the residual is a product of unit vectors).
 NEWTON_MIN_TOL = 1e-14
 #: Backtracking halves the Newton step at most this many times.
@@ -91,6 +96,8 @@ WALK_MAX_CROSSINGS = 10_000
 SILHOUETTE_MAX_CHECKS = 16
 #: ... and returns at most this many distinct starts.
 SILHOUETTE_STARTS = 3
+#: Cold solves on non-convex meshes also start from this many global-stage candidates.
+GLOBAL_STARTS = 2
 #: A path has at most this many contact segments (over all obstacles).
 MAX_CONTACTS = 8
 #: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from ..geometry.strip_geodesic import StripGeodesicSolver
 from ..mesh.surface import Surface
 from .contact_model import ContactModel
+from .global_stage import VisibilityGraph, visibility_graph
 from .walker import SurfaceWalker
 
 
@@ -25,6 +26,8 @@ class SolverCache:
     model: ContactModel
     #: Exact polyhedral geodesics between contact points (non-convex surfaces), built on first use.
     strips: StripGeodesicSolver | None = field(default=None)
+    #: The global stage's visibility graph (non-convex surfaces), built on first use.
+    graph: VisibilityGraph | None = field(default=None)
 
 
 _CACHE: "weakref.WeakKeyDictionary[Surface, SolverCache]" = weakref.WeakKeyDictionary()
@@ -45,6 +48,14 @@ def strip_solver(surface: Surface) -> StripGeodesicSolver:
     if cache.strips is None:
         cache.strips = StripGeodesicSolver(surface.vertices, surface.faces, surface.face_adjacency)
     return cache.strips
+
+
+def graph_of(surface: Surface) -> VisibilityGraph:
+    """The surface's visibility graph for the global stage (:mod:`wrapsim.wrap.global_stage`)."""
+    cache = solver_cache(surface)
+    if cache.graph is None:
+        cache.graph = visibility_graph(surface.vertices, surface.faces)
+    return cache.graph
 
 
 def model_of(surface: Surface) -> ContactModel:

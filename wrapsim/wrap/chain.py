@@ -114,18 +114,26 @@ class NewtonOutcome:
     chain: ChainEvaluation
     converged: bool
     iterations: int
+    stalled: bool = False  # converged at a kink of the residual (|f| < stall_tol, no descent left)
 
 
 def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndarray, *, tol: float,
-                 max_iterations: int, chain: ChainEvaluation | None = None) -> NewtonOutcome:
+                 max_iterations: int, chain: ChainEvaluation | None = None,
+                 stall_tol: float | None = None) -> NewtonOutcome:
     """Newton with backtracking on |f| over every contact point of the chain.
 
     The residual is only piecewise smooth (barycentric interpolation changes
     formula across mesh edges), so a Newton direction computed on one side of
     an edge can fail to descend.  When backtracking fails, the Jacobian is
     taken once more just across the edge, a short way along the failed
-    direction, and that direction is tried from the current point.
+    direction, and that direction is tried from the current point.  When that
+    fails too, the discrete residual has no root nearby but a kink: the
+    point is accepted (``stalled``) if |f| < ``stall_tol`` (default
+    ``defaults.NEWTON_STALL_TOL``): f holds sines of the angles between the
+    free segments and the surface's tangent directions, and a kink of angle
+    theta changes the length only by about l theta**2 / 2.
     """
+    stall_tol = defaults.NEWTON_STALL_TOL if stall_tol is None else stall_tol
     contacts = tuple(contacts)
     if chain is None:
         chain = evaluate_chain(models, contacts, O, I)
@@ -162,7 +170,8 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
             probe = min(1.0, defaults.NEWTON_KINK_PROBE * h / max(longest, 1e-300))
             frame = evaluate_chain(models, move_chain(models, contacts, frame, delta, probe), O, I)
         if found is None:
-            return NewtonOutcome(chain, False, iteration)
+            stalled = r < stall_tol
+            return NewtonOutcome(chain, stalled, iteration, stalled)
         contacts, chain, r = found
     return NewtonOutcome(chain, False, max_iterations)
 

@@ -36,7 +36,8 @@ from ..checks import choice, point, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import model_of, strip_solver
+from .cache import graph_of, model_of, strip_solver
+from .global_stage import cable_candidates
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
@@ -324,6 +325,8 @@ class _Solver:
             out = newton_chain(self.models, contacts, O, I, tol=opts.tol, max_iterations=opts.max_iterations,
                                chain=chain)
             self.diagnostics["newton_iterations"].append(out.iterations)
+            if out.stalled:
+                self.diagnostics["kink_stall"] = out.chain.residual_norm
             chain = out.chain
             contacts = chain.contacts
             if not out.converged:
@@ -474,9 +477,16 @@ class _Solver:
                 crossing.append((float(t.min()), c))
         crossing.sort(key=lambda x: x[0])
         if len(surfaces) == 1:
+            surface = surfaces[0]
+            if not surface.is_convex:
+                # The global stage: shortest visibility-graph paths, each a chain of contacts.
+                for cand in cable_candidates(graph_of(surface), O, I, count=defaults.GLOBAL_STARTS):
+                    if cand.contacts:
+                        yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
+                                                      (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
             m = self._march(0, O, I)
             yield "marching", (Contact(0, m.P, m.Q),)
-            for P, Q in silhouette_starts(surfaces[0], O, I):
+            for P, Q in silhouette_starts(surface, O, I):
                 yield "silhouette", (Contact(0, P, Q),)
         elif crossing:
             # Marching on each crossed obstacle alone, chained in the order O-I meets them.
