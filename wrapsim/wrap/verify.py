@@ -17,9 +17,9 @@ solver but the points it produced:
    inside it (theta the turning angle between the faces at the chord), and a
    line tangent to the circle through a point of the chord is at most that
    deep below the chords.  A free segment may be
-   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s)`` deep in a stretch
-   between two crossings, s the smaller s(f) of the two crossed faces, s(f)
-   the largest l theta / 8 over f's edges and h the mean edge length
+   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s(f))`` deep at a
+   sample point, f the face nearest to it, s(f) the largest l theta / 8 over
+   f's edges and h the mean edge length
    (the floor absorbs the heat method's slightly tilted tangents: measured
    dips of converged tangent segments on the shipped bones are below 0.07 h);
    depth is sampled at ``defaults.FREE_SEGMENT_SAMPLES`` points of every
@@ -100,9 +100,9 @@ def face_sagitta(surface: Surface) -> np.ndarray:
     return hit
 
 
-def dip_allowance(surface: Surface, faces: np.ndarray) -> float:
-    """How deep (m) a free segment tangent to the interpolated surface may dip at these faces
-    (the smaller sagitta of the faces where the segment enters and leaves)."""
+def dip_allowance(surface: Surface, faces) -> float:
+    """How deep (m) a free segment tangent to the interpolated surface may dip below these
+    faces (the smallest of their sagittas)."""
     s = float(face_sagitta(surface)[np.asarray(faces)].min())
     return max(defaults.FREE_SEGMENT_DIP_FLOOR * surface.mean_edge_length, defaults.FREE_SEGMENT_DIP * s)
 
@@ -112,9 +112,9 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
     and the dip it may have there (the stretch with the largest depth over allowance wins).
 
     The segment is cut at its face crossings; the first stretch is outside
-    when ``a_outside`` (a is an endpoint), else one signed distance decides,
-    and the stretches alternate from there.  Each inside stretch is sampled
-    at ``defaults.FREE_SEGMENT_SAMPLES`` evenly spaced points.
+    when ``a_outside`` (a is an endpoint), else one signed distance at its
+    middle decides, as for every other stretch.  Each inside stretch is
+    sampled at ``defaults.FREE_SEGMENT_SAMPLES`` evenly spaced points.
     """
     t, faces = crossing_parameters(surface, a, b)
     if len(t) == 0:
@@ -126,25 +126,23 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
     gap = defaults.ON_SURFACE_RTOL * h / max(length, 1e-300)
     keep = np.concatenate([[True], np.diff(t) > gap])  # one crossing where a segment meets an edge or vertex
     t, faces = t[keep], faces[keep]
-    # Stretches: [0, t0], [t0, t1], ..., [t_last, 1] with the faces at their ends.
+    # Stretches: [0, t0], [t0, t1], ..., [t_last, 1].
     bounds = np.concatenate([[0.0], t, [1.0]])
-    ends = np.concatenate([faces[:1], faces, faces[-1:]])
     many = (np.arange(defaults.FREE_SEGMENT_SAMPLES) + 0.5) / defaults.FREE_SEGMENT_SAMPLES
     depth, allowance, worst = 0.0, 0.0, -np.inf
-    inside = None
-    if a_outside:
-        inside = False
     for k in range(len(bounds) - 1):
         lo, hi = bounds[k], bounds[k + 1]
-        if inside is None:
-            inside = surface.signed_distance(a + 0.5 * (lo + hi) * (b - a)) < 0.0
-        if inside and hi - lo > gap:
-            d = max(-surface.signed_distance(a + (lo + f * (hi - lo)) * (b - a)) for f in many)
-            if d > 0.0:
-                allowed = dip_allowance(surface, ends[k:k + 2])
-                if d - allowed > worst:
-                    depth, allowance, worst = d, allowed, d - allowed
-        inside = not inside
+        if hi - lo <= gap or (k == 0 and a_outside):
+            continue
+        # One signed distance tells inside from outside (parity miscounts at edges and vertices).
+        if surface.signed_distance(a + 0.5 * (lo + hi) * (b - a)) < 0.0:
+            for f in many:
+                sd, nearest = surface.locator.signed_distance(a + (lo + f * (hi - lo)) * (b - a))
+                if sd >= 0.0:
+                    continue
+                allowed = dip_allowance(surface, [nearest.face])
+                if -sd - allowed > worst:
+                    depth, allowance, worst = -sd, allowed, -sd - allowed
     return depth, allowance
 
 
