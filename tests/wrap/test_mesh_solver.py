@@ -184,6 +184,7 @@ def test_newton_failure_falls_back_then_reports(sphere, solved):
     r = wrap_mesh(sphere, O0, I0, max_iterations=1)
     assert r.status is Status.NEWTON_FAILED and not r.converged
     assert r.diagnostics["starts"] == ["marching", "silhouette", "silhouette", "silhouette", "crossing"]
+    assert r.diagnostics["fallbacks"] == ["silhouette", "silhouette", "silhouette", "crossing"]
     assert len(r.diagnostics["newton_iterations"]) == 5
     # A failed result claims no path: no length that could pass for one, and it says what failed.
     assert np.isnan(r.length) and not r.in_contact and "newton_failed" in r.failure and "|f| =" in r.failure
@@ -191,7 +192,7 @@ def test_newton_failure_falls_back_then_reports(sphere, solved):
     # From a warm start: the step, then sub-steps from the warm start's endpoints, then cold.
     far = O0 + [0.0, 0.9, 0.9]
     r = wrap_mesh(sphere, far, I0, warm_start=solved, max_iterations=1)
-    assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"] == ["cold"]
+    assert r.status is Status.NEWTON_FAILED and r.diagnostics["fallbacks"][0] == "cold"
     assert r.diagnostics["substeps"] == 16
     assert r.warm.contacts is None  # a failed solve hands no contact points on: the caller keeps the last valid path
     with pytest.raises(wrapsim.ConvergenceError, match="status newton_failed"):

@@ -445,14 +445,24 @@ class _Solver:
         return None
 
     def cold(self, O, I, hits) -> _Settled | None:
-        """Every start settled; the shortest verified path."""
+        """Every start settled; the shortest verified path.
+
+        On one convex surface the first verified path is taken (Marching's, as
+        in the paper): a convex obstacle has one locally shortest path per side
+        and Marching finds the side; the other starts are fallbacks there.
+        """
         best = None
         tried = []
+        first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_convex
         for label, contacts in self._starts(O, I, hits):
+            if tried and best is None:
+                self.diagnostics["fallbacks"].append(label)
             tried.append(label)
             got = self.settle(contacts, O, I)
             if got is not None and (best is None or got.length < best.length - 1e-12):
                 best = got
+            if best is not None and first_wins:
+                break
         self.diagnostics["starts"] = tried
         return best
 
