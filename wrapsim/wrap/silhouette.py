@@ -20,6 +20,7 @@ import numpy as np
 
 from .. import defaults
 from ..mesh.surface import Surface
+from .verify import clip_to_bounds
 
 
 def _silhouette(surface: Surface, eye: np.ndarray):
@@ -61,7 +62,6 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
          + a * (1 - b) * block[rj[:, None], ci] + a * b * block[rj[:, None], cj])
     total = np.linalg.norm(xP - O, axis=1)[:, None] + d + np.linalg.norm(I - xQ, axis=1)[None, :]
     order = np.argsort(total, axis=None)
-    locator = surface.locator
     h = surface.mean_edge_length
     checked, found, used = 0, [], set()
     for flat in order:
@@ -70,8 +70,8 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
         a_end = xP[p] - 0.5 * h * (xP[p] - O) / np.linalg.norm(xP[p] - O)
         b_end = xQ[q] - 0.5 * h * (xQ[q] - I) / np.linalg.norm(xQ[q] - I)
         # Distinct candidates: skip pairs sharing a silhouette edge point with one already taken.
-        if p not in used and q + len(tP) not in used and not locator.segment_hits(O, a_end) \
-                and not locator.segment_hits(I, b_end):
+        if p not in used and q + len(tP) not in used and not _hits(surface, O, a_end) \
+                and not _hits(surface, I, b_end):
             found.append((_on_face(surface, iP[p], jP[p], tP[p]), _on_face(surface, iQ[q], jQ[q], tQ[q])))
             used.update((p, q + len(tP)))
             if len(found) >= count:
@@ -80,6 +80,12 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
         if checked >= defaults.SILHOUETTE_MAX_CHECKS:
             break
     return found
+
+
+def _hits(surface: Surface, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether segment a-b touches the surface, clipped to its bounding sphere first (prompt at any distance)."""
+    clipped = clip_to_bounds(surface, a, b)
+    return clipped is not None and surface.locator.segment_hits(*clipped)
 
 
 def _on_face(surface: Surface, i: int, j: int, t: float):
