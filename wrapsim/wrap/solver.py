@@ -334,10 +334,11 @@ class _Solver:
                            f"iterations with {len(contacts)} contact(s)", chain.f)
                 return None
             changed = self._lift_off(contacts, chain, O, I)
+            clean = False
             if changed is None:
-                changed = self._touch_down(contacts, chain, O, I, opts.max_contacts)
-            if changed is None:
-                return self._verified(contacts, chain, O, I)
+                changed, clean = self._touch_down(contacts, chain, O, I, opts.max_contacts)
+            if changed is None:  # when clean, the touch-down scan has just passed every free segment
+                return self._verified(contacts, chain, O, I, free_checked=clean)
             key = tuple((c.obstacle, c.P[0], c.Q[0]) for c in changed)
             if key in seen:
                 break
@@ -383,9 +384,14 @@ class _Solver:
         return None
 
     def _touch_down(self, contacts, chain, O, I, max_contacts):
-        """Insert a contact where a free segment enters an obstacle; None if none does."""
+        """Insert a contact where a free segment enters an obstacle.
+
+        Returns (new contacts or None, clean): clean when every free segment
+        stays within its dip allowance.
+        """
         ends = [(O, None)] + [x for c, ev in zip(contacts, chain.evaluations)
                               for x in ((ev.P.x, c.obstacle), (ev.Q.x, c.obstacle))] + [(I, None)]
+        clean = True
         for k in range(0, len(ends), 2):
             (a, on_a), (b, on_b) = ends[k], ends[k + 1]
             for index, surface in enumerate(self.surfaces):
@@ -394,15 +400,16 @@ class _Solver:
                 depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
                 if depth <= allowed:
                     continue
+                clean = False
                 if len(contacts) >= max_contacts:
-                    return None
+                    return None, False
                 new = _crossing_contact(surface, index, a, b, deepest=True)
                 if new is None:
                     continue
-                return contacts[:k // 2] + (new,) + contacts[k // 2:]
-        return None
+                return contacts[:k // 2] + (new,) + contacts[k // 2:], False
+        return None, clean
 
-    def _verified(self, contacts, chain, O, I) -> _Settled | None:
+    def _verified(self, contacts, chain, O, I, free_checked: bool = False) -> _Settled | None:
         if not contacts:
             if not self._clear(O, I, a_outside=True):
                 self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
@@ -410,7 +417,7 @@ class _Solver:
             return _Settled((), None, "", float(np.linalg.norm(I - O)))
         segments = _segments(chain, self.opts, self.surfaces)
         length = _length(O, I, segments)
-        failure = path_failure(self.surfaces, O, I, segments, length)
+        failure = path_failure(self.surfaces, O, I, segments, length, free_checked=free_checked)
         if failure:
             self._fail(Status.INVALID_PATH, failure, chain.f)
             return None

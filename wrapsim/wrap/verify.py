@@ -153,7 +153,8 @@ def free_segments(O, I, segments) -> list[tuple[np.ndarray, np.ndarray, set]]:
     return [(ends[k][0], ends[k + 1][0], {ends[k][1], ends[k + 1][1]} - {None}) for k in range(0, len(ends), 2)]
 
 
-def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments, length: float) -> str:
+def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments, length: float, *,
+                 free_checked: bool = False) -> str:
     """What is wrong with the path, or "" when it passes every check (module docstring).
 
     Parameters
@@ -165,6 +166,10 @@ def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments
         The contact segments in order.
     length : float
         The total length the solver would report.
+    free_checked : bool
+        The caller has just measured every free segment against every
+        obstacle with :func:`free_segment_depth` (the solver's touch-down
+        scan does); check 3 is skipped.
     """
     rtol = defaults.VERIFY_RTOL
     for j, s in enumerate(segments):
@@ -179,7 +184,7 @@ def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments
         if s.geodesic_length < chord * (1.0 - rtol):
             return (f"contact {j}: geodesic {s.geodesic_length:.6g} m is shorter than its chord "
                     f"{chord:.6g} m")
-    for k, (a, b, on) in enumerate(free_segments(O, I, segments)):
+    for k, (a, b, on) in enumerate(() if free_checked else free_segments(O, I, segments)):
         for index, surface in enumerate(surfaces):
             if surface.is_convex and index in on:
                 continue  # a segment tangent to a convex surface at one end cannot enter it
