@@ -104,6 +104,10 @@ MAX_CONTACTS = 8
 MAX_TOPOLOGY_CHANGES = 12
 #: A failed warm step is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps.
 WARM_MAX_SUBSTEPS = 16
+#: A warm path longer than |O - I| by more than this fraction is compared with a grazing chain ...
+WARM_SHORTCUT_RTOL = 1e-3
+#: ... when the segment O-I enters the obstacle by at most this many mean edge lengths.
+WARM_SHORTCUT_DEPTH = 1.5
 #: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
 VERIFY_RTOL = 1e-9
 #: A free segment tangent to the interpolated surface may dip into the flat faces by this many

@@ -273,6 +273,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     after = len(outcome.contacts)
     if not events:
         events = _events(before, after) if warm is not None else ()
+        if "shortcut" in diagnostics:  # the followed branch was left for a shorter grazing one
+            events = events + (Event.SIDE_SWITCH,)
     previous = None
     if seed and after == before:
         previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
@@ -314,8 +316,15 @@ class _Solver:
         self.last_residual = np.zeros(0)
 
     # --- settling one chain -------------------------------------------------------------
-    def settle(self, contacts, O, I, chain: ChainEvaluation | None = None) -> _Settled | None:
-        """Newton plus topology changes until none applies, then verification; None on failure."""
+    def settle(self, contacts, O, I, chain: ChainEvaluation | None = None, *, follow: bool = False
+               ) -> _Settled | None:
+        """Newton plus topology changes until none applies, then verification; None on failure.
+
+        ``follow`` (warm steps): keep following each contact's branch; a contact
+        lifts off only when its geodesic has shrunk below ``LIFT_OFF_PROBE`` mean
+        edges (or it folds back), so the length stays continuous.  Cold solves
+        drop any contact whose neighbours see each other past it.
+        """
         contacts = tuple(contacts)
         opts = self.opts
         seen = set()
@@ -333,7 +342,7 @@ class _Solver:
                 self._fail(Status.NEWTON_FAILED, f"|f| = {chain.residual_norm:.3g} after {out.iterations} "
                            f"iterations with {len(contacts)} contact(s)", chain.f)
                 return None
-            changed = self._lift_off(contacts, chain, O, I)
+            changed = self._lift_off(contacts, chain, O, I, follow)
             clean = False
             if changed is None:
                 changed, clean = self._touch_down(contacts, chain, O, I, opts.max_contacts)
@@ -361,7 +370,7 @@ class _Solver:
         return all(depth <= allowed for depth, allowed in
                    (free_segment_depth(s, a, b, a_outside=a_outside) for s in self.surfaces))
 
-    def _lift_off(self, contacts, chain, O, I):
+    def _lift_off(self, contacts, chain, O, I, follow: bool = False):
         """Drop a contact that folds back or whose neighbours see each other past it; None if none.
 
         A contact whose geodesic is longer than ``defaults.LIFT_OFF_PROBE`` mean
@@ -375,6 +384,8 @@ class _Solver:
                 return contacts[:j] + contacts[j + 1:]
             surface = self.surfaces[contacts[j].obstacle]
             if ev.geodesic_length > defaults.LIFT_OFF_PROBE * surface.mean_edge_length:
+                if follow:
+                    continue
                 clipped = clip_to_bounds(surface, before, after)
                 if clipped is not None and surface.locator.segment_hit_face(
                         *clipped, first_try=surface.locator.faces_around(ev.P.face)) >= 0:
@@ -428,16 +439,16 @@ class _Solver:
         """Follow the warm start's branch: directly, then in sub-steps from its endpoints."""
         seed = tuple(seed)
         predicted = _predict(self.models, warm, seed, O, I)
-        got = self.settle(predicted[0], O, I, predicted[1])
+        got = self.settle(predicted[0], O, I, predicted[1], follow=True)
         if got is not None:
-            return got
+            return self._shortcut(got, O, I)
         O0, I0 = warm_start.origin, warm_start.insertion
         n = 2
         while n <= self.opts.max_substeps:
             contacts, ok = seed, True
             for k in range(1, n + 1):
                 s = k / n
-                step = self.settle(contacts, O0 + s * (O - O0), I0 + s * (I - I0)) if contacts else None
+                step = self.settle(contacts, O0 + s * (O - O0), I0 + s * (I - I0), follow=True) if contacts else None
                 if step is None:
                     ok = False
                     break
@@ -450,6 +461,33 @@ class _Solver:
                 return step
             n *= 2
         return None
+
+    def _shortcut(self, got: _Settled, O, I) -> _Settled:
+        """A grazing branch, when the followed one has grown long while O-I barely dips in.
+
+        A warm branch can keep wrapping round while the straight segment O-I
+        enters the obstacle only a little (a cable that should graze); then a
+        chain touching down at O-I's deepest point is settled too and kept when
+        it is verified and shorter.  The switch changes the length by less than
+        the followed path's excess over |O - I|, which is small exactly then.
+        """
+        chord = float(np.linalg.norm(I - O))
+        if got.length <= chord * (1.0 + defaults.WARM_SHORTCUT_RTOL):
+            return got
+        for index, surface in enumerate(self.surfaces):
+            depth, _ = free_segment_depth(surface, O, I, a_outside=True)
+            if depth <= 0.0 or depth > defaults.WARM_SHORTCUT_DEPTH * surface.mean_edge_length:
+                continue
+            for deepest in (False, True):
+                new = _crossing_contact(surface, index, O, I, deepest=deepest)
+                if new is None:
+                    continue
+                other = self.settle((new,), O, I)
+                if other is not None and other.length < got.length:
+                    self.diagnostics["shortcut"] = got.length - other.length
+                    got = other
+                    break
+        return got
 
     def cold(self, O, I, hits) -> _Settled | None:
         """Every start settled; the shortest verified path.
