@@ -367,8 +367,19 @@ class _Solver:
         return before, after
 
     def _clear(self, a, b, a_outside: bool = False) -> bool:
-        return all(depth <= allowed for depth, allowed in
-                   (free_segment_depth(s, a, b, a_outside=a_outside) for s in self.surfaces))
+        """Whether a straight bypass (not tangent anywhere) stays outside every obstacle: within
+        the dip allowance, or, over one convex mesh, without touching a face (there the segment
+        crosses the smooth surface too, and the paper's path wraps)."""
+        for s in self.surfaces:
+            if s.is_convex and len(self.surfaces) == 1:
+                clipped = clip_to_bounds(s, a, b)
+                if clipped is not None and s.locator.segment_hit_face(*clipped) >= 0:
+                    return False
+            else:
+                depth, allowed = free_segment_depth(s, a, b, a_outside=a_outside)
+                if depth > allowed:
+                    return False
+        return True
 
     def _lift_off(self, contacts, chain, O, I, follow: bool = False):
         """Drop a contact that folds back or whose neighbours see each other past it; None if none.
@@ -475,6 +486,8 @@ class _Solver:
         if got.length <= chord * (1.0 + defaults.WARM_SHORTCUT_RTOL):
             return got
         for index, surface in enumerate(self.surfaces):
+            if surface.is_convex:  # one locally shortest path per side: nothing to graze past
+                continue
             depth, _ = free_segment_depth(surface, O, I, a_outside=True)
             if depth <= 0.0 or depth > defaults.WARM_SHORTCUT_DEPTH * surface.mean_edge_length:
                 continue
@@ -483,7 +496,7 @@ class _Solver:
                 if new is None:
                     continue
                 other = self.settle((new,), O, I)
-                if other is not None and other.length < got.length:
+                if other is not None and other.length < got.length * (1.0 - defaults.WARM_SHORTCUT_RTOL):
                     self.diagnostics["shortcut"] = got.length - other.length
                     got = other
                     break

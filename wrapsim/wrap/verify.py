@@ -147,10 +147,25 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
 
 
 def free_segments(O, I, segments) -> list[tuple[np.ndarray, np.ndarray, set]]:
-    """The free segments (start, end, obstacles their contact ends lie on) of a chain."""
-    ends = [(O, None)] + [x for s in segments for x in ((s.entry.xyz, s.obstacle), (s.exit.xyz, s.obstacle))] \
-        + [(I, None)]
-    return [(ends[k][0], ends[k + 1][0], {ends[k][1], ends[k + 1][1]} - {None}) for k in range(0, len(ends), 2)]
+    """The free segments (start, end, obstacles they are tangent to at a contact end) of a chain.
+
+    Tangent: the segment's direction is orthogonal to the contact point's
+    normal within ``defaults.NEWTON_STALL_TOL``.
+    """
+    ends = [(O, None)] + [x for s in segments for x in ((s.entry, s.obstacle), (s.exit, s.obstacle))] + [(I, None)]
+    out = []
+    for k in range(0, len(ends), 2):
+        (p, i), (q, j) = ends[k], ends[k + 1]
+        a = p if i is None else p.xyz
+        b = q if j is None else q.xyz
+        d = b - a
+        n = float(np.linalg.norm(d))
+        tangent = set()
+        for point, index in ((p, i), (q, j)):
+            if index is not None and n > 0 and abs(d @ point.normal) / n <= defaults.NEWTON_STALL_TOL:
+                tangent.add(index)
+        out.append((a, b, tangent))
+    return out
 
 
 def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments, length: float, *,
@@ -187,7 +202,7 @@ def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments
     for k, (a, b, on) in enumerate(() if free_checked else free_segments(O, I, segments)):
         for index, surface in enumerate(surfaces):
             if surface.is_convex and index in on:
-                continue  # a segment tangent to a convex surface at one end cannot enter it
+                continue  # a segment tangent to a convex surface at one end does not enter it
             depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
             if depth > allowed:
                 return (f"free segment {k} ({np.round(a, 6).tolist()} to {np.round(b, 6).tolist()}) "
