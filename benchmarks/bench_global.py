@@ -2,7 +2,8 @@
 
     OPENBLAS_NUM_THREADS=1 PYTHONPATH=. python benchmarks/bench_global.py [--cases N]
 
-Prints, per surface: the visibility-graph precompute time; per cold query (muscle-like
+All times are CPU times (time.process_time) of one thread: the machine these figures come from is
+shared.  Prints, per surface: the visibility-graph precompute time; per cold query (muscle-like
 endpoints 0.5-4 cm off the bone, and grazing cables) the median and IQR of the query time,
 the number of candidates and contacts, the excess of the best candidate over |O-I| for grazing
 cables; and for the strip geodesics the time per query and the agreement with potpourri3d's
@@ -67,28 +68,33 @@ def main():
     args = ap.parse_args()
     import potpourri3d as pp
 
+    # compile the kernels outside the timings
+    warm = wrapsim.load_surface("sphere-162")
+    cable_candidates(visibility_graph(warm.vertices, warm.faces), [2.0, 0, 0], [-2.0, 0.1, 0])
+    StripGeodesicSolver(warm.vertices, warm.faces).shortest((0, [1, 0, 0]), (100, [0, 1, 0]))
+
     for name in BONES + (["ellipsoid"] if args.ellipsoid else []):
         s = wrapsim.load_surface(MESHES / f"{name}.vtp" if name != "ellipsoid" else name)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         g = visibility_graph(s.vertices, s.faces)
-        pre = time.perf_counter() - t0
+        pre = time.process_time() - t0
         rng = np.random.default_rng(1)
         times, ncand, ncont = [], [], []
         while len(times) < args.cases:
             O, I = muscle_endpoints(s, rng)
             if s.signed_distance(O) <= 0 or s.signed_distance(I) <= 0:
                 continue
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             cands = cable_candidates(g, O, I)
-            times.append(time.perf_counter() - t0)
+            times.append(time.process_time() - t0)
             ncand.append(len(cands))
             ncont.append(len(cands[0].contacts) if cands else -1)
         gtimes, excess, glen = [], [], []
         for _ in range(args.cases // 2):
             O, I = grazing_endpoints(s, rng, 0.1 * s.mean_edge_length)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             cands = cable_candidates(g, O, I)
-            gtimes.append(time.perf_counter() - t0)
+            gtimes.append(time.process_time() - t0)
             excess.append(cands[0].length / np.linalg.norm(O - I) - 1)
             glen.append(contact_length(cands[0]))
         print(f"{name}: {g.n_nodes} nodes, {len(g.rows)} moves, {len(g.bridges)} bridges, precompute {pre * 1e3:.0f} ms")
@@ -101,25 +107,30 @@ def main():
         sol = StripGeodesicSolver(s.vertices, s.faces, s.face_adjacency)
         flip = pp.EdgeFlipGeodesicSolver(s.vertices, s.faces)
         V, F = s.vertices, s.faces
-        ours, peer, rel, lens = [], [], [], []
+        ours, peer, rel, lens, guided = [], [], [], [], []
         while len(ours) < args.cases:
             a, b = (int(x) for x in rng.integers(0, len(V), 2))
             if a == b or np.linalg.norm(V[a] - V[b]) > 0.06:
                 continue
             fa = int(np.flatnonzero((F == a).any(1))[0])
             fb = int(np.flatnonzero((F == b).any(1))[0])
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             path = flip.find_geodesic_path(a, b)
-            peer.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            r = sol.shortest((fa, (F[fa] == a).astype(float)), (fb, (F[fb] == b).astype(float)))
-            ours.append(time.perf_counter() - t0)
+            peer.append(time.process_time() - t0)
+            src, dst = (fa, (F[fa] == a).astype(float)), (fb, (F[fb] == b).astype(float))
+            t0 = time.process_time()
+            r = sol.shortest(src, dst)
+            ours.append(time.process_time() - t0)
+            t0 = time.process_time()
+            sol.shortest(src, dst, guide=r.strip)
+            guided.append(time.process_time() - t0)
             L = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
             rel.append(r.length / L - 1)
             lens.append(L)
         rel = np.array(rel)
         print(f"  strip geodesic (vertex pairs <= 6 cm, median {np.median(lens) * 100:.1f} cm): "
-              f"{stats(np.array(ours) * 1e6)} us vs edge-flip {stats(np.array(peer) * 1e6)} us; "
+              f"cold {stats(np.array(ours) * 1e6)} us, guided by its own strip {stats(np.array(guided) * 1e6)} us, "
+              f"edge-flip {stats(np.array(peer) * 1e6)} us (ratio cold/edge-flip {np.median(np.array(ours) / np.maximum(peer, 1e-9)):.1f}); "
               f"|rel| <= 1 %: {np.mean(np.abs(rel) <= 0.01) * 100:.0f} %, shorter than edge-flip by > 1 %: "
               f"{np.mean(rel < -0.01) * 100:.0f} %, longer by > 1 %: {np.mean(rel > 0.01) * 100:.0f} % (max {rel.max() * 100:.1f} %)")
 
