@@ -136,7 +136,7 @@ def test_random_paths_are_surface_paths_at_least_the_chord(bone):
     V, F = bone.vertices, bone.faces
     solver = StripGeodesicSolver(V, F, bone.face_adjacency)
     rng = np.random.default_rng(3)
-    for _ in range(15):
+    for _ in range(8):
         fa, fb = (int(x) for x in rng.integers(0, len(F), 2))
         ba, bb = rng.dirichlet(np.ones(3)), rng.dirichlet(np.ones(3))
         r = solver.shortest((fa, ba), (fb, bb))

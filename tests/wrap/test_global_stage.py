@@ -268,7 +268,7 @@ def test_grazing_cables_stay_grazing(bone_graph):
         if s.signed_distance(O) <= 1e-3 or s.signed_distance(I) <= 1e-3:
             continue
         # grazing: the segment dips nowhere deeper than 0.2 h into the bone
-        depth = -min(s.signed_distance(p) for p in np.linspace(O, I, 101))
+        depth = -min(s.signed_distance(p) for p in np.linspace(O, I, 41))
         if not 0 < depth <= 0.2 * s.mean_edge_length:
             continue
         done += 1

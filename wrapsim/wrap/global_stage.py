@@ -535,17 +535,10 @@ def _faces_of(g: VisibilityGraph, i: int) -> np.ndarray:
 
 
 def _point_in(g: VisibilityGraph, i: int, face: int) -> tuple[int, np.ndarray]:
-    """Node i as (face, bary) in a given face holding it."""
-    x = g.nodes[i]
-    T = g.V[g.F[face]]
-    # barycentric coordinates by least squares on the face's plane (exact for points on it)
-    M = np.stack([T[1] - T[0], T[2] - T[0]], axis=1)
-    uv, *_ = np.linalg.lstsq(M, x - T[0], rcond=None)
-    b = np.array([1.0 - uv.sum(), uv[0], uv[1]])
-    b[np.abs(b) < defaults.BARY_TOL] = 0.0
-    b = np.clip(b, 0.0, None)
-    if i < len(g.V):  # a vertex: exact one-hot
-        b = (g.F[face] == i).astype(float)
+    """Node i as (face, bary) in a given face holding it (exact: the weights of its edge's ends)."""
+    home = g.F[g.node_face[i]]
+    weight = {int(v): float(w) for v, w in zip(home, g.node_bary[i]) if w > 0.0}
+    b = np.array([weight.get(int(v), 0.0) for v in g.F[face]])
     return face, b / b.sum()
 
 
@@ -567,8 +560,8 @@ def _candidate(g: VisibilityGraph, O, I, inner: list[int], chord: float) -> Cand
     for r in runs:
         faces = []
         for a, b in zip(r, r[1:]):
-            common = np.intersect1d(_faces_of(g, a), _faces_of(g, b))
-            faces.append(int(common[0]))
+            common = set(_faces_of(g, a).tolist()).intersection(_faces_of(g, b).tolist())
+            faces.append(min(common))
         if faces:
             entry = _point_in(g, r[0], faces[0])
             exit_ = _point_in(g, r[-1], faces[-1])
