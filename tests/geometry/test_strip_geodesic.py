@@ -215,3 +215,14 @@ def test_guide_gives_the_same_path(cube):
     plain = solver.shortest(p, q)
     guided = solver.shortest(p, q, guide=[p[0], q[0]])  # gap filled by the solver
     assert_allclose(guided.length, plain.length, rtol=1e-14)
+
+
+def test_points_on_different_components():
+    import trimesh
+
+    a = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    V = np.r_[a.vertices, a.vertices + 3.0]
+    F = np.r_[a.faces, a.faces + len(a.vertices)]
+    solver = StripGeodesicSolver(V, F)
+    with pytest.raises(InputError, match="different connected components"):
+        solver.shortest((0, [1 / 3] * 3), (12, [1 / 3] * 3))

@@ -539,6 +539,9 @@ class StripGeodesicSolver:
         dst = np.asarray(targets, np.int64)
         _, pred, _, last = bounded_dijkstra(self._indptr, self._indices, self._data, src, np.zeros(len(src)),
                                             dst, np.zeros(len(dst)), 0.0)
+        if last < 0:
+            raise InputError(f"no surface path joins faces {src.tolist()} and {dst.tolist()}: they lie on "
+                             "different connected components of the mesh")
         path = [int(last)]
         while pred[path[-1]] >= 0:
             path.append(int(pred[path[-1]]))
@@ -663,6 +666,8 @@ class StripGeodesicSolver:
         _, pred, _, last = bounded_dijkstra(self._vptr, self._vidx, self._vlen, src,
                                             np.linalg.norm(V[src] - xs, axis=1), dst,
                                             np.linalg.norm(V[dst] - xt, axis=1), 0.0)
+        if last < 0:
+            return []
         path = [int(last)]
         while pred[path[-1]] >= 0:
             path.append(int(pred[path[-1]]))
@@ -671,10 +676,9 @@ class StripGeodesicSolver:
             return []
         out = []
         for side in (0, 1):
-            faces = []
-            for u, w in zip(path, path[1:]):
-                a, b = (u, w) if side == 0 else (w, u)
-                faces.append(self._directed_face[(a, b)])
+            faces = [self._directed_face.get((u, w) if side == 0 else (w, u)) for u, w in zip(path, path[1:])]
+            if None in faces:  # faces not consistently oriented: no left/right
+                continue
             strip = [fs]
             prev = None
             for i, f in enumerate(faces):
