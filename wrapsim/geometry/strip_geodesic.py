@@ -518,8 +518,8 @@ class StripGeodesicSolver:
         if len(verts) == 1:
             return w, self._star(verts[0]).copy()
         a, b = verts
-        sa, sb = self._star(a), self._star(b)
-        return w, np.intersect1d(sa, sb)
+        both = set(self._star(a).tolist()).intersection(self._star(b).tolist())
+        return w, np.array(sorted(both), np.int64)
 
     def _bary_in(self, face: int, w: dict) -> np.ndarray:
         f = self.F[face]
@@ -716,9 +716,9 @@ class StripGeodesicSolver:
         g = None if guide is None else _strip_array_loose(guide, len(self.F))
         ws, src = self._carriers(fs, bs)
         wt, dst = self._carriers(ft, bt)
-        common = np.intersect1d(src, dst)
-        if len(common):
-            f = int(common[0])
+        common = set(src.tolist()).intersection(dst.tolist())
+        if common:
+            f = min(common)
             return StripPath(*_funnel(self.V, self.F, np.array([f]), self._bary_in(f, ws), self._bary_in(f, wt))[:2],
                              np.array([f]), np.zeros(0, np.int64))
         if g is not None:
@@ -760,7 +760,7 @@ def _strip_array_loose(guide: Any, m: int) -> list[int]:
         raise InputError(f"guide must be a 1-D sequence of face indices; got {guide!r}")
     if len(g) and (g.min() < 0 or g.max() >= m):
         raise InputError(f"guide faces must be in [0, {m - 1}]; got {g[(g < 0) | (g >= m)].tolist()}")
-    return [int(x) for x in g]
+    return g.astype(np.int64).tolist()
 
 
 def _face_adjacency(F: np.ndarray) -> np.ndarray:
