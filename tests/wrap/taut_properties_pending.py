@@ -46,8 +46,9 @@ GEODESIC_ATOL_EDGES = 0.01  # plus 1 % of the mean edge: a relative error means 
 
 
 @pytest.fixture(scope="session")
-def bones() -> dict:
-    return {name: wrapsim.load_surface(MESHES / f"{name}.vtp") for name in BONES}
+def bones(femur) -> dict:
+    """The four bones as shipped (the femur shared with the suite's conftest fixture)."""
+    return {name: femur if name == "femur_r" else wrapsim.load_surface(MESHES / f"{name}.vtp") for name in BONES}
 
 
 @pytest.fixture(scope="session")
@@ -127,8 +128,9 @@ def test_warm_motions_are_ok_and_lipschitz(warm, bone):
 
 # --- the ellipsoid -----------------------------------------------------------------------------
 @pytest.fixture(scope="session")
-def ellipsoids() -> dict:
-    return {"mesh": wrapsim.load_surface("ellipsoid"), "analytic": wrapsim.Ellipsoid(wrapsim.ELLIPSOID_RADII)}
+def ellipsoids(ellipsoid) -> dict:
+    """The analytic ellipsoid and its 2562-vertex twin (conftest's, so its distance table is shared)."""
+    return {"mesh": ellipsoid, "analytic": wrapsim.Ellipsoid(wrapsim.ELLIPSOID_RADII)}
 
 
 @pytest.fixture(scope="session")
