@@ -176,7 +176,7 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
         f"{STEP * 100:.0f} cm ({SPEED} m/s, {DT} s) along each paper motion (direction fixed at the start; "
         "a motion stops a quarter edge before the origin would reach the bone), each step warm-started "
         "from the previous ok result.  *failed* = status not ok (or an exception); *invalid* = ok but "
-        "breaking an invariant (free pieces and lengths; drawn geodesics not checked here); *Lipschitz* = "
+        "breaking an invariant (free pieces and lengths; drawn geodesics not checked here), with the kinds; *Lipschitz* = "
         "steps between consecutive ok results (across failed steps) with |dL| > |dO| + |dI| + 2 % of the step + 1e-6 L; *largest jump* = "
         "max |dL| / (|dO| + |dI|) (1 is the physical limit) and that step's |dL|.  Issue 9's target: "
         "0 Lipschitz violations over ≥ 2,000 warm steps per bone.",
@@ -192,14 +192,17 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
         for kind, episodes in motions.items():
             steps = failed = invalid = lip = 0
             jump = (0.0, 0.0)
-            events = Counter()
+            events, kinds = Counter(), Counter()
             seconds = []
             for results, secs in episodes:
                 seconds += secs
                 steps += len(secs)
                 rs = [r for r in results if isinstance(r, wrapsim.WrapResult)]
                 failed += len(results) - len(rs) + sum(1 for r in rs[1:] if not r.status.ok)
-                invalid += sum(1 for r in rs[1:] if r.status.ok and violations(r, surface, check_polylines=False))
+                for r in rs[1:]:
+                    found = violations(r, surface, check_polylines=False) if r.status.ok else []
+                    invalid += bool(found)
+                    kinds.update({v.kind for v in found})
                 lip += len(lipschitz_violations(rs))
                 j = largest_jump(rs)
                 jump = max(jump, j)
@@ -207,7 +210,8 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
             all_seconds += seconds
             tot.update(episodes=len(episodes), steps=steps, failed=failed, invalid=invalid, lip=lip)
             tot["jump"] = max(tot["jump"], jump[0])
-            lines.append(f"| {name} | {kind} | {len(episodes)} | {steps} | {failed} | {invalid} | {lip} "
+            what = ", ".join(f"{k} {c}" for k, c in kinds.most_common())
+            lines.append(f"| {name} | {kind} | {len(episodes)} | {steps} | {failed} | {invalid}{f' ({what})' if what else ''} | {lip} "
                          f"| {jump[0]:.2f} ({jump[1] * 1e3:.1f}) | {', '.join(f'{k} {v}' for k, v in events.items()) or '-'} "
                          f"| {ms(seconds)} |")
         lines.append(f"| **{name}** | all | {tot['episodes']} | {tot['steps']} | {tot['failed']} | {tot['invalid']} "
