@@ -35,7 +35,8 @@ import pytest
 
 import wrapsim
 from invariants import (MOTIONS, SteinerBound, circumscribed_mesh, exact_geodesic, lipschitz_violations,
-                        muscle_cases, rate_errors, shell_cases, shortest_allowance, violations, warm_motion)
+                        muscle_cases, rate_errors, shell_cases, shortest_allowance, timed_wrap, violations,
+                        warm_motion)
 
 MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
 BONES = ("femur_r", "pelvis_rv", "humerus_rv", "tibia_r")
@@ -53,13 +54,13 @@ def bones(femur) -> dict:
 
 @pytest.fixture(scope="session")
 def cold(bones) -> dict:
-    """Per bone: [(O, I, result, bound length)] over shell and muscle-like cases."""
+    """Per bone: [(O, I, result or the exception wrap raised, bound length)] over shell and muscle-like cases."""
     out = {}
     for k, (name, surface) in enumerate(bones.items()):
         rng = np.random.default_rng(900 + k)
         cases = shell_cases(surface, N_SHELL, rng) + muscle_cases(surface, N_MUSCLE, rng)
         bound = SteinerBound(surface)
-        out[name] = [(O, I, wrapsim.wrap(surface, O, I), bound(O, I).length) for O, I in cases]
+        out[name] = [(O, I, timed_wrap(surface, O, I)[0], bound(O, I).length) for O, I in cases]
     return out
 
 
@@ -68,18 +69,25 @@ def warm(bones, cold) -> dict:
     """Per bone: lists of results along the three motions from the first contact results."""
     out = {}
     for name, surface in bones.items():
-        firsts = [r for _, _, r, _ in cold[name] if r.status.ok and r.segments][:N_WARM]
+        firsts = [r for _, _, r, _ in cold[name] if solved(r) and r.segments][:N_WARM]
         out[name] = [(kind, warm_motion(surface, r, kind, WARM_STEPS, STEP)[0]) for r in firsts for kind in MOTIONS]
     return out
 
 
+def solved(r) -> bool:
+    """True for an ok WrapResult (False for a failed one or an exception)."""
+    return isinstance(r, wrapsim.WrapResult) and r.status.ok
+
+
 def describe(O, I, r) -> str:
+    if not isinstance(r, wrapsim.WrapResult):
+        return f"O={O.tolist()}, I={I.tolist()}: raised {type(r).__name__}: {r}"
     return f"O={O.tolist()}, I={I.tolist()}: {r.status.value}, L={r.length:.5f}"
 
 
 @pytest.mark.parametrize("bone", BONES)
 def test_cold_solves_are_ok(cold, bone):
-    bad = [describe(O, I, r) for O, I, r, _ in cold[bone] if not r.status.ok]
+    bad = [describe(O, I, r) for O, I, r, _ in cold[bone] if not solved(r)]
     assert not bad, f"{len(bad)} of {len(cold[bone])} cold solves failed: " + "; ".join(bad[:3])
 
 
@@ -87,6 +95,8 @@ def test_cold_solves_are_ok(cold, bone):
 def test_ok_results_are_valid(bones, cold, bone):
     bad = []
     for O, I, r, _ in cold[bone]:
+        if not isinstance(r, wrapsim.WrapResult):
+            continue  # reported by test_cold_solves_are_ok
         v = violations(r, bones[bone])
         if v:
             bad.append(f"{describe(O, I, r)}: " + ", ".join(map(str, v[:2])))
@@ -96,7 +106,7 @@ def test_ok_results_are_valid(bones, cold, bone):
 @pytest.mark.parametrize("bone", BONES)
 def test_cold_solves_are_shortest(cold, bone):
     over = [f"{describe(O, I, r)} vs bound {b:.5f} ({(r.length / b - 1) * 100:+.2f} %)"
-            for O, I, r, b in cold[bone] if r.status.ok and r.length > shortest_allowance(r, b)]
+            for O, I, r, b in cold[bone] if solved(r) and r.length > shortest_allowance(r, b)]
     assert not over, f"{len(over)} cold solves are longer than the bound: " + "; ".join(over[:3])
 
 
@@ -104,7 +114,7 @@ def test_cold_solves_are_shortest(cold, bone):
 def test_geodesics_match_exact_polyhedral_geodesics(bones, cold, bone):
     bad = []
     for O, I, r, _ in cold[bone]:
-        for s in r.segments if r.status.ok else ():
+        for s in r.segments if solved(r) else ():
             exact, _ = exact_geodesic(bones[bone], s.entry, s.exit)
             chord = float(np.linalg.norm(s.exit.xyz - s.entry.xyz))
             atol = GEODESIC_ATOL_EDGES * bones[bone].mean_edge_length
