@@ -25,7 +25,10 @@ solver code shared):
 
 Run from the repository root::
 
-    python benchmarks/bench_taut.py [--quick] [--no-record]
+    python benchmarks/bench_taut.py [--quick] [--no-record] [--cases N] [--warm-steps N] [--ellipsoid-cases N]
+
+The full run (100 + 100 cases and 2001 warm steps per bone, 10 ellipsoid
+cases) took 12 min on the solver before issue 9 on the shared 2-core machine.
 """
 
 from __future__ import annotations
@@ -290,8 +293,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a short run (20 cases per bone, 150 warm steps)")
     parser.add_argument("--no-record", action="store_true", help="print only; leave docs/results.md alone")
+    parser.add_argument("--cases", type=int, help="cases per bone and kind (default 100; quick 10)")
+    parser.add_argument("--warm-steps", type=int, help="warm steps per bone over the three motions (default 2001)")
+    parser.add_argument("--ellipsoid-cases", type=int, help="ellipsoid cases (default 10; quick 3)")
     args = parser.parse_args()
     n_shell, n_muscle, warm_steps, n_ell = (10, 10, 150, 3) if args.quick else (100, 100, 2001, 10)
+    if args.cases is not None:
+        n_shell = n_muscle = args.cases
+    warm_steps = args.warm_steps if args.warm_steps is not None else warm_steps
+    n_ell = args.ellipsoid_cases if args.ellipsoid_cases is not None else n_ell
+    for name, value in (("--cases", n_shell), ("--warm-steps", warm_steps), ("--ellipsoid-cases", n_ell)):
+        if value < 1:
+            parser.error(f"{name} must be at least 1; got {value}")
     t_start = time.perf_counter()
     surfaces = {name: wrapsim.load_surface(MESHES / f"{name}.vtp") for name in BONES}
     per_bone, per_bone_warm = {}, {}
@@ -305,7 +318,8 @@ def main() -> None:
     body = "\n\n".join([
         "## Taut cable on real bones: validity, shortness, continuity (issue 9)",
         f"Measured at {library_commit()}, judged by the independent checkers of tests/invariants "
-        f"(benchmarks/bench_taut.py{' --quick' if args.quick else ''}; wall time {wall / 60:.1f} min).",
+        f"({n_shell} + {n_muscle} cases and {warm_steps} warm steps per bone, {n_ell} ellipsoid cases; "
+        f"wall time {wall / 60:.1f} min).",
         *sections,
     ])
     if args.no_record:
