@@ -56,7 +56,7 @@ from _record import library_commit, record  # noqa: E402
 import wrapsim  # noqa: E402
 from wrapsim import defaults  # noqa: E402
 from wrapsim.geometry.distance_table import build_matrix  # noqa: E402
-from wrapsim.geometry.heat import HeatSolver, _unit_direction  # noqa: E402
+from wrapsim.geometry.heat import HeatSolver  # noqa: E402
 from wrapsim.mesh import cache  # noqa: E402
 from wrapsim.mesh.sources import parse_source  # noqa: E402
 from wrapsim.wrap.cases import bounding_sphere, shell_points  # noqa: E402
@@ -272,8 +272,8 @@ def profile_query(name: str, reps: int) -> str:
     h = surface.heat
     V, F = surface.vertices, surface.faces
     peer = pp3d.MeshHeatMethodDistanceSolver(np.array(V), np.array(F))
-    steps = {k: [] for k in ("parse source", "heat solve", "gradient + normalize", "divergence", "Poisson solve",
-                             "offset, clamp", "whole query", "potpourri3d query")}
+    steps = {k: [] for k in ("parse source", "heat solve", "gradient, normalize, divergence (one compiled pass)",
+                             "Poisson solve", "offset, clamp", "whole query", "potpourri3d query")}
     for i in np.random.default_rng(3).choice(len(V), reps, replace=False):
         i = int(i)
         t = [time.perf_counter()]
@@ -281,10 +281,10 @@ def profile_query(name: str, reps: int) -> str:
         t.append(time.perf_counter())
         u = h._heat_factor(0).solve(h._rhs(src))
         t.append(time.perf_counter())
-        X = _unit_direction((h.G @ u).reshape(h.m, 3), u)
+        rhs, good = h._fast_rhs(u[:, None])
+        assert good[0]
         t.append(time.perf_counter())
-        rhs = h.D @ X.ravel()
-        t.append(time.perf_counter())
+        rhs = rhs[:, 0]
         phi = h._poisson.solve(rhs)
         t.append(time.perf_counter())
         phi -= phi[i]

@@ -95,3 +95,18 @@ def test_vertex_normals_of_the_tetrahedron_corner():
     # At the corner (0,0,0) three right angles weight the three outward axis normals equally.
     np.testing.assert_allclose(N[0], -np.ones(3) / np.sqrt(3), rtol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(N, axis=1), 1.0, rtol=1e-14)
+
+
+@pytest.mark.parametrize("name", ["sphere-162", "femur_r"])
+def test_fused_heat_operators_equal_the_single_ones(name):
+    s = wrapsim.load_surface(bone_path(name) if name == "femur_r" else name)
+    V, F = s.vertices, s.faces
+    fused = ops.heat_operators(V, F)
+    # Same formulas, summed in another order: equal to round-off of the largest entry.
+    for key, single in (("L", ops.cotangent_laplacian(V, F)), ("G", ops.gradient_operator(V, F)),
+                        ("D", ops.divergence_operator(V, F))):
+        diff = abs(fused[key] - single).max()
+        assert diff <= 1e-12 * abs(single).max(), key
+    np.testing.assert_allclose(fused["M"], ops.lumped_mass(V, F), rtol=1e-13)
+    np.testing.assert_allclose(fused["areas"], ops.face_areas(V, F), rtol=1e-13)
+    np.testing.assert_allclose(fused["basis"], ops.gradient_basis(V, F), rtol=1e-12, atol=1e-12 * abs(fused["basis"]).max())

@@ -21,7 +21,8 @@ class CholeskyFactor:
     Parameters
     ----------
     A : (n, n) scipy.sparse matrix
-        Symmetric positive definite; both triangles must be stored.
+        Symmetric positive definite; both triangles must be stored (symmetry is
+        assumed, not checked: a CSR matrix is passed on as its own transpose).
 
     Notes
     -----
@@ -32,9 +33,13 @@ class CholeskyFactor:
     def __init__(self, A: sp.spmatrix):
         if A.shape[0] != A.shape[1]:
             raise InputError(f"a Cholesky factor needs a square matrix; got shape {A.shape}")
-        C = sp.csc_matrix(A, dtype=np.float64)
-        C.sum_duplicates()
-        C.sort_indices()
+        # A is symmetric: the arrays of its CSR form are those of its CSC form (no conversion).
+        C = A if sp.isspmatrix_csr(A) or sp.isspmatrix_csc(A) else sp.csc_matrix(A)
+        if C.dtype != np.float64:
+            C = C.astype(np.float64)
+        if not C.has_canonical_format:
+            C = C.copy()
+            C.sum_duplicates()
         self.n = int(C.shape[0])
         self._solver = cholespy.CholeskySolverD(
             self.n, C.indptr.astype(np.int32), C.indices.astype(np.int32), np.ascontiguousarray(C.data),

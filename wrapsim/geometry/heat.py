@@ -26,6 +26,12 @@ distances from a vertex source to its one-ring are known exactly: the
 constant is chosen so that the field matches them on average (for a source
 inside a face: the straight distances to the face's corners).
 
+Steps 2 and 3's right-hand side (gradient, normalization, divergence) run as
+one compiled pass over the faces (numba, :func:`_divergence_of_directions`)
+whenever the heat field is in range; it was 48 % of a query on the 2562-vertex
+sphere as sparse products (docs/results.md, bench_heat).  The guarded path
+stays in numpy: it runs only on the faces the guard marks.
+
 Every tolerance is read from :mod:`wrapsim.defaults` when it is used.
 """
 
@@ -35,6 +41,8 @@ from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
+
+from numba import njit
 
 from .. import defaults
 from ..checks import positive
@@ -72,21 +80,53 @@ def _unit_directions(g: np.ndarray, u: np.ndarray, F: np.ndarray) -> tuple[np.nd
     return X, ok
 
 
-def _unit_direction(g: np.ndarray, u: np.ndarray) -> np.ndarray | None:
-    """The fast path of :func:`_unit_directions` for one field: X (m, 3) from g (m, 3), or None
-    when the field leaves the normal range somewhere (the caller then takes the guarded path)."""
-    if not u.min() > defaults.HEAT_FLOOR:  # also False for NaN
-        return None
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore", under="ignore"):
-        big = float(np.abs(g).max())
+@njit(cache=True, nogil=True)
+def _divergence_of_directions(U, F, basis, area, floor, rescale, norm2_floor, out):  # pragma: no cover (compiled)
+    """Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
+    ``out[:, j] = D @ X_j`` with ``X_j = -grad U_j / |grad U_j|`` (D the divergence of
+    :func:`~wrapsim.geometry.operators.divergence_operator`, ``basis`` the per-face hat-function
+    gradients (m, 3, 3), ``area`` the face areas), for every column whose field is in range:
+    every heat value above ``floor`` (and finite), every squared gradient norm above
+    ``norm2_floor`` after dividing the column by its largest gradient entry when that reaches
+    ``rescale``.  Returns which columns were in range; the others are left zero, for the
+    guarded path (:func:`_unit_directions`).  ``out`` must be zero on entry.
+    """
+    n, k = U.shape
+    m = F.shape[0]
+    good = np.ones(k, np.bool_)
+    g = np.empty((m, 3))
+    for j in range(k):
+        for i in range(n):
+            if not U[i, j] > floor:  # also catches NaN
+                good[j] = False
+                break
+        if not good[j]:
+            continue
+        big = 0.0
+        for f in range(m):
+            a, b, c = U[F[f, 0], j], U[F[f, 1], j], U[F[f, 2], j]
+            for d in range(3):
+                v = basis[f, d, 0] * a + basis[f, d, 1] * b + basis[f, d, 2] * c
+                g[f, d] = v
+                if abs(v) > big:
+                    big = abs(v)
         if not big < np.inf:
-            return None
-        if big >= defaults.HEAT_GRADIENT_RESCALE:
-            g = g * (1.0 / big)
-        norm2 = np.einsum("ij,ij->i", g, g)
-        if not norm2.min() > defaults.HEAT_GRADIENT_NORM2_FLOOR:
-            return None
-        return g / -np.sqrt(norm2)[:, None]
+            good[j] = False
+            continue
+        s = 1.0 / big if big >= rescale else 1.0
+        for f in range(m):
+            x0, x1, x2 = g[f, 0] * s, g[f, 1] * s, g[f, 2] * s
+            norm2 = x0 * x0 + x1 * x1 + x2 * x2
+            if not norm2 > norm2_floor:
+                good[j] = False
+                break
+            r = -area[f] / np.sqrt(norm2)
+            x0, x1, x2 = x0 * r, x1 * r, x2 * r
+            for q in range(3):
+                out[F[f, q], j] += basis[f, 0, q] * x0 + basis[f, 1, q] * x1 + basis[f, 2, q] * x2
+        if not good[j]:
+            out[:, j] = 0.0
+    return good
 
 
 class HeatSolver:
@@ -127,10 +167,11 @@ class HeatSolver:
         self.n, self.m = len(V), len(F)
         self.correct_offset = bool(correct_offset)
         self._factor = cholesky if factor is None else factor
-        self.L = operators.cotangent_laplacian(V, F)
-        self.M = operators.lumped_mass(V, F)
-        self.G = operators.gradient_operator(V, F)
-        self.D = operators.divergence_operator(V, F, gradient=self.G)
+        ops = operators.heat_operators(V, F)
+        self.L, self.M, self.G, self.D = ops["L"], ops["M"], ops["G"], ops["D"]
+        self._basis, self._areas = ops["basis"], ops["areas"]
+        # The compiled pass takes one canonical type set (writable C arrays): one specialization to compile.
+        self._faces = np.array(F, dtype=np.int64, order="C")
         self.ring = OneRing(V, F, pattern=self.L)
         self.mean_edge = float(np.mean(self.ring.lengths))
         self.t = self.time_factor * self.mean_edge**2
@@ -155,13 +196,16 @@ class HeatSolver:
         b[source.vertices] = source.weights * (defaults.HEAT_SCALE * self.M[source.vertices].max())
         return b
 
-    def _direction_field(self, source: HeatSource) -> tuple[np.ndarray, int]:
-        """Unit field X (m,3) pointing away from the source, and the fallback level used."""
-        b = self._rhs(source)
-        u = self._heat_factor(0).solve(b)
-        X = _unit_direction((self.G @ u).reshape(self.m, 3), u)
-        if X is not None:
-            return X, 0
+    def _fast_rhs(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Poisson right-hand sides ``D @ X`` (n, k) of heat fields U (n, k), and which columns were in range."""
+        U = np.require(U, dtype=np.float64, requirements=("C", "W"))
+        out = np.zeros(U.shape)
+        good = _divergence_of_directions(U, self._faces, self._basis, self._areas, defaults.HEAT_FLOOR,
+                                         defaults.HEAT_GRADIENT_RESCALE, defaults.HEAT_GRADIENT_NORM2_FLOOR, out)
+        return out, good
+
+    def _direction_field(self, source: HeatSource, b: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, int]:
+        """Guarded path: unit field X (m,3) pointing away from the source, and the fallback level used."""
         todo = None
         max_fallbacks = defaults.HEAT_MAX_FALLBACKS
         for level in range(max_fallbacks + 1):
@@ -183,6 +227,18 @@ class HeatSolver:
             f"({max_fallbacks} fallbacks)"
         )
 
+    def divergence_rhs(self, source: HeatSource) -> np.ndarray:
+        """Steps 1-2 and the Poisson right-hand side ``D @ X`` (n,) for ``source`` (guard included)."""
+        b = self._rhs(source)
+        u = self._heat_factor(0).solve(b)
+        rhs, good = self._fast_rhs(u[:, None])
+        if good[0]:
+            return rhs[:, 0]
+        X, level = self._direction_field(source, b, u)
+        if level:
+            self.fallbacks_used += 1
+        return self.D @ X.ravel()
+
     def distance(self, source: HeatSource) -> np.ndarray:
         """Geodesic distance (n,) from ``source``; non-negative and finite.
 
@@ -191,10 +247,7 @@ class HeatSolver:
         ConvergenceError
             If no heat step gives a usable gradient (never seen on a valid mesh).
         """
-        X, level = self._direction_field(source)
-        if level:
-            self.fallbacks_used += 1
-        phi = self._poisson.solve(self.D @ X.ravel())
+        phi = self._poisson.solve(self.divergence_rhs(source))
         at = source.vertices[source.at_source]
         # Fix the free constant: zero at the source ...
         phi -= phi[at].min() if len(at) else float(source.weights @ phi[source.vertices])
@@ -221,10 +274,8 @@ class HeatSolver:
         # Unscaled: columns that need the underflow range go through distance() one by one.
         B[verts, np.arange(k)] = self.M[verts]
         U = self._heat_factor(0).solve(B)
-        X, ok = _unit_directions((self.G @ U).reshape(self.m, 3, k), U, self.F)
-        good = ok.all(axis=0)
-        X[:, :, ~good] = 0.0
-        Phi = self._poisson.solve(self.D @ X.reshape(3 * self.m, k))
+        rhs, good = self._fast_rhs(U)
+        Phi = self._poisson.solve(rhs)
         ring = self.ring
         for j, v in enumerate(verts.tolist()):
             if not good[j]:
