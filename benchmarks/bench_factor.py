@@ -33,6 +33,10 @@ from wrapsim.geometry.factor import cholesky  # noqa: E402
 from wrapsim.geometry.heat import HeatSolver  # noqa: E402
 
 
+#: CPU time of this process: the machine is shared, and both factorizations run on one thread.
+clock = time.process_time
+
+
 def superlu(A):
     """SuperLU as wrapsim used it before the Cholesky factor: minimum degree on A^T + A, no pivoting,
     relax=1, panel_size=1 (4x faster to factor than default supernodes on sphere-40962)."""
@@ -76,16 +80,16 @@ def main() -> None:
         t = {k: {"factor": [], "one": [], "batch": []} for k in FACTORS}
         for r in range(reps):
             for k in (list(FACTORS) if r % 2 == 0 else list(FACTORS)[::-1]):
-                t0 = time.perf_counter()
+                t0 = clock()
                 FACTORS[k](A)
-                t[k]["factor"].append(time.perf_counter() - t0)
+                t[k]["factor"].append(clock() - t0)
                 for _ in range(5):
-                    t0 = time.perf_counter()
+                    t0 = clock()
                     made[k].solve(b)
-                    t[k]["one"].append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
+                    t[k]["one"].append(clock() - t0)
+                t0 = clock()
                 made[k].solve(B)
-                t[k]["batch"].append(time.perf_counter() - t0)
+                t[k]["batch"].append(clock() - t0)
         sources = np.random.default_rng(0).choice(n, 5 if args.quick else 20, replace=False)
         lu = HeatSolver(s.vertices, s.faces, factor=superlu)
         diff = max(float(np.abs(h.distance(h.vertex_source(int(i))) - lu.distance(lu.vertex_source(int(i)))).max()
@@ -96,7 +100,8 @@ def main() -> None:
             lines.append(f"| {name} | {k} | {median_iqr(t[k]['factor'])} | {median_iqr(t[k]['one'])} "
                          f"| {median_iqr(t[k]['batch'])} | {ratio:.2f} | {diff:.1e} |")
         print(lines[-2], lines[-1], sep="\n", flush=True)
-    lines += ["", f"Total run {time.perf_counter() - start:.0f} s" + (" (--quick)" if args.quick else "") + "."]
+    lines += ["", f"Times are CPU time of the process (`time.process_time`); load average {os.getloadavg()[0]:.1f} "
+              f"at the end; total run {time.perf_counter() - start:.0f} s wall" + (" (--quick)" if args.quick else "") + "."]
     body = "\n".join(lines)
     if args.no_record:
         print(body)

@@ -61,6 +61,11 @@ from wrapsim.mesh import cache  # noqa: E402
 from wrapsim.mesh.sources import parse_source  # noqa: E402
 from wrapsim.wrap.cases import bounding_sphere, shell_points  # noqa: E402
 
+#: Timings are CPU time of this process: the machine is shared (load 7-9 on 2 cores during the
+#: recorded runs), wall-clock medians of millisecond queries then measure the neighbours; both
+#: libraries are single-threaded here (BLAS pinned to one thread, CHOLMOD and potpourri3d serial).
+clock = time.process_time
+
 FEMUR = Path(__file__).resolve().parents[1] / "tests" / "data" / "meshes" / "femur_r.vtp"
 
 
@@ -225,14 +230,14 @@ def speed(quick: bool) -> str:
             made = {}
             order = ["w", "p", "q"][r % 3:] + ["w", "p", "q"][:r % 3]
             for key in order:
-                t0 = time.perf_counter()
+                t0 = clock()
                 if key == "w":
                     made[key] = HeatSolver(V, F)
                 elif key == "p":
                     made[key] = pp3d.MeshHeatMethodDistanceSolver(V, F)
                 else:
                     made[key] = pp3d.MeshHeatMethodDistanceSolver(V, F, use_robust=False)
-                builds[key].append(time.perf_counter() - t0)
+                builds[key].append(clock() - t0)
             query = {
                 "w": lambda i: made["w"].distance(parse_source(i, V, F, made["w"])),
                 "p": lambda i: made["p"].compute_distance(i),
@@ -241,9 +246,9 @@ def speed(quick: bool) -> str:
             this = {k: [] for k in order}
             for j, i in enumerate(rng.choice(len(V), queries, replace=False)):
                 for key in order[j % 3:] + order[:j % 3]:
-                    t0 = time.perf_counter()
+                    t0 = clock()
                     query[key](int(i))
-                    this[key].append(time.perf_counter() - t0)
+                    this[key].append(clock() - t0)
             for key in order:
                 times[key] += this[key]
             fallbacks += made["w"].fallbacks_used
@@ -276,27 +281,27 @@ def profile_query(name: str, reps: int) -> str:
                              "Poisson solve", "offset, clamp", "whole query", "potpourri3d query")}
     for i in np.random.default_rng(3).choice(len(V), reps, replace=False):
         i = int(i)
-        t = [time.perf_counter()]
+        t = [clock()]
         src = parse_source(i, V, F, h)
-        t.append(time.perf_counter())
+        t.append(clock())
         u = h._heat_factor(0).solve(h._rhs(src))
-        t.append(time.perf_counter())
+        t.append(clock())
         rhs, good = h._fast_rhs(u[:, None])
         assert good[0]
-        t.append(time.perf_counter())
+        t.append(clock())
         rhs = rhs[:, 0]
         phi = h._poisson.solve(rhs)
-        t.append(time.perf_counter())
+        t.append(clock())
         phi -= phi[i]
         phi += float(np.mean(src.anchor_distances - phi[src.anchors]))
         np.maximum(phi, 0.0, out=phi)
-        t.append(time.perf_counter())
-        t0 = time.perf_counter()
+        t.append(clock())
+        t0 = clock()
         h.distance(parse_source(i, V, F, h))
-        whole = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        whole = clock() - t0
+        t0 = clock()
         peer.compute_distance(i)
-        steps["potpourri3d query"].append(time.perf_counter() - t0)
+        steps["potpourri3d query"].append(clock() - t0)
         for key, dt in zip(list(steps)[:-2], np.diff(t)):
             steps[key].append(dt)
         steps["whole query"].append(whole)
@@ -314,12 +319,12 @@ def guard(quick: bool) -> str:
     ends = [int(np.argmax(V[:, 1])), int(np.argmin(V[:, 1]))]  # top of the head, bottom of the condyles
     sources = np.array(ends + list(rng.choice(n, 2 if quick else 6, replace=False)))
     targets = rng.choice(np.setdiff1d(np.arange(n), sources), 40, replace=False)
-    t0 = time.perf_counter()
+    t0 = clock()
     h = surface.heat
-    build = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    build = clock() - t0
+    t0 = clock()
     ours = wrapsim_rows(surface, h, sources)
-    per_query = (time.perf_counter() - t0) / len(sources)
+    per_query = (clock() - t0) / len(sources)
     fallbacks = h.fallbacks_used
     crane = HeatSolver(V, F, time_factor=1.0, correct_offset=False)
     ours_crane = wrapsim_rows(surface, crane, sources)
@@ -401,9 +406,9 @@ def closest(quick: bool) -> str:
         for points in (shell, near):
             dt = []
             for x in points:
-                t0 = time.perf_counter()
+                t0 = clock()
                 surface.closest_point(x)
-                dt.append(time.perf_counter() - t0)
+                dt.append(clock() - t0)
             dt = np.array(dt) * 1e6
             lo, hi = iqr(dt)
             cells.append(f"{np.median(dt):.0f} [{lo:.0f}, {hi:.0f}]")
@@ -437,9 +442,9 @@ def matrix(quick: bool) -> str:
         for name, make in names:
             surface = make()
             h = surface.heat
-            t0 = time.perf_counter()
+            t0 = clock()
             D = surface.distance_matrix()
-            build = time.perf_counter() - t0
+            build = clock() - t0
             nbytes = D.nbytes
             del D
             # Memory from a second build under tracemalloc (which slows it; not timed).
@@ -449,9 +454,9 @@ def matrix(quick: bool) -> str:
             tracemalloc.stop()
             hits = cache.stats["hits"]
             again = wrapsim.Surface(surface.vertices, surface.faces, name=surface.name)
-            t0 = time.perf_counter()
+            t0 = clock()
             again.distance_matrix()
-            cached = time.perf_counter() - t0
+            cached = clock() - t0
             assert cache.stats["hits"] == hits + 1 and "heat" not in again.__dict__
             n = surface.n_vertices
             lines.append(f"| {name} | {n} | {build:.2f} | {build / n * 1e3:.2f} | {nbytes / 1e6:.1f} "
@@ -472,14 +477,15 @@ def main() -> None:
     start = time.perf_counter()
     parts = []
     for section in (accuracy, time_factor, speed, guard, closest, matrix):
-        t0 = time.perf_counter()
+        t0 = clock()
         parts.append(section(args.quick))
-        print(parts[-1], f"\n[{section.__name__}: {time.perf_counter() - t0:.0f} s]\n", flush=True)
+        print(parts[-1], f"\n[{section.__name__}: {clock() - t0:.0f} s CPU]\n", flush=True)
     body = "\n\n".join([
         "## Heat-method distance (benchmarks/bench_heat.py)",
         f"wrapsim {wrapsim.__version__} at {library_commit()}, potpourri3d {version('potpourri3d')}, scipy {version('scipy')}; "
-        f"BLAS threads pinned to {os.environ['OPENBLAS_NUM_THREADS']} (OPENBLAS_NUM_THREADS)"
-        f"; total run {time.perf_counter() - start:.0f} s" + (" (--quick)" if args.quick else "") + ".",
+        f"BLAS threads pinned to {os.environ['OPENBLAS_NUM_THREADS']} (OPENBLAS_NUM_THREADS); "
+        f"every time is CPU time of the process (`time.process_time`), load average {os.getloadavg()[0]:.1f} at the end"
+        f"; total run {time.perf_counter() - start:.0f} s wall" + (" (--quick)" if args.quick else "") + ".",
         *parts,
     ])
     if args.no_record:
