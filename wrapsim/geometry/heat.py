@@ -81,41 +81,36 @@ def _unit_directions(g: np.ndarray, u: np.ndarray, F: np.ndarray) -> tuple[np.nd
 
 
 @njit(cache=True, nogil=True)
-def _divergence_of_directions(U, F, basis, area, floor, rescale, norm2_floor, out):  # pragma: no cover (compiled)
+def _divergence_of_directions(U, F, basis, area, floor, norm2_floor, out):  # pragma: no cover (compiled)
     """Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
     ``out[:, j] = D @ X_j`` with ``X_j = -grad U_j / |grad U_j|`` (D the divergence of
     :func:`~wrapsim.geometry.operators.divergence_operator`, ``basis`` the per-face hat-function
     gradients (m, 3, 3), ``area`` the face areas), for every column whose field is in range:
-    every heat value above ``floor`` (and finite), every squared gradient norm above
-    ``norm2_floor`` after dividing the column by its largest gradient entry when that reaches
-    ``rescale``.  Returns which columns were in range; the others are left zero, for the
+    every heat value above ``floor`` (and finite), and every face gradient of the field divided
+    by its largest value (so that no square overflows) with a squared norm above
+    ``norm2_floor``.  Returns which columns were in range; the others are left zero, for the
     guarded path (:func:`_unit_directions`).  ``out`` must be zero on entry.
     """
     n, k = U.shape
     m = F.shape[0]
     good = np.ones(k, np.bool_)
-    g = np.empty((m, 3))
     for j in range(k):
+        top = 0.0
         for i in range(n):
-            if not U[i, j] > floor:  # also catches NaN
+            v = U[i, j]
+            if not (v > floor and v < np.inf):  # also catches NaN
                 good[j] = False
                 break
+            if v > top:
+                top = v
         if not good[j]:
             continue
-        big = 0.0
+        s = 1.0 / top
         for f in range(m):
-            a, b, c = U[F[f, 0], j], U[F[f, 1], j], U[F[f, 2], j]
-            for d in range(3):
-                v = basis[f, d, 0] * a + basis[f, d, 1] * b + basis[f, d, 2] * c
-                g[f, d] = v
-                if abs(v) > big:
-                    big = abs(v)
-        if not big < np.inf:
-            good[j] = False
-            continue
-        s = 1.0 / big if big >= rescale else 1.0
-        for f in range(m):
-            x0, x1, x2 = g[f, 0] * s, g[f, 1] * s, g[f, 2] * s
+            a, b, c = U[F[f, 0], j] * s, U[F[f, 1], j] * s, U[F[f, 2], j] * s
+            x0 = basis[f, 0, 0] * a + basis[f, 0, 1] * b + basis[f, 0, 2] * c
+            x1 = basis[f, 1, 0] * a + basis[f, 1, 1] * b + basis[f, 1, 2] * c
+            x2 = basis[f, 2, 0] * a + basis[f, 2, 1] * b + basis[f, 2, 2] * c
             norm2 = x0 * x0 + x1 * x1 + x2 * x2
             if not norm2 > norm2_floor:
                 good[j] = False
@@ -201,7 +196,7 @@ class HeatSolver:
         U = np.require(U, dtype=np.float64, requirements=("C", "W"))
         out = np.zeros(U.shape)
         good = _divergence_of_directions(U, self._faces, self._basis, self._areas, defaults.HEAT_FLOOR,
-                                         defaults.HEAT_GRADIENT_RESCALE, defaults.HEAT_GRADIENT_NORM2_FLOOR, out)
+                                         defaults.HEAT_GRADIENT_NORM2_FLOOR, out)
         return out, good
 
     def _direction_field(self, source: HeatSource, b: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, int]:

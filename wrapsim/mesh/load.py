@@ -118,7 +118,7 @@ def _read(source) -> tuple[np.ndarray, np.ndarray, str, int]:
 
 
 def _read_trimesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh  # lazy: trimesh's import costs ~0.3 s and built-in and .vtp surfaces do not need it
+    import trimesh  # lazy: importing trimesh costs 0.8 s of CPU here; built-in and .vtp surfaces do not need it
 
     try:
         # process=False: trimesh must not merge or drop anything behind our back (STL welding is ours).

@@ -202,7 +202,7 @@ class Surface:
 
     def subdivided(self, levels: int = 1) -> "Surface":
         """The same polyhedron, each face split into 4 through its edge midpoints, ``levels`` times."""
-        import trimesh  # lazy: trimesh's import costs ~0.3 s and only tests and benchmarks subdivide
+        import trimesh  # lazy: importing trimesh costs 0.8 s of CPU here, and only tests and benchmarks subdivide
 
         levels = non_negative_int("levels", levels)
         V, F = self.vertices, self.faces
