@@ -1,6 +1,7 @@
 """A plain, non-editable install works in a fresh interpreter and does not clash with
 another distribution that owns a top-level ``envs`` package."""
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -9,14 +10,38 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+#: What a build reads: the project file, the README (its long description) and the two package folders.
+SOURCES = ("pyproject.toml", "README.md", "wrapsim", "envs")
+BUILD_LEFTOVERS = ("build", "dist", "wrapsim.egg-info")
+
+
+def _leftovers() -> set[str]:
+    return {name for name in BUILD_LEFTOVERS if (ROOT / name).exists()}
 
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
+    """The wheel, built from a copy of the sources in tmp_path: the checkout is never written."""
+    before = _leftovers()
+    src = tmp_path_factory.mktemp("src")
+    for name in SOURCES:
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        else:
+            shutil.copy2(ROOT / name, src / name)
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out),
-                    str(ROOT)], check=True, timeout=600)
+                    str(src)], check=True, timeout=600, cwd=src)
+    _built["before"], _built["after"] = before, _leftovers()
     return next(out.glob("wrapsim-*.whl"))
+
+
+_built: dict = {}
+
+
+def test_building_leaves_nothing_in_the_checkout(wheel):
+    assert wheel.is_file()
+    assert _built["after"] == _built["before"], f"the build wrote {_built['after'] - _built['before']} into the checkout"
 
 
 def test_wheel_ships_envs_under_the_wrapsim_namespace(wheel):
