@@ -4,9 +4,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import atexit
+import shutil
+import tempfile
+
 import pytest
+from hypothesis import settings
+from hypothesis.configuration import set_hypothesis_home_dir
 
 import wrapsim
+
+# Hypothesis writes nothing into the checkout: no example database, and its other files
+# (.hypothesis/constants) go to a temporary folder removed at exit.
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="wrapsim-hypothesis-")
+atexit.register(shutil.rmtree, _HYPOTHESIS_HOME, ignore_errors=True)
+set_hypothesis_home_dir(_HYPOTHESIS_HOME)
+settings.register_profile("wrapsim", database=None)
+settings.load_profile("wrapsim")
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 MESH_DIR = DATA_DIR / "meshes"  # copies of ../shared/data/meshes, see its README
