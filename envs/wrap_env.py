@@ -24,6 +24,7 @@ from wrapsim.result import Status, WrapResult
 from wrapsim.wrap.cases import bounding_sphere, motion_direction, random_cases
 
 from . import ENV_ID
+from .render import render_scene
 
 MOTIONS = ("tangent", "normal", "bitangent")
 MOVING = ("origin", "insertion", "both")
@@ -40,8 +41,8 @@ OBSERVATION = (
     (15, 3, "unit direction e_I along the cable into I", "1"),
     (18, 1, "length L / L0", "1"),
     (19, 1, "target length L*(t) / L0", "1"),
-    (20, 1, "rate dL/dt / L0 over the last step (Scholz et al. 2016)", "1/s"),
-    (21, 1, "target rate dL*/dt / L0", "1/s"),
+    (20, 1, "rate dL/dt over the last step (Scholz et al. 2016) / max_speed", "1"),
+    (21, 1, "target rate dL*/dt / max_speed", "1"),
     (22, 1, "sin(2 pi t / target_period)", "1"),
     (23, 1, "cos(2 pi t / target_period)", "1"),
     (24, 1, "status flag: index of this step's wrapsim.Status", "1"),
@@ -158,7 +159,9 @@ class WrapEnv(gym.Env):
     reported in ``info`` is the one actually applied.
 
     ## Observation Space
-    ``Box(float32, (26,))``; L0 is the length after reset.
+    ``Box(float32, (26,))``; L0 is the length after reset; rates are in units of
+    ``max_speed``, as actions are, so following the target's rate along e_O is
+    the action ``-e_O dL*/dt / max_speed``.
 
     | index | meaning                                                     | unit | range |
     |-------|-------------------------------------------------------------|------|-------|
@@ -170,8 +173,8 @@ class WrapEnv(gym.Env):
     | 15-17 | unit direction e_I along the cable into I                   | 1    | [-1, 1] |
     | 18    | length L / L0                                               | 1    | [0, inf) |
     | 19    | target length L*(t) / L0                                    | 1    | (0, inf) |
-    | 20    | rate dL/dt / L0 over the last step (Scholz, -e_O.v_O + e_I.v_I) | 1/s | (-inf, inf) |
-    | 21    | target rate dL*/dt / L0                                     | 1/s  | (-inf, inf) |
+    | 20    | rate dL/dt over the last step (Scholz, -e_O.v_O + e_I.v_I) / max_speed | 1 | (-inf, inf) |
+    | 21    | target rate dL*/dt / max_speed                              | 1    | (-inf, inf) |
     | 22    | sin(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 23    | cos(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path) | 1 | {0..4} |
@@ -502,7 +505,8 @@ class WrapEnv(gym.Env):
         stale = 0.0 if result.status.ok else 1.0
         obs = np.concatenate([
             self._O, self._I, P, Q, e_o, e_i,
-            [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / L0, info["target_rate"] / L0,
+            [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / self.max_speed,
+             info["target_rate"] / self.max_speed,
              math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale],
         ]).astype(np.float32)
         if not np.all(np.isfinite(obs)):  # never expected: every input above is finite
@@ -558,8 +562,6 @@ class WrapEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from wrapsim.analysis.render import render_scene
-
         self._figure, image = render_scene(self._figure, self.obstacle, self._shown)
         return image
 

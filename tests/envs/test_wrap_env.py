@@ -55,9 +55,15 @@ def test_import_registers_without_importing_the_env_module():
     assert proc.returncode == 0, proc.stderr
 
 
-def test_env_module_does_not_import_the_package_root():
-    tree = ast.parse((ROOT / "envs" / "wrap_env.py").read_text())
+@pytest.mark.parametrize("module", ["wrap_env.py", "render.py", "__init__.py"])
+def test_env_modules_import_one_way(module):
+    """No root names (no envs <-> wrapsim cycle) and nothing downstream (analysis, CLI), lazy imports included."""
+    tree = ast.parse((ROOT / "envs" / module).read_text())
     for node in ast.walk(tree):
+        names = [node.module or ""] if isinstance(node, ast.ImportFrom) else (
+            [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+        for name in names:
+            assert not name.startswith(("wrapsim.analysis", "wrapsim.cli")), f"line {node.lineno}: {name}"
         if isinstance(node, ast.ImportFrom) and node.module == "wrapsim":  # only submodules, no root names
             for alias in node.names:
                 sub = ROOT / "wrapsim" / alias.name
@@ -175,7 +181,7 @@ def test_scripted_motion_matches_hand_computed_lengths(sphere):
     assert info["length"] == pytest.approx(L0 - 0.5 * 0.2, rel=1e-7)
     assert info["length_rate_scholz"] == pytest.approx(-0.5, rel=1e-9)
     assert info["length_rate_fd"] == pytest.approx(-0.5, rel=1e-6)
-    assert obs[20] == pytest.approx(-0.5 / L0, rel=1e-6)
+    assert obs[20] == pytest.approx(-0.5 / 2.0, rel=1e-6)  # in units of max_speed (2 m/s)
     # The reference (the analytic unit sphere) agrees within the 642-vertex mesh's discretization.
     assert info["length_ref"] == pytest.approx(info["length"], rel=2e-3)
 
@@ -197,7 +203,7 @@ def test_observation_holds_what_the_reward_depends_on(sphere):
         assert reward == pytest.approx(-abs(info["length"] - target) / L0, rel=1e-12)
         assert reward == pytest.approx(-abs(obs[18] - obs[19]), abs=1e-6)  # float32 observation
         assert obs[19] * L0 == pytest.approx(target, rel=1e-6)
-        assert obs[21] * L0 == pytest.approx(info["target_rate"], rel=1e-6)
+        assert obs[21] * 1.0 == pytest.approx(info["target_rate"], rel=1e-6)  # max_speed 1 m/s
         assert (obs[22], obs[23]) == pytest.approx((np.sin(2 * np.pi * t), np.cos(2 * np.pi * t)), abs=1e-6)
         e_o = (info["entry"] - info["origin"]) / np.linalg.norm(info["entry"] - info["origin"])
         np.testing.assert_allclose(obs[12:15], e_o, atol=1e-6)

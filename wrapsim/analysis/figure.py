@@ -9,7 +9,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import _pyplot
+
+
+def _pyplot():
+    """matplotlib.pyplot on the Agg backend, or an ImportError naming the ``plot`` extra."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+    except ImportError as err:  # depends on the installation
+        raise ImportError("figures need matplotlib: pip install 'wrapsim[plot]'") from err
+    return plt
+
 
 METHOD_NAMES = {"linear": "paper (linear)", "hermite": "wrapsim (gradient-corrected)"}
 

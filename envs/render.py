@@ -22,20 +22,8 @@ ENDPOINT = np.array([20, 20, 20], np.float64)
 LIGHT = np.array([0.35, 0.45, 0.82]) / np.linalg.norm([0.35, 0.45, 0.82])
 
 
-def _pyplot():
-    """matplotlib.pyplot on the Agg backend, or an ImportError naming the ``plot`` extra."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-    except ImportError as err:  # depends on the installation
-        raise ImportError("figures need matplotlib: pip install 'wrapsim[plot]'") from err
-    return plt
-
-
 def _obstacle_triangles(obstacle):
-    from ..mesh.surface import Surface
+    from wrapsim.mesh import Surface
 
     surface = obstacle if isinstance(obstacle, Surface) else obstacle.to_mesh(3)
     return surface.vertices, surface.faces, surface.face_normals
