@@ -8,12 +8,13 @@ Public API::
     result.length, result.rate(v_origin, v_insertion)
     shape = wrapsim.Ellipsoid((1.0, 0.75, 0.5))         # smooth shapes: Scholz et al. (2016)
     wrapsim.wrap(shape, origin, insertion)
-    env = gymnasium.make("wrapsim:wrapsim/Wrap-v0")     # registered on import
+    env = gymnasium.make("wrapsim:wrapsim/Wrap-v0")     # registered on import (string entry point)
 
 Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
 (operators, heat method), :mod:`wrapsim.wrap` (the mesh solver),
 :mod:`wrapsim.analytic` (smooth shapes), :mod:`wrapsim.logs` (MCAP),
-:mod:`wrapsim.analysis` (continuity metrics), :mod:`wrapsim.envs` (Gymnasium).
+:mod:`wrapsim.envs` (Gymnasium), :mod:`wrapsim.analysis` (continuity
+metrics, the study, replay, figures), :mod:`wrapsim.cli` (command line).
 """
 
 __version__ = "0.1.0"
@@ -54,7 +55,7 @@ from .api import wrap
 from .result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .envs import register as _register_envs
 
-_register_envs()
+_register_envs()  # by a string entry point: the env module is imported only by gymnasium.make
 
 __all__ = [
     "ConvergenceError", "ContactPoint", "ContactSegment", "Event", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",
