@@ -5,7 +5,8 @@ every setting, interleaved: the analytic reference solved at
 ``defaults.ENV_REFERENCE_GEODESIC_TOL`` (the env's default), at the analytic
 solver's own default tolerance (``ANALYTIC_GEODESIC_TOL``, what the env used
 before), and no reference; each with logging off and on.  Every
-``env.step`` call is timed.  Reported: the per-episode median step time
+``env.step`` call is timed in CPU time of this process (``time.process_time``:
+the machine is shared, and wall time there measures the neighbours).  Reported: the per-episode median step time
 (median and IQR over episodes), the step time relative to the same episode
 without a reference, the logging cost, and how far the cheaper reference's
 length moves from the default-tolerance one.
@@ -32,13 +33,13 @@ SETTINGS = ("reference, env tolerance", "reference, solver default tolerance", "
 
 
 def episode(env, seed: int) -> tuple[list[float], list[float]]:
-    """Step times (s) and reference lengths (m) of one scripted episode."""
+    """Step CPU times (s) and reference lengths (m) of one scripted episode."""
     env.reset(seed=seed)
     times, lengths = [], []
     while True:
-        start = time.perf_counter()
+        start = time.process_time()
         _, _, terminated, truncated, info = env.step(None)
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
         lengths.append(info["length_ref"])
         if terminated or truncated:
             return times, lengths
@@ -83,11 +84,12 @@ def main() -> None:
         "## Environment throughput and the reference's cost (issues 5, 10 item 4)",
         "",
         "Warm `env.step` on the 2562-vertex ellipsoid, 50-step episodes of the paper's three motions at 0.5 m/s,",
-        f"every setting interleaved within each of {args.rounds} rounds; per-episode median step time, then median",
+        f"every setting interleaved within each of {args.rounds} rounds; per-episode median step CPU time (process",
+        "time: the machine is shared), then median",
         "[IQR] over episodes.  Relative: the step time over the same episode's without a reference.  Logging",
         "writes `/wrap/state`, `/wrap/action` and `/wrap/scene` every step, flushing after every step.",
         "",
-        "| setting | step, logging off (ms) | steps/s | relative to no reference | step, logging on (ms) | "
+        "| setting | step CPU, logging off (ms) | steps/s | relative to no reference | step CPU, logging on (ms) | "
         "logging cost |",
         "|---|---|---|---|---|---|",
     ]
