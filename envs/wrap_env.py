@@ -230,7 +230,8 @@ class WrapEnv(gym.Env):
     - ``moving``: ``"origin"``, ``"insertion"`` or ``"both"``.
     - ``log_dir``: None, or a folder for one MCAP log per episode.
     - ``reference``: ``"auto"`` (default: the analytic twin,
-      ``surface.analytic``, when there is one), None or a shape.  Solved every
+      ``surface.analytic``, when there is one; a smooth obstacle is its own
+      reference, at no cost), None or a shape.  Solved every
       step, warm-started, at ``defaults.ENV_REFERENCE_GEODESIC_TOL``; None
       saves its cost (about 1.5 mesh steps on the 2562-vertex ellipsoid,
       docs/results.md) when only the mesh path matters.
@@ -301,7 +302,8 @@ class WrapEnv(gym.Env):
     # -- set-up helpers -------------------------------------------------------------
     def _reference(self, reference):
         if isinstance(reference, str) and reference == "auto":
-            return getattr(self.obstacle, "analytic", None) if self.is_mesh else None
+            # A smooth obstacle is its own reference: the solve is reused, not repeated.
+            return getattr(self.obstacle, "analytic", None) if self.is_mesh else self.obstacle
         if reference is None or isinstance(reference, Shape):
             return reference
         raise InputError(f"reference must be 'auto', None or an analytic shape; got {reference!r}")
@@ -445,6 +447,8 @@ class WrapEnv(gym.Env):
 
     def _solve_reference(self, previous: WrapResult | None, mesh_result: WrapResult) -> WrapResult | None:
         """The analytic twin's solution, warm-started; its side hinted by the mesh path."""
+        if self.reference is self.obstacle:
+            return mesh_result
         hint = None
         if previous is None or not previous.in_contact:
             if mesh_result.in_contact:

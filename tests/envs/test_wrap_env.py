@@ -465,5 +465,7 @@ def test_analytic_obstacle(tmp_path):
     for _ in range(5):
         obs, *_, info = env.step(None)
     env.close()
-    assert info["status"] == "converged" and not info["has_reference"]
+    # A smooth obstacle is its own reference.
+    assert info["status"] == "converged" and info["has_reference"] and info["length_ref"] == info["length"]
     assert validate_log(next(tmp_path.glob("*.mcap"))).ok
+    check_env(WrapEnv(wrapsim.Sphere(1.0)), skip_render_check=True)
