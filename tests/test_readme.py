@@ -1,5 +1,6 @@
 """The README's "Use" snippets run as pasted, each in a fresh interpreter in an empty folder."""
 
+import os
 import re
 import subprocess
 import sys
@@ -24,7 +25,7 @@ def test_the_use_section_has_snippets():
 def test_use_snippet_runs_as_pasted(index, tmp_path):
     code = _use_snippets()[index]
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "OPENBLAS_NUM_THREADS": "1",
-           "HOME": str(tmp_path)}
+           "HOME": str(tmp_path), "WRAPSIM_CACHE_DIR": os.environ["WRAPSIM_CACHE_DIR"]}  # the session's tmp cache
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr
