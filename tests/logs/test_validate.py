@@ -319,3 +319,21 @@ def test_chunk_and_message_indexes_are_checked(tmp_path, monkeypatch):
     assert report.codes == {"count_mismatch"}
     assert "the chunk index does not list this chunk" in str(report)
     assert "chunk count 0; the file has 1" in str(report)
+
+
+def test_the_metadata_index_is_checked(tmp_path):
+    from log_helpers import McapFileWriter
+    from mcap.records import MetadataIndex
+
+    from wrapsim.logs.metadata import METADATA_NAME
+
+    path = tmp_path / "mi.mcap"
+    with open(path, "xb") as f:
+        w = McapFileWriter(f, library="test")
+        w.add_metadata(METADATA_NAME, encode_metadata({"wrapsim_version": "x", **METADATA}))
+        good = w._metadata_indexes[0]
+        w._metadata_indexes = [MetadataIndex(offset=good.offset + 1, length=good.length, name=good.name), good]
+        w.finish()
+    text = str(validate_log(path))
+    assert "the metadata index lists 'wrapsim' at byte" in text and "no metadata record there" in text
+    assert "the metadata index lists 2 records; the file has 1" in text

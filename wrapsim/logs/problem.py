@@ -16,7 +16,7 @@ CODES = {
     "bad_chunk": "a chunk cannot be decompressed or its size is wrong",
     "bad_footer": "the footer, closing magic or summary offsets are inconsistent",
     "unknown_channel": "a message refers to a channel (or a channel to a schema) never defined",
-    "bad_schema": "a schema is not JSON, not jsonschema-encoded, or uses keywords wrapsim cannot check",
+    "bad_schema": "a schema is not JSON, not jsonschema-encoded, or not a usable JSON Schema",
     "bad_channel": "a channel has the wrong message encoding or schema, or a wrapsim channel is missing",
     "decode": "a message is not valid UTF-8 JSON",
     "schema": "a message does not match its channel's schema",

@@ -203,6 +203,18 @@ def _check_summary(scan: McapScan, out: _Problems) -> None:
             topic = channels[channel_id].topic if channel_id in channels else f"channel {channel_id}"
             out.add("count_mismatch", f"summary statistics give {claimed} messages on {topic}; the file has {found}")
     _check_chunk_index(scan, out)
+    _check_metadata_index(scan, out)
+
+
+def _check_metadata_index(scan: McapScan, out: _Problems) -> None:
+    found = {offset: m.name for offset, m in scan.metadata}
+    for index in scan.metadata_indexes:
+        if found.get(index.offset) != index.name:
+            out.add("count_mismatch", f"the metadata index lists {index.name!r} at byte {index.offset}; the file has "
+                                      f"{'no metadata record there' if index.offset not in found else repr(found[index.offset])}")
+    if len(scan.metadata_indexes) != len(scan.metadata):
+        out.add("count_mismatch", f"the metadata index lists {len(scan.metadata_indexes)} records; the file has "
+                                  f"{len(scan.metadata)}")
 
 
 def _check_chunk_index(scan: McapScan, out: _Problems) -> None:
