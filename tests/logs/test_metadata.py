@@ -9,7 +9,7 @@ from log_helpers import METADATA, one_step_log
 
 from wrapsim import __version__
 from wrapsim.errors import InputError, LogError
-from wrapsim.logs import LogWriter, decode_metadata, encode_metadata, read_log
+from wrapsim.logs import decode_metadata, encode_metadata, read_log
 from wrapsim.logs.metadata import FORMAT, FORMAT_KEY, JSON_KEYS_KEY
 
 AWKWARD = {

@@ -19,7 +19,7 @@ from wrapsim.logs import scene as sc
 from wrapsim.logs.foxglove_scene_update import SCENE_UPDATE_JSON
 
 # The project's reference copy sits in ../shared beside the checkout (a worktree is one level deeper).
-REFERENCE = next((p / "shared" / "reference" / "foxglove" / "SceneUpdate.json" for p in Path(__file__).resolve().parents[2:4]
+REFERENCE = next((p / "shared" / "reference" / "foxglove" / "SceneUpdate.json" for p in Path(__file__).resolve().parents[2:5]
                   if (p / "shared" / "reference" / "foxglove" / "SceneUpdate.json").exists()), Path("missing"))
 #: The official schema, checked with a standard validator (jsonschema), independent of the writer's code.
 OFFICIAL = jsonschema.Draft202012Validator(SCENE_UPDATE_SCHEMA)
@@ -50,7 +50,7 @@ def episode(tmp_path_factory, obstacles):
 
 def test_embedded_schema_is_the_official_file():
     if not REFERENCE.exists():
-        pytest.skip(f"reference copy {REFERENCE} not present")
+        pytest.skip("reference copy ../shared/reference/foxglove/SceneUpdate.json not present")
     assert SCENE_UPDATE_JSON == REFERENCE.read_text()
 
 
@@ -64,7 +64,7 @@ def test_every_scene_message_validates_against_the_official_schema(episode):
 
 def test_the_official_validator_rejects_what_foxglove_rejects():
     # the entity the old writer produced: no arrows/cubes/cylinders/models/texts arrays
-    entity = json.loads(sc.stamped(sc._entity_body("x", "world", {}), 0))
+    entity = json.loads(sc.path_entity(np.zeros((2, 3)), None, None, 0, 0.01))
     OFFICIAL.validate({"deletions": [], "entities": [entity]})
     for key in ("arrows", "cubes", "cylinders", "models", "texts"):
         bad = {k: v for k, v in entity.items() if k != key}

@@ -337,3 +337,28 @@ def test_the_metadata_index_is_checked(tmp_path):
     text = str(validate_log(path))
     assert "the metadata index lists 'wrapsim' at byte" in text and "no metadata record there" in text
     assert "the metadata index lists 2 records; the file has 1" in text
+
+
+def test_a_cut_down_scene_schema_is_reported_and_the_official_one_applied(tmp_path):
+    from log_helpers import McapFileWriter
+
+    from wrapsim.logs.metadata import METADATA_NAME
+
+    # the old writer's cut-down schema: entities without the arrays Foxglove requires
+    lite = {"type": "object", "properties": {"entities": {"type": "array"}, "deletions": {"type": "array"}}}
+    entity = {"timestamp": {"sec": 0, "nsec": 0}, "frame_id": "world", "id": "path", "lifetime": {"sec": 0, "nsec": 0},
+              "frame_locked": False, "metadata": [], "lines": [], "spheres": [], "triangles": []}
+    path = tmp_path / "lite.mcap"
+    with open(path, "xb") as f:
+        w = McapFileWriter(f, library="test")
+        w.add_metadata(METADATA_NAME, encode_metadata({"wrapsim_version": "x", **METADATA}))
+        ids = {}
+        for topic, (name, schema) in CHANNELS.items():
+            body = lite if name == "foxglove.SceneUpdate" else schema
+            ids[topic] = w.add_channel(topic, "json", w.add_schema(name, "jsonschema", schema_bytes(body)))
+        w.add_message(ids[SC], 0, 0, 0, json.dumps({"deletions": [], "entities": [entity]}).encode())
+        w.finish()
+    report = validate_log(path)
+    assert report.codes == {"bad_schema", "schema"}, str(report)
+    assert "must be Foxglove's official schema; got a different one" in str(report)
+    assert "/wrap/scene message #0: data.entities[0] must contain" in str(report)

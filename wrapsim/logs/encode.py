@@ -181,3 +181,13 @@ def dumps(obj: Any) -> bytes:
     """Compact UTF-8 JSON of checked values (refuses NaN and infinity)."""
     return JSON_ENCODER.encode(obj).encode()
 
+
+
+def load_json(data: bytes | str) -> Any:
+    """Decode JSON strictly (UTF-8, no NaN/Infinity tokens); ValueError otherwise (json's own protocol)."""
+    return json.loads(data.decode("utf-8") if isinstance(data, (bytes, bytearray)) else data,
+                      parse_constant=_reject_constant)
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not valid JSON")  # caught by the callers, which raise LogError or add a Problem

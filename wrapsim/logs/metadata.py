@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, LogError
+from .encode import load_json
 
 #: Name of the MCAP Metadata record wrapsim writes.
 METADATA_NAME = "wrapsim"
@@ -82,7 +83,7 @@ def _numpy_to_json(value: Any) -> Any:
     """numpy scalars and arrays as Python numbers and lists (anything else is not JSON-able)."""
     if isinstance(value, (np.generic, np.ndarray)):
         return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON-able")
+    raise TypeError(f"{type(value).__name__} is not JSON-able")  # json.dumps protocol; encode_metadata raises InputError
 
 
 def decode_metadata(record: Mapping[str, str], source: str = "metadata") -> dict[str, Any]:
@@ -122,13 +123,10 @@ def decode_metadata(record: Mapping[str, str], source: str = "metadata") -> dict
             continue
         if key in json_keys:
             try:
-                out[key] = json.loads(value, parse_constant=_reject_constant)
+                out[key] = load_json(value)
             except ValueError as e:
                 raise LogError(f"{source}: metadata[{key!r}] is not valid JSON ({e}): {value[:80]!r}") from None
         else:
             out[key] = value
     return out
 
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not valid JSON")

@@ -29,12 +29,10 @@ instead of an exception.
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from mcap.exceptions import EndOfFile, McapError, RecordLengthLimitExceeded
@@ -42,6 +40,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from ..errors import LogError
+from .encode import load_json
 from .mcap_file import MAGIC
 from .metadata import METADATA_NAME, decode_metadata
 from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC, validator
@@ -83,15 +82,6 @@ class EpisodeLog:
 
     def __len__(self) -> int:
         return len(self.times)
-
-
-def load_json(data: bytes) -> Any:
-    """Decode a JSON message strictly (UTF-8, no NaN/Infinity tokens); ValueError otherwise."""
-    return json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
-
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not valid JSON")
 
 
 def _column(kind: str, values: list) -> np.ndarray:

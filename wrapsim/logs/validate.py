@@ -7,6 +7,8 @@ It checks that
 
 - the file is MCAP, every record parses, every CRC matches, and the file was
   closed cleanly (summary, footer, closing magic);
+- a schema named ``foxglove.SceneUpdate`` is Foxglove's official one (messages
+  on it are checked against the official schema in any case);
 - every channel has a ``jsonschema`` schema (compiled with ``fastjsonschema``) and
   ``json`` messages, and the three wrapsim channels exist with their schema names;
 - every message decodes as JSON and matches the schema stored in the file;
@@ -28,12 +30,13 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import LogError
+from .encode import load_json
 from .mcap_file import McapScan, scan_mcap
 from .metadata import METADATA_NAME, REQUIRED_KEYS, decode_metadata
 from .problem import Problem
-from .reader import load_json
-from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC, compiled
+from .schemas import ACTION_TOPIC, CHANNELS, SCENE_TOPIC, SCENE_UPDATE_SCHEMA, STATE_TOPIC, compiled
 
+SCENE_UPDATE_NAME = CHANNELS[SCENE_TOPIC][0]
 #: At most this many problems of one code are listed; the rest are summarised in one line.
 MAX_PER_CODE = 10
 
@@ -114,11 +117,17 @@ def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, Callable | Non
             decoded[schema_id] = None
             continue
         try:
-            load_json(schema.data)
+            body = load_json(schema.data)
             decoded[schema_id] = compiled(bytes(schema.data))
         except (ValueError, LogError) as e:
             out.add("bad_schema", f"schema {schema.name!r} cannot be used: {e}")
             decoded[schema_id] = None
+            continue
+        if schema.name == SCENE_UPDATE_NAME and body != SCENE_UPDATE_SCHEMA:
+            # Foxglove checks scene messages against its own schema, whatever the file stores
+            out.add("bad_schema", f"schema {SCENE_UPDATE_NAME!r} must be Foxglove's official schema; got a different "
+                                  "one (messages are checked against the official schema)")
+            decoded[schema_id] = compiled(SCENE_UPDATE_SCHEMA)
     by_topic = {}
     for channel_id, channel in channels.items():
         by_topic[channel.topic] = channel

@@ -54,7 +54,6 @@ writes nothing; misuse of the file (closed, existing) raises
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any, BinaryIO, Mapping, Sequence
