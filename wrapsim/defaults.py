@@ -14,6 +14,22 @@ ZERO_AREA_RTOL = 1e-12
 MERGE_RTOL = 1e-9
 #: How many offending indices an error message lists.
 MAX_REPORTED = 5
+#: An edge is convex when the neighbour's far corner is at most this fraction of h above the face's
+#: plane (round-off of the plane test on unit-size meshes is ~1e-15; 1e-9 leaves room for coordinates
+#: read from float32 files).
+CONVEX_EDGE_RTOL = 1e-9
+#: Closest-point queries test the faces of this many nearest centroids first, then every face whose
+#: bounding sphere could still hold a closer point.  The result is exact for any value; it only
+#: moves time between the two stages (bench_heat section 5 was measured with 8).
+LOCATE_CANDIDATES = 8
+#: File suffixes whose readers return every triangle's corners separately (STL has no shared
+#: vertices): exactly coincident vertices are welded on load, and reported.
+WELD_SUFFIXES = (".stl",)
+
+#: A surface point's barycentric coordinates may be this far below 0 (round-off of a projection) ...
+BARY_NEGATIVE_TOL = 1e-12
+#: ... and sum to 1 within this.
+BARY_SUM_TOL = 1e-9
 
 # --- heat method -----------------------------------------------------------
 #: Heat time t = HEAT_TIME_FACTOR * h**2.  Crane et al. (2013) use 1; 2 measured best over the
@@ -26,6 +42,12 @@ POISSON_SHIFT = 1e-8
 HEAT_SCALE = 1e250
 #: Faces with a corner's heat below this (or not positive) get X from a larger t.
 HEAT_FLOOR = 1e-290
+#: Face gradients are rescaled by their largest entry before squaring when that entry reaches this
+#: (its square would overflow float64, max ~1e308).
+HEAT_GRADIENT_RESCALE = 1e150
+#: A squared face-gradient norm at or below this (float64's normal range ends near 1e-308, with
+#: margin for the rescaling) has no usable direction: the guarded path takes over.
+HEAT_GRADIENT_NORM2_FLOOR = 1e-280
 #: Each underflow fallback multiplies t by this (the kernel's decay length doubles) ...
 HEAT_FALLBACK_GROWTH = 4.0
 #: ... at most this many times.
@@ -37,13 +59,60 @@ DISTANCE_MATRIX_MAX_BYTES = 2 * 1024**3
 DISTANCE_MATRIX_AUTO_BYTES = 64 * 1024**2
 #: Default number of distance rows kept by the on-demand row cache.
 ROW_CACHE_SIZE = 4096
+#: A precomputation estimated to take longer than this (seconds) says so on one line of stderr.
+BUILD_NOTICE_SECONDS = 1.0
+#: Columns per batched heat solve (distance table) keep the (3m, k) gradient block under this
+#: many bytes: 64 MiB holds 273 columns on the 2562-vertex ellipsoid and stays cache-friendly.
+DISTANCE_BATCH_BYTES = 64 * 1024**2
 
-# --- wrapping solver -------------------------------------------------------
+# --- wrapping solver (mesh) -----------------------------------------------
+#: Newton stops when |f| (paper eq. 2, dimensionless) is below this ...
 NEWTON_TOL = 1e-8
+#: ... and gives up after this many iterations.
 NEWTON_MAX_ITERATIONS = 100
+#: Below this tolerance |f| is round-off (the residual is a product of unit vectors).
+NEWTON_MIN_TOL = 1e-14
+#: Backtracking halves the Newton step at most this many times.
+NEWTON_MAX_BACKTRACKS = 8
+#: Armijo constant of the backtracking line search on |f| (sufficient decrease).
+NEWTON_ARMIJO = 1e-4
+#: A Newton step moves a point at most this fraction of the surface's length scale.
+NEWTON_MAX_STEP = 0.5
+#: After a failed line search the Jacobian is re-taken this fraction of an edge along the step
+#: (just across the kink of the piecewise-smooth residual).
+NEWTON_KINK_PROBE = 0.1
+#: Marching step k, tolerance on |e| and iteration limit (paper §2.3; k = 0.2 as in Table 1).
 MARCHING_STEP = 0.2
 MARCHING_TOL = 0.05
 MARCHING_MAX_ITERATIONS = 200
+#: A walk crossing more edges than this in one step was an absurd step; it stops there.
+WALK_MAX_CROSSINGS = 10_000
+#: The silhouette start checks this many of its shortest candidate pairs for visibility.
+SILHOUETTE_MAX_CHECKS = 16
+#: ... and returns at most this many distinct starts.
+SILHOUETTE_STARTS = 3
+#: A path has at most this many contact segments (over all obstacles).
+MAX_CONTACTS = 8
+#: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.
+MAX_TOPOLOGY_CHANGES = 12
+#: A failed warm step is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps.
+WARM_MAX_SUBSTEPS = 16
+#: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
+VERIFY_RTOL = 1e-9
+#: A free segment tangent to the interpolated surface may dip into the flat faces by this many
+#: times the local sagitta l theta / 8 of the crossed faces (wrapsim/wrap/verify.py) ...
+FREE_SEGMENT_DIP = 1.0
+#: ... or this fraction of the mean edge length, whichever is larger (measured tangent dips on
+#: the shipped bones: below 0.07 h; tests/invariants counts points inside beyond max(0.1 h, 1.5 s)).
+FREE_SEGMENT_DIP_FLOOR = 0.08
+#: Depth samples per stretch of a free segment between two face crossings.
+FREE_SEGMENT_SAMPLES = 5
+#: Segment tests clip to the bounding sphere enlarged by this fraction (and one mean edge).
+BOUNDS_MARGIN = 1e-6
+#: Random cases: endpoints in the shell between these radii, in units of the bounding radius R.
+CASE_SHELL = (1.2, 3.0)
+#: random_cases gives up after this many drawn pairs.
+CASE_MAX_DRAWS = 1_000_000
 #: Geodesics shorter than SHORT_GEODESIC[0] mean edge lengths take their tangents and length
 #: from the chord P-Q, longer than SHORT_GEODESIC[1] from the distance fields; smoothstep between.
 #: A heat field is smoothed over ~sqrt(t) = 1.4 h around its source; (2, 5) measured best on the
@@ -75,3 +144,54 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+
+# --- global stage and strip geodesics (wrapsim/geometry/strip_geodesic.py, wrapsim/wrap/global_stage.py)
+#: Barycentric coordinates may be this far below 0 (or their sum this far from 1): round-off of a
+#: point computed on an edge; below it a coordinate counts as 0 (the point is on the edge).
+BARY_TOL = 1e-12
+#: Two unfolded points closer than this fraction of the first edge are the same funnel point.
+STRIP_POINT_RTOL = 1e-12
+#: A bend vertex is re-routed when the angle on the path's other side is below pi - this (radians):
+#: acos round-off of the wedge angles is ~1e-8, far below any angle deficit that matters.
+STRIP_ANGLE_TOL = 1e-9
+#: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
+STRIP_MAX_REROUTES = 200
+#: Steiner points per mesh edge in the global stage's graph (3 keeps the femur query near 5 ms;
+#: the graph length exceeds the polyhedral shortest path by O(h / (k + 1)) per contact).
+GLOBAL_EDGE_POINTS = 3
+#: Segment-versus-face tests work on at most this many (segment, face) pairs at a time (memory).
+GLOBAL_CHUNK_ELEMENTS = 2_000_000
+#: A face "faces" a viewer when the viewer is above its plane by more than -this fraction of h
+#: (round-off for viewers in the plane of a face, e.g. a bridge along a flat region).
+GLOBAL_FACING_RTOL = 1e-9
+#: A segment from a surface node is tested from this fraction of h along it (so the node's own faces
+#: count only if the segment enters the solid there).
+GLOBAL_SEGMENT_SHIFT_RTOL = 1e-6
+#: The global stage returns at most this many candidates ...
+GLOBAL_CANDIDATES = 4
+#: ... each at most this fraction longer than the shortest ...
+GLOBAL_MAX_EXCESS = 0.25
+#: ... and distinct: fewer than GLOBAL_MAX_OVERLAP of its nodes within GLOBAL_SEPARATION_RTOL h
+#: of an earlier candidate's nodes; at most GLOBAL_MAX_TRIES via-nodes are tried.
+GLOBAL_SEPARATION_RTOL = 3.0
+GLOBAL_MAX_OVERLAP = 0.5
+GLOBAL_MAX_TRIES = 40
+#: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
+GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
+
+# --- environment (wrapsim/Wrap-v0) -------------------------------------------
+#: The workspace is the ball of this many bounding radii around the obstacle; random starts
+#: lie within 3 radii (wrapsim.wrap.cases.OUTER), so an agent has one radius of room beyond them.
+ENV_WORKSPACE_RADII = 4.0
+#: A step that would leave the workspace stops this fraction of its radius inside the boundary.
+ENV_WORKSPACE_MARGIN = 0.999
+#: Random starts redrawn at most this many times until the cold solve converges.
+ENV_START_DRAWS = 100
+#: The default target length L0 (1 + A sin(2 pi t / period)): relative amplitude A ...
+ENV_TARGET_AMPLITUDE = 0.05
+#: ... and period in seconds (1 Hz, the observation's phase uses the same period).
+ENV_TARGET_PERIOD = 1.0
+#: The analytic reference solves with this geodesic integrator tolerance: on the paper's three
+#: motions it moves the reference length by < 1e-10 m (1e-7 of the mesh's own length error on the
+#: 2562-vertex ellipsoid) and takes 0.64x the time of the default 1e-10 (benchmarks/bench_env.py).
+ENV_REFERENCE_GEODESIC_TOL = 1e-8
