@@ -14,7 +14,13 @@ choice was made; ``read_log`` and ``validate_log`` times; and the per-message
 schema check with ``fastjsonschema`` (what wrapsim uses) against the
 ``jsonschema`` package, interleaved.
 
-    python benchmarks/bench_logs.py [--steps 500] [--repeats 5] [--no-record]
+With ``--against-previous``, also runs ``write_step`` of the writer before
+issue 11 (commit 33dd374: 17 state fields, no obstacles, taken with ``git
+archive``) and of this one (28 fields, the ellipsoid on ``/wrap/obstacles``)
+in alternating fresh processes and reports the ratio, which stays meaningful
+on a loaded machine.
+
+    python benchmarks/bench_logs.py [--steps 500] [--repeats 5] [--against-previous] [--no-record]
 """
 
 from __future__ import annotations
@@ -150,6 +156,73 @@ def schema_checks(repeats: int) -> dict[str, tuple[float, float, float]]:
     return {k: _summary(v) for k, v in out.items()}
 
 
+PREVIOUS = "33dd374"
+_PREVIOUS_STEP = r'''
+import sys, time, tempfile, numpy as np
+sys.path.insert(0, ROOT)
+from wrapsim.logs import LogWriter, episode_path
+rng = np.random.default_rng(0)
+P = rng.normal(size=(66, 3)) * 0.05
+def state(k):
+    return dict(t=0.02 * k, step=k, origin=rng.normal(size=3), insertion=rng.normal(size=3), entry=rng.normal(size=3),
+                exit=rng.normal(size=3), length=float(rng.random()), length_rate_fd=float(rng.normal()),
+                length_rate_scholz=float(rng.normal()), length_ref=float(rng.random()),
+                length_rate_ref=float(rng.normal()), iterations=4, residual=1e-13, converged=True, status="converged",
+                reference_status="converged", fallbacks=[])
+S = [state(k) for k in range(N)]
+vo, vi = rng.normal(size=3), rng.normal(size=3)
+M = {"surface": {}, "solver": {}, "dt": 0.02, "motion": None, "seed": 0}
+with tempfile.TemporaryDirectory() as d:
+    with LogWriter(episode_path(d, "b"), M) as w:
+        t0 = time.perf_counter()
+        for k in range(N):
+            w.write_step(S[k], v_origin=vo, v_insertion=vi, path_points=P)
+        print((time.perf_counter() - t0) / N * 1e6)
+'''
+_CURRENT_STEP = r'''
+import sys, time, tempfile, numpy as np
+sys.path.insert(0, ROOT); sys.path.insert(0, ROOT + "/benchmarks")
+from bench_logs import METADATA as M, _state
+from wrapsim import load_surface
+from wrapsim.logs import LogWriter, episode_path
+rng = np.random.default_rng(0)
+P = rng.normal(size=(66, 3)) * 0.05
+S = [_state(rng, k) for k in range(N)]
+vo, vi = rng.normal(size=3), rng.normal(size=3)
+with tempfile.TemporaryDirectory() as d:
+    with LogWriter(episode_path(d, "b"), M, obstacles=[load_surface("ellipsoid")]) as w:
+        t0 = time.perf_counter()
+        for k in range(N):
+            w.write_step(S[k], v_origin=vo, v_insertion=vi, path_points=P)
+        print((time.perf_counter() - t0) / N * 1e6)
+'''
+
+
+def against_previous(repeats: int, steps: int) -> dict[str, tuple[float, float, float]]:
+    """write_step (flush_every=1) of the previous writer and of this one, alternating fresh processes (µs)."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    env.pop("PYTHONPATH", None)
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "archive", PREVIOUS, "wrapsim", "envs"], cwd=root, capture_output=True,
+                                 check=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        os.symlink(Path(tmp) / "envs", Path(tmp) / "wrapsim" / "envs")  # the old layout imported wrapsim.envs
+        times: dict[str, list[float]] = {"previous": [], "this": []}
+        for _ in range(repeats):
+            for name, code, where in (("previous", _PREVIOUS_STEP, tmp), ("this", _CURRENT_STEP, str(root))):
+                out = subprocess.run([sys.executable, "-c", f"N = {steps}\nROOT = {where!r}\n" + code],
+                                     capture_output=True, text=True, env=env, check=True)
+                times[name].append(float(out.stdout.split()[-1]))
+    ratios = [b / a for a, b in zip(times["previous"], times["this"])]
+    return {f"write_step, previous writer ({PREVIOUS})": _summary(times["previous"]),
+            "write_step, this writer": _summary(times["this"]), "this / previous": _summary(ratios)}
+
+
 def _summary(values: list[float]) -> tuple[float, float, float]:
     q1, med, q3 = np.percentile(values, [25, 50, 75])
     return float(med), float(q1), float(q3)
@@ -159,6 +232,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=500, help="calls per repeat")
     parser.add_argument("--repeats", type=int, default=5, help="repeats (median and IQR over them)")
+    parser.add_argument("--against-previous", action="store_true",
+                        help=f"also compare write_step with the writer of commit {PREVIOUS}, alternating processes")
     parser.add_argument("--no-record", action="store_true", help="print only, do not update docs/results.md")
     args = parser.parse_args()
     from wrapsim import load_surface
@@ -174,6 +249,7 @@ def main() -> None:
                     runs[c].setdefault(k, []).append(v)
         once = episodes(directory, obstacles)
     checks = schema_checks(args.repeats)
+    previous = against_previous(args.repeats, 2 * args.steps) if args.against_previous else {}
     results = {c: {k: _summary(v) for k, v in runs[c].items()} for c in compressions}
     names = list(results["none"])
     V = obstacles[0]
@@ -203,6 +279,11 @@ def main() -> None:
     for label in ("state", "scene (66-point path)"):
         ratio = checks[f"{label}: jsonschema"][0] / checks[f"{label}: fastjsonschema"][0]
         lines.append(f"| {label}: jsonschema / fastjsonschema | {ratio:.0f} x |")
+    if previous:
+        lines += ["", f"Against the writer before issue 11, alternating fresh processes ({args.repeats} x "
+                      f"{2 * args.steps} steps each, flush_every=1; µs per step except the ratio):", "",
+                  "| write_step | median [IQR] |", "|---|---|"]
+        lines += [f"| {k} | {m:.2f} [{a:.2f}, {b:.2f}] |" for k, (m, a, b) in previous.items()]
     body = "\n".join(lines)
     if args.no_record:
         print(body)

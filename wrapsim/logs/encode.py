@@ -151,6 +151,7 @@ def converters(fields: tuple[Field, ...]) -> tuple[tuple[str, Converter], ...]:
 
 _STATE = converters(STATE_FIELDS)
 _STATE_NAMES = frozenset(STATE_FIELD_NAMES)
+_STATE_WHERE = tuple((name, f"state.{name}", convert) for name, convert in _STATE)
 
 
 def state_message(state: Any) -> dict:
@@ -168,7 +169,7 @@ def state_message(state: Any) -> dict:
         unknown = [k for k in state if k not in _STATE_NAMES]
         raise InputError(f"state must have exactly the fields of wrapsim.logs.state.STATE_FIELDS; "
                          f"missing {missing}, unknown {unknown}")
-    return {name: convert(state[name], f"state.{name}") for name, convert in _STATE}
+    return {name: convert(state[name], where) for name, where, convert in _STATE_WHERE}
 
 
 def action_message(t: float, step: int, v_origin: Any, v_insertion: Any) -> dict:
