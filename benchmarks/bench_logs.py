@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -200,7 +201,6 @@ with tempfile.TemporaryDirectory() as d:
 
 def against_previous(repeats: int, steps: int) -> dict[str, tuple[float, float, float]]:
     """write_step (flush_every=1) of the previous writer and of this one, alternating fresh processes (µs)."""
-    import os
     import subprocess
     import sys
 
@@ -248,6 +248,7 @@ def main() -> None:
                 for k, v in measure(directory, c, args.steps, obstacles, r).items():
                     runs[c].setdefault(k, []).append(v)
         once = episodes(directory, obstacles)
+    load_before = os.getloadavg()[0]
     checks = schema_checks(args.repeats)
     previous = against_previous(args.repeats, 2 * args.steps) if args.against_previous else {}
     results = {c: {k: _summary(v) for k, v in runs[c].items()} for c in compressions}
@@ -279,6 +280,8 @@ def main() -> None:
     for label in ("state", "scene (66-point path)"):
         ratio = checks[f"{label}: jsonschema"][0] / checks[f"{label}: fastjsonschema"][0]
         lines.append(f"| {label}: jsonschema / fastjsonschema | {ratio:.0f} x |")
+    lines += ["", f"Load average (1 min) of the machine when the figures were taken: {load_before:.1f} on "
+                  f"{os.cpu_count()} cores; other processes share it, so compare within a table, not across runs."]
     if previous:
         lines += ["", f"Against the writer before issue 11, alternating fresh processes ({args.repeats} x "
                       f"{2 * args.steps} steps each, flush_every=1; µs per step except the ratio):", "",
