@@ -69,6 +69,9 @@ COMPRESSIONS = ("", "lz4", "zstd")
 #: Chunks smaller than this are stored uncompressed: for the few-kilobyte chunk of one step,
 #: compressing costs more time than it saves space (benchmarks/bench_logs.py).
 MIN_COMPRESSED_CHUNK = 8192
+#: zstd level 1: on the 2562-vertex obstacle message (193 kB of JSON) it is twice as fast as the default
+#: level 3 and compresses better (39.6 vs 45.5 kB), measured with zstandard 0.26 (benchmarks/bench_logs.py file sizes).
+ZSTD_LEVEL = 1
 
 
 def _record(record: McapRecord) -> bytes:
@@ -87,7 +90,7 @@ def _compressor(compression: str):
     if compression == "zstd":
         import zstandard
 
-        return zstandard.ZstdCompressor().compress
+        return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
     raise InputError(f"compression must be one of {COMPRESSIONS}; got {compression!r}")
 
 

@@ -30,9 +30,9 @@ in ``/wrap/state``.
 
 from __future__ import annotations
 
-from typing import Any
-
+import functools
 import json
+from typing import Any
 
 import numpy as np
 
@@ -189,7 +189,17 @@ def path_entity(path_points: np.ndarray, entry: list[float] | None, exit: list[f
         if point is not None:
             spheres.append(f'{{"pose":{{"position":{_point(point)},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},'
                            f'"size":{{"x":{d},"y":{d},"z":{d}}},"color":{color}}}')
-    return stamped(_entity_body("path", frame_id, {}, lines=[line], spheres=spheres), t_ns)
+    head, middle, tail = _path_parts(frame_id)
+    return f'{{"timestamp":{stamp(t_ns)},{head}{",".join(spheres)}{middle}{line}{tail}'
+
+
+@functools.lru_cache(maxsize=8)
+def _path_parts(frame_id: str) -> tuple[str, str, str]:
+    """The path entity's text around its spheres and line (built once per frame id; a step only fills them in)."""
+    text = _entity_body("path", frame_id, {}, lines=["\0L"], spheres=["\0S"])
+    head, rest = text.split("\0S")
+    middle, tail = rest.split("\0L")
+    return head, middle, tail
 
 
 def scene_update(entities: list[str]) -> bytes:
