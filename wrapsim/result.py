@@ -19,6 +19,7 @@ an object owned and typed by the solver that made the result.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -113,6 +114,17 @@ class ContactPoint:
         """Unit bitangent B = T x N (paper §2.1)."""
         return np.cross(self.tangent, self.normal)
 
+    @classmethod
+    def _unchecked(cls, xyz: np.ndarray, normal: np.ndarray, tangent: np.ndarray) -> "ContactPoint":
+        """A point from read-only float64 (3,) arrays, taken as they are (no copy, no check).
+
+        For solvers on their warm path, which hand over arrays nobody else
+        writes to; everyone else uses the constructor.
+        """
+        obj = object.__new__(cls)
+        obj.__dict__.update(xyz=xyz, normal=normal, tangent=tangent, face=None, bary=None)
+        return obj
+
 
 @dataclass(frozen=True)
 class ContactSegment:
@@ -139,7 +151,7 @@ class ContactSegment:
 
 
 def _unit_or_zero(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
+    n = math.sqrt(float(v @ v))  # what np.linalg.norm computes for a vector, without its dispatch
     return v / n if n > 0.0 else np.zeros(3)
 
 
@@ -217,6 +229,27 @@ class WrapResult:
                 object.__setattr__(self, "failure", status.value.replace("_", " "))
         object.__setattr__(self, "length", length)
 
+    @classmethod
+    def _unchecked(cls, origin: np.ndarray, insertion: np.ndarray, status: Status,
+                   segments: tuple[ContactSegment, ...], length: float, residual: np.ndarray, iterations: int,
+                   converged: bool, diagnostics: Mapping[str, Any], warm: Any,
+                   directions: tuple[np.ndarray, np.ndarray] | None = None) -> "WrapResult":
+        """A result of a usable path (``status.ok``) from values a solver has already made right.
+
+        Read-only float64 arrays, a Status, a tuple of segments, a finite
+        float length, int iterations, bool converged, a diagnostics dict the
+        result takes over, and optionally :attr:`directions` as computed by
+        the solver.  Nothing is copied or checked: for solvers on their warm
+        path; everyone else uses the constructor.
+        """
+        obj = object.__new__(cls)
+        obj.__dict__.update(origin=origin, insertion=insertion, status=status, segments=segments, length=length,
+                            residual=residual, iterations=iterations, converged=converged, events=(),
+                            failure="", diagnostics=MappingProxyType(diagnostics), warm=warm)
+        if directions is not None:
+            obj.__dict__["directions"] = directions
+        return obj
+
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state["diagnostics"] = dict(self.diagnostics)
@@ -266,7 +299,7 @@ class WrapResult:
             return np.full(1, math.nan)
         return np.array([float(np.linalg.norm(b - a)) for a, b in self.free_segments()])
 
-    @property
+    @functools.cached_property
     def directions(self) -> tuple[np.ndarray, np.ndarray]:
         """Unit vectors e_O (from O along the first free segment) and e_I (along the last one, into I).
 
