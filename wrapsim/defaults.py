@@ -75,3 +75,19 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+#: First step of a geodesic shot without a previous step size, relative to the length scale
+#: (the Dormand-Prince controller corrects it within a step or two).
+ANALYTIC_GEODESIC_FIRST_STEP = 0.05
+#: A geodesic shot gives up (its residual becomes NaN) after this many accepted steps; the warm
+#: ellipsoid and torus shots take 10-40.
+ANALYTIC_GEODESIC_MAX_STEPS = 100000
+#: Projection onto the ellipsoid: Newton along the gradient stops at a step below this fraction of
+#: the length scale (a few ulps) ...
+ANALYTIC_PROJECTION_RTOL = 1e-15
+#: ... or after this many steps (from a point in the tangent plane it takes 3-5).
+ANALYTIC_PROJECTION_MAX_ITERATIONS = 50
+#: Newton steps on the analytic shapes are capped at this fraction of the length scale (positions,
+#: length) and at this many radians (the turn of the start direction) ...
+ANALYTIC_NEWTON_STEP_CAP = 0.5
+#: ... and the line search halves a step at most this many times.
+ANALYTIC_LINE_SEARCH_HALVINGS = 6

@@ -42,12 +42,15 @@ def rotation_xyz(euler) -> np.ndarray:
 
 
 def cases() -> list[Case]:
-    """Sphere, ellipsoid (axis-aligned and rotated) and torus scenes of the agreement tests."""
+    """Sphere, cylinder (rotated), ellipsoid (axis-aligned and rotated) and torus scenes of the agreement tests."""
     a = np.array
     rot = (0.3, -0.4, 0.5)
+    rot_cylinder = (0.2, 0.3, -0.1)
     return [
         Case("sphere", Sphere(1.0, (0.1, -0.2, 0.05)), (0, 0, 0), a([-2.0, 0.5, 0.1]), a([0.1, -0.5, 0.2]),
              a([2.0, 0.3, -0.1]), a([0.1, 0.8, 0.05])),
+        Case("cylinder", Cylinder(0.8, (0.1, -0.2, 0.0), rotation_xyz(rot_cylinder)), rot_cylinder,
+             a([-2.0, 0.5, 0.3]), a([0.1, -0.4, 0.3]), a([2.0, 0.3, -0.4]), a([0.1, 1.0, 0.0])),
         Case("ellipsoid", Ellipsoid((1.0, 0.75, 0.5)), (0, 0, 0), a([-2.0, 0.5, 0.1]), a([0.1, 0.2, 0.0]),
              a([2.0, 0.3, -0.1]), a([0.0, 1.0, 0.0])),
         Case("ellipsoid_rotated", Ellipsoid((1.0, 0.75, 0.5), (0.2, 0.1, -0.1), rotation_xyz(rot)), rot,

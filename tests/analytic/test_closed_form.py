@@ -135,7 +135,7 @@ def test_bad_inputs():
         sphere_wrap((0, 0, 0), -1.0, (2, 0, 0), (3, 0, 0))
     with pytest.raises(InputError, match="hint must not lie on the line"):
         sphere_wrap((0, 0, 0), 1.0, (-2, 0.5, 0), (2, 0.5, 0), hint=(0, 0.5, 0))
-    with pytest.raises(TypeError, match="Cylinder"):
+    with pytest.raises(InputError, match="Cylinder"):
         cylinder_wrap(Sphere(1.0), (2, 0, 0), (-2, 0, 0))
 
 

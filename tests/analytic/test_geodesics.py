@@ -9,7 +9,7 @@ from wrapsim.analytic import Ellipsoid, Torus, geodesics
 
 def _start(shape, p, v):
     P = shape._project_local(np.asarray(p, float))
-    n, _ = shape._frame_local(P)
+    n = shape.normal(shape._to_world(P)) @ shape.rotation
     t = np.asarray(v, float) - (np.asarray(v, float) @ n) * n
     return P.tolist(), (t / np.linalg.norm(t)).tolist()
 
@@ -18,11 +18,18 @@ def test_round_ellipsoid_matches_the_great_circle():
     shape = Ellipsoid((0.8, 0.8, 0.8))
     P, t = _start(shape, (0.3, 0.5, 0.2), (0.2, -0.1, 1.0))
     got = shape._shot(P, t, 2.0)
-    ref = geodesics.sphere_shot(0.8, P, t, 2.0)
+    # the great circle of radius R, written out here: j1 = cos(s/R), j2 = R sin(s/R)
+    R, a = 0.8, 2.0 / 0.8
+    P, t = np.array(P), np.array(t)
+    Q = P * np.cos(a) + R * t * np.sin(a)
+    te = -P * np.sin(a) / R + t * np.cos(a)
     # local tol 1e-10 per step over ~50 steps: ~1e-9 global
-    np.testing.assert_allclose(got[0], ref[0], atol=5e-9)
-    np.testing.assert_allclose(got[1], ref[1], atol=5e-9)
-    np.testing.assert_allclose(got[2:6], ref[2:6], atol=1e-7)  # Jacobi fields ride without error control
+    np.testing.assert_allclose(got.Q, Q, atol=5e-9)
+    np.testing.assert_allclose(got.t_end, te, atol=5e-9)
+    # Jacobi fields ride without error control
+    np.testing.assert_allclose([got.j1, got.dj1, got.j2, got.dj2],
+                               [np.cos(a), -np.sin(a) / R, R * np.sin(a), np.cos(a)], atol=1e-7)
+    assert got.steps > 0 and got.ok
 
 
 def test_torus_keeps_clairauts_invariant():
@@ -48,7 +55,7 @@ def test_default_tolerance_global_error():
     tight = shape._shot(P, t, 2.0, tol_geodesic=1e-14)
     err = max(np.max(np.abs(np.subtract(default[0], tight[0]))), np.max(np.abs(np.subtract(default[1], tight[1]))))
     assert err < 1e-8, err
-    assert default[6]["steps"] < tight[6]["steps"]
+    assert default.steps < tight.steps
 
 
 def test_negative_length_shoots_backwards():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from wrapsim.analytic import Cylinder, Ellipsoid, Sphere, Torus
+from wrapsim.analytic import Cylinder, Ellipsoid, Sphere, Torus, twin
 from wrapsim.errors import InputError
 
 ROT = Rotation.from_euler("XYZ", (0.3, -0.4, 0.5)).as_matrix()
@@ -103,7 +103,7 @@ def test_world_frame_normal_is_rotated(shape):
 @pytest.mark.parametrize("shape", SHAPES, ids=IDS)
 def test_to_mesh_is_closed_outward_and_on_the_surface(shape):
     surface = shape.to_mesh(2)  # the Surface constructor rejects open or inconsistently wound meshes
-    assert surface.analytic is shape
+    assert twin(surface) == shape  # the surface keeps a plain description of its twin
     V, F = surface.vertices, surface.faces
     volume = np.einsum("ij,ij->i", V[F[:, 0]] - shape.centre, np.cross(V[F[:, 1]] - shape.centre,
                                                                        V[F[:, 2]] - shape.centre)).sum() / 6

@@ -28,16 +28,16 @@ def test_jacobian_matches_finite_differences(scene):
     shape, O, I, hint = scene
     res = wrap_shape(shape, O, I, hint=hint)
     o, i = shape._to_local(O), shape._to_local(I)
-    P, t, L = path.update(shape, shape._to_local(res.entry.xyz), res.entry.tangent @ shape.rotation,
-                          res.geodesic_length, np.array([0.01, -0.02, 0.03, 0.01]))
-    ev = path.evaluate(shape, o, i, P, t, L, 1e-13)
+    P, t, L = path.update_at(shape, shape._to_local(res.entry.xyz), res.entry.tangent @ shape.rotation,
+                             res.geodesic_length, np.array([0.01, -0.02, 0.03, 0.01]))
+    ev = path.evaluate_at(shape, o, i, P, t, L, 1e-13)
     J = path.jacobian(ev)
     h = 1e-6
     for k in range(4):
         d = np.zeros(4)
         d[k] = h
-        fp = path.evaluate(shape, o, i, *path.update(shape, P, t, L, d), 1e-13).f
-        fm = path.evaluate(shape, o, i, *path.update(shape, P, t, L, -d), 1e-13).f
+        fp = np.array(path.evaluate_at(shape, o, i, *path.update_at(shape, P, t, L, d), 1e-13).f)
+        fm = np.array(path.evaluate_at(shape, o, i, *path.update_at(shape, P, t, L, -d), 1e-13).f)
         # central difference: truncation ~ h^2 ~ 1e-12; integration noise 1e-13 / h ~ 1e-7
         np.testing.assert_allclose(J[:, k], (fp - fm) / (2 * h), atol=1e-6)
 

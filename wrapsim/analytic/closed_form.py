@@ -25,9 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from ..result import Status, WrapResult
 from .. import checks as _checks
+from ..errors import InputError
+from ..result import Status, WrapResult
 from . import path as _path
+from .shapes import Cylinder, Sphere
 from .side import perpendicular, side_direction
 
 
@@ -87,18 +89,17 @@ def cylinder_params(radius: float, o: np.ndarray, i: np.ndarray, side: np.ndarra
 
 
 def _closed_form(shape, params, origin: Any, insertion: Any, hint: Any) -> WrapResult:
-    from .solver import check_endpoints
-
-    O, I, o, i = check_endpoints(shape, origin, insertion)
+    O, I, o, i = _path.check_endpoints(shape, origin, insertion)
     h = None if hint is None else shape._to_local(_checks.point("hint", hint))
     s, v = shape._deepest_local(o, i)
     if v >= 0.0:
         return _path.no_contact(shape, O, I, {"method": "closed_form"})
     side, ambiguous = side_direction(shape, o, i, h, s)
     P, t, length = params(shape.radius, o, i, side)
-    ev = _path.evaluate(shape, o, i, P, t, length, 0.0)
-    valid = ev.D_P @ ev.t > 0 and ev.D_Q @ ev.T_Q > 0
-    return _path.to_result(shape, O, I, ev, Status.CONVERGED if valid else Status.INVALID_PATH, 0, valid,
+    ev = _path.evaluate_at(shape, o, i, P, t, length)
+    out = np.empty(_path.OUT_SIZE)
+    valid = _path.summary(ev, shape.centre, shape.rotation, O, I, out)
+    return _path.to_result(shape, O, I, out, Status.CONVERGED if valid else Status.INVALID_PATH, 0, valid,
                            {"method": "closed_form", "ambiguous_side": ambiguous})
 
 
@@ -133,8 +134,6 @@ def sphere_wrap(centre: Any, radius: float, origin: Any, insertion: Any, *, hint
     InputError
         For a bad radius, centre, endpoint (non-finite or inside) or hint.
     """
-    from .shapes import Sphere
-
     return _closed_form(Sphere(radius, centre), sphere_params, origin, insertion, hint)
 
 
@@ -145,8 +144,6 @@ def cylinder_wrap(cylinder, origin: Any, insertion: Any, *, hint: Any = None) ->
     the axis), which gives the shorter way round; otherwise as for
     :func:`sphere_wrap`.
     """
-    from .shapes import Cylinder
-
     if not isinstance(cylinder, Cylinder):
-        raise TypeError(f"cylinder must be a wrapsim.analytic.Cylinder; got {type(cylinder).__name__}")
+        raise InputError(f"cylinder must be a wrapsim.analytic.Cylinder; got {type(cylinder).__name__}")
     return _closed_form(cylinder, cylinder_params, origin, insertion, hint)

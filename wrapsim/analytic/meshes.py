@@ -19,37 +19,37 @@ from typing import Any
 
 import numpy as np
 
+from .. import checks as _checks
 from ..errors import InputError
 from ..mesh.builtin import icosphere
-from .. import checks as _checks
+from .implicit import CYLINDER, ELLIPSOID, SPHERE, TORUS
 
 
 def mesh_of(shape, subdivisions: int, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
     """Local-frame vertices (n, 3) and faces (m, 3) of ``shape`` (see the module docstring)."""
-    from .shapes import Cylinder, Ellipsoid, Sphere, Torus
-
+    kind = shape._kind
     if isinstance(subdivisions, bool) or int(subdivisions) != subdivisions or subdivisions < 0:
         raise InputError(f"subdivisions must be a non-negative integer; got {subdivisions!r}")
     s = int(subdivisions)
-    allowed = {"length"} if isinstance(shape, Cylinder) else set()
+    allowed = {"length"} if kind == CYLINDER else set()
     extra = set(kwargs) - allowed
     if extra:
         raise InputError(f"unknown to_mesh argument(s) for {type(shape).__name__}: {sorted(extra)}")
-    if isinstance(shape, Sphere):
+    if kind == SPHERE:
         V, F = icosphere(s)
         return V * shape.radius, F
-    if isinstance(shape, Ellipsoid):
+    if kind == ELLIPSOID:
         V, F = icosphere(s)
         return V * shape.radii, F
-    if isinstance(shape, Cylinder):
+    if kind == CYLINDER:
         length = kwargs.get("length")
         length = 4.0 * shape.radius if length is None else _checks.positive("length", length)
         return capped_cylinder(shape.radius, length, 8 * 2**s)
-    if isinstance(shape, Torus):
+    if kind == TORUS:
         n_minor = 8 * 2**s
         n_major = max(3, int(math.ceil(n_minor * shape.major / shape.minor)))
         return torus_grid(shape.major, shape.minor, n_major, n_minor)
-    raise TypeError(f"no mesh for {type(shape).__name__}")
+    raise InputError(f"no mesh for {type(shape).__name__}; expected a sphere, cylinder, ellipsoid or torus")
 
 
 def capped_cylinder(radius: float, length: float, n_around: int) -> tuple[np.ndarray, np.ndarray]:

@@ -3,7 +3,8 @@
 The surface segment is the geodesic shot from the entry point P in the unit
 direction t for the arc length ``length`` (Scholz et al. 2016 §3: a geodesic
 is parametrized by its start point, direction and length).  Its end is the
-exit point Q.  All of this module works in the shape's local frame.
+exit point Q.  The kernels of this module work in the shape's local frame on
+3-tuples (:mod:`wrapsim.analytic.implicit`).
 
 The residual is the paper's eq. (2) with the trihedra of §2.1: at P,
 ``T_P = t``; at Q, ``T_Q = -t_end`` (pointing back to P); ``B = T x N``;
@@ -34,116 +35,244 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from .. import checks, defaults
+from ..compiled import kernel
+from ..errors import InputError
 from ..result import ContactPoint, ContactSegment, Status, WrapResult
-from . import geodesics
+from .geodesics import shot
+from .implicit import axpy, cross, divided, dot, frame, matvec, normal, norm, project, scaled, sub, tangent_at
 
 
-@dataclass
-class PathEval:
-    """A geodesic and its wrapping residual (local frame, see the module docstring)."""
+class PathEval(NamedTuple):
+    """A geodesic and its wrapping residual (local frame, see the module docstring).
 
-    P: np.ndarray
-    t: np.ndarray
+    Vectors are 3-tuples, shape operators row-major 9-tuples.
+    """
+
+    P: tuple
+    t: tuple
     length: float
-    Q: np.ndarray
-    t_end: np.ndarray
-    jacobi: tuple  # j1, j1', j2, j2' at the end
-    n_P: np.ndarray
-    S_P: np.ndarray
-    n_Q: np.ndarray
-    S_Q: np.ndarray
-    D_P: np.ndarray
-    D_Q: np.ndarray
+    Q: tuple
+    #: Forward unit tangent at Q (T_Q = -t_end).
+    t_end: tuple
+    #: j1, j1', j2, j2' at the end.
+    jacobi: tuple
+    n_P: tuple
+    S_P: tuple
+    n_Q: tuple
+    S_Q: tuple
+    D_P: tuple
+    D_Q: tuple
     d_P: float
     d_Q: float
-    f: np.ndarray
-    info: dict
-
-    @property
-    def T_Q(self) -> np.ndarray:
-        return -self.t_end
+    #: The residual of eq. (2), (D_P.N_P, D_P.B_P, D_Q.N_Q, D_Q.B_Q).
+    f: tuple
+    #: Integrator steps of the shot and its next step size (0.0: closed form).
+    steps: int
+    h: float
 
     @property
     def error(self) -> float:
         """max |f_i|."""
-        return float(np.max(np.abs(self.f)))
+        return _max_abs(self.f)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors (np.cross costs ~10 us of dispatch on this path)."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
-    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+def settings(geodesic_tol: float | None = None) -> tuple:
+    """The numeric settings the kernels take, read from :mod:`wrapsim.defaults` now.
+
+    ``(geodesic_tol, first_step, max_steps, projection_rtol, projection_max_iterations)``.
+    """
+    return (defaults.ANALYTIC_GEODESIC_TOL if geodesic_tol is None else float(geodesic_tol),
+            float(defaults.ANALYTIC_GEODESIC_FIRST_STEP), int(defaults.ANALYTIC_GEODESIC_MAX_STEPS),
+            float(defaults.ANALYTIC_PROJECTION_RTOL), int(defaults.ANALYTIC_PROJECTION_MAX_ITERATIONS))
 
 
-def evaluate(shape, o: np.ndarray, i: np.ndarray, P: np.ndarray, t: np.ndarray, length: float,
-             geodesic_tol: float, h0: float | None = None) -> PathEval:
-    """Shoot the geodesic (P, t, length) and evaluate the residual f of eq. (2)."""
-    Q, te, j1, dj1, j2, dj2, info = shape._shot(P.tolist(), t.tolist(), float(length), geodesic_tol, h0)
-    Q = np.array(Q)
-    n_P, S_P = shape._frame_local(P)
-    n_Q, S_Q = shape._frame_local(Q)
-    te = np.array(te)
-    te = te - (te @ n_Q) * n_Q
-    te /= math.sqrt(te @ te)
-    vP = P - o
-    vQ = Q - i
-    d_P = math.sqrt(vP @ vP)
-    d_Q = math.sqrt(vQ @ vQ)
-    D_P = vP / d_P
-    D_Q = vQ / d_Q
-    B_P = _cross(t, n_P)
-    T_Q = -te
-    B_Q = _cross(T_Q, n_Q)
-    f = np.array([D_P @ n_P, D_P @ B_P, D_Q @ n_Q, D_Q @ B_Q])
-    return PathEval(P, t, float(length), Q, te, (j1, dj1, j2, dj2), n_P, S_P, n_Q, S_Q, D_P, D_Q, d_P, d_Q, f, info)
+@kernel
+def _max_abs(f):
+    m = abs(f[0])
+    for k in range(1, 4):
+        a = abs(f[k])
+        if a > m or a != a:
+            m = a
+    return m
 
 
-def _end_rows(T, N, S, D, d, dX, dtheta) -> np.ndarray:
-    """(2, 4) derivatives of (D.N, D.B) at one end for the four variations (rows of dX, dtheta)."""
-    B = _cross(T, N)
-    dD = (dX - np.outer(dX @ D, D)) / d
-    dN = dX @ S.T
-    DT, DN = D @ T, D @ N
-    rows = np.empty((2, 4))
-    rows[0] = dD @ N + dN @ D
-    # D . dB with dB = -dtheta T - (B . dN) N
-    rows[1] = dD @ B - dtheta * DT - (dN @ B) * DN
-    return rows
+@kernel
+def evaluate(kind, prm, scale, o, i, P, t, length, h0, cfg):
+    """Shoot the geodesic (P, t, length) and evaluate the residual f of eq. (2): a :class:`PathEval`.
+
+    ``h0`` is the integrator's first step (0: default); ``cfg`` is :func:`settings`.
+    A shot the integrator gave up on has a NaN residual.
+    """
+    s = shot(kind, prm, scale, P, t, length, cfg[0], h0, cfg[1], cfg[2])
+    Q = s.Q
+    n_P, S_P = frame(kind, prm, P)
+    n_Q, S_Q = frame(kind, prm, Q)
+    te = axpy(-dot(s.t_end, n_Q), n_Q, s.t_end)
+    te = divided(te, norm(te))
+    vP = sub(P, o)
+    vQ = sub(Q, i)
+    d_P = norm(vP)
+    d_Q = norm(vQ)
+    D_P = divided(vP, d_P)
+    D_Q = divided(vQ, d_Q)
+    B_P = cross(t, n_P)
+    T_Q = scaled(te, -1.0)
+    B_Q = cross(T_Q, n_Q)
+    f = (dot(D_P, n_P), dot(D_P, B_P), dot(D_Q, n_Q), dot(D_Q, B_Q))
+    return PathEval(P, t, length, Q, te, (s.j1, s.dj1, s.j2, s.dj2), n_P, S_P, n_Q, S_Q, D_P, D_Q, d_P, d_Q,
+                    f, s.steps, s.h)
 
 
-def jacobian(ev: PathEval) -> np.ndarray:
+@kernel
+def _end_rows(J, row, T, N, S, D, d, dX, dtheta):
+    """Rows ``row``, ``row + 1`` of J: derivatives of (D.N, D.B) at one end for the four variations."""
+    B = cross(T, N)
+    DT, DN = dot(D, T), dot(D, N)
+    for k in range(4):
+        X = dX[k]
+        dD = divided(axpy(-dot(X, D), D, X), d)
+        dN = matvec(S, X)
+        J[row, k] = dot(dD, N) + dot(dN, D)
+        # D . dB with dB = -dtheta T - (B . dN) N
+        J[row + 1, k] = dot(dD, B) - dtheta[k] * DT - dot(dN, B) * DN
+
+
+@kernel
+def jacobian(ev):
     """(4, 4) Jacobian of f with respect to the four natural variations (module docstring)."""
     j1, dj1, j2, dj2 = ev.jacobi
-    t, n_P = ev.t, ev.n_P
-    b = _cross(t, n_P)
-    te, n_Q = ev.t_end, ev.n_Q
-    b_end = _cross(te, n_Q)
-    zero = np.zeros(3)
+    b = cross(ev.t, ev.n_P)
+    te = ev.t_end
+    b_end = cross(te, ev.n_Q)
+    zero = (0.0, 0.0, 0.0)
     J = np.empty((4, 4))
-    J[0:2] = _end_rows(t, n_P, ev.S_P, ev.D_P, ev.d_P, np.array([t, b, zero, zero]), np.array([0.0, 0.0, 1.0, 0.0]))
-    J[2:4] = _end_rows(-te, n_Q, ev.S_Q, ev.D_Q, ev.d_Q, np.array([te, j1 * b_end, j2 * b_end, te]),
-                       np.array([0.0, dj1, dj2, 0.0]))
+    _end_rows(J, 0, ev.t, ev.n_P, ev.S_P, ev.D_P, ev.d_P, (ev.t, b, zero, zero), (0.0, 0.0, 1.0, 0.0))
+    _end_rows(J, 2, scaled(te, -1.0), ev.n_Q, ev.S_Q, ev.D_Q, ev.d_Q,
+              (te, scaled(b_end, j1), scaled(b_end, j2), te), (0.0, dj1, dj2, 0.0))
     return J
 
 
-def update(shape, P: np.ndarray, t: np.ndarray, length: float, delta: np.ndarray):
-    """Apply a step of the natural variations: new (P, t, length) on the surface."""
-    n, _ = shape._frame_local(P)
-    b = _cross(t, n)
-    P_new = shape._project_local(P + delta[0] * t + delta[1] * b)
-    t_new = t + delta[2] * b
-    return P_new, tangent_at(shape, P_new, t_new), float(length + delta[3])
+@kernel
+def update(kind, prm, scale, P, t, length, delta, cfg):
+    """Apply a step ``delta`` (4,) of the natural variations: new (P, t, length) on the surface."""
+    n = normal(kind, prm, P)
+    b = cross(t, n)
+    moved = axpy(delta[1], b, axpy(delta[0], t, P))
+    P_new = project(kind, prm, scale, moved, cfg[3], cfg[4])
+    t_new = axpy(delta[2], b, t)
+    return P_new, tangent_at(kind, prm, P_new, t_new), length + delta[3]
 
 
-def tangent_at(shape, P: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The unit tangent at P closest to direction ``v`` (v minus its normal part, normalised)."""
-    n, _ = shape._frame_local(P)
-    w = v - (v @ n) * n
-    return w / math.sqrt(w @ w)
+# --- world-frame summary of a path, the one thing results are built from -------------------
+#: Layout of :func:`summary`'s output: world-frame entry point, normal and tangent, exit point,
+#: normal and tangent (3 each), the residual (4), scalars, and the unit directions e_O (from O
+#: to the entry) and e_I (from the exit to I) of the rate formula (3 each).
+OUT_P, OUT_NP, OUT_TP, OUT_Q, OUT_NQ, OUT_TQ, OUT_F = 0, 3, 6, 9, 12, 15, 18
+OUT_GEODESIC, OUT_LENGTH, OUT_ERROR, OUT_H, OUT_STEPS, OUT_VALID = 22, 23, 24, 25, 26, 27
+OUT_EO, OUT_EI = 28, 31
+OUT_SIZE = 34
+
+
+@kernel
+def _to_world(R, c, v, out, at):
+    for r in range(3):
+        out[at + r] = R[r, 0] * v[0] + R[r, 1] * v[1] + R[r, 2] * v[2] + c[r]
+
+
+@kernel
+def _unit_between(out, a, b_array, b, at):
+    """out[at:at+3] = unit vector from out[a:a+3] to b_array[b:b+3] (zero when they coincide)."""
+    v0, v1, v2 = b_array[b] - out[a], b_array[b + 1] - out[a + 1], b_array[b + 2] - out[a + 2]
+    n = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    if n > 0.0:
+        out[at], out[at + 1], out[at + 2] = v0 / n, v1 / n, v2 / n
+    else:
+        out[at], out[at + 1], out[at + 2] = 0.0, 0.0, 0.0
+
+
+@kernel
+def summary(ev, centre, rotation, O, I, out):
+    """Write the world-frame summary of ``ev`` into ``out`` (:data:`OUT_SIZE`,); ``O``, ``I`` world
+    endpoints.  Returns whether the path is tangent-continuous (D_P along T_P, D_Q along T_Q,
+    geodesic length >= 0)."""
+    zero = np.zeros(3)
+    T_Q = scaled(ev.t_end, -1.0)
+    _to_world(rotation, centre, ev.P, out, OUT_P)
+    _to_world(rotation, zero, ev.n_P, out, OUT_NP)
+    _to_world(rotation, zero, ev.t, out, OUT_TP)
+    _to_world(rotation, centre, ev.Q, out, OUT_Q)
+    _to_world(rotation, zero, ev.n_Q, out, OUT_NQ)
+    _to_world(rotation, zero, T_Q, out, OUT_TQ)
+    for k in range(4):
+        out[OUT_F + k] = ev.f[k]
+    out[OUT_GEODESIC] = ev.length
+    out[OUT_LENGTH] = ev.d_P + ev.length + ev.d_Q
+    out[OUT_ERROR] = _max_abs(ev.f)
+    out[OUT_H] = ev.h
+    out[OUT_STEPS] = ev.steps
+    valid = dot(ev.D_P, ev.t) > 0.0 and dot(ev.D_Q, T_Q) > 0.0 and ev.length >= 0.0
+    out[OUT_VALID] = 1.0 if valid else 0.0
+    # e_O = (P - O)/|P - O| and e_I = (I - Q)/|I - Q|, as WrapResult.directions computes them
+    for r in range(3):
+        out[OUT_EO + r] = O[r]
+    _unit_between(out, OUT_EO, out, OUT_P, OUT_EO)
+    _unit_between(out, OUT_Q, I, 0, OUT_EI)
+    return valid
+
+
+# --- Python faces of the kernels, for the rare paths and for tests ----------------------------
+def _tup(v) -> tuple:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def evaluate_at(shape, o, i, P, t, length: float, geodesic_tol: float | None = None,
+                h0: float | None = None) -> PathEval:
+    """:func:`evaluate` on local arrays or tuples (``h0`` None: the default first step)."""
+    return evaluate(shape._kind, shape._prm, shape.length_scale, _tup(o), _tup(i), _tup(P), _tup(t), float(length),
+                    0.0 if h0 is None else float(h0), settings(geodesic_tol))
+
+
+def update_at(shape, P, t, length: float, delta) -> tuple:
+    """:func:`update` on local arrays or tuples: new (P, t, length)."""
+    d = np.asarray(delta, dtype=np.float64)
+    return update(shape._kind, shape._prm, shape.length_scale, _tup(P), _tup(t), float(length),
+                  (float(d[0]), float(d[1]), float(d[2]), float(d[3])), settings())
+
+
+def tangent(shape, P, v) -> np.ndarray:
+    """The unit tangent at local point P closest to the local direction v, as an array."""
+    return np.array(tangent_at(shape._kind, shape._prm, _tup(P), _tup(v)))
+
+
+def check_endpoints(shape, origin, insertion):
+    """Coerce O and I; raise InputError when one is inside the shape or they coincide.
+
+    Returns
+    -------
+    O, I : (3,) float
+        World frame.
+    o, i : (3,) float
+        Local frame.
+    """
+    O = checks.point("origin", origin)
+    I = checks.point("insertion", insertion)
+    o, i = shape._to_local(O), shape._to_local(I)
+    for name, x, xl in (("origin", O, o), ("insertion", I, i)):
+        if float(shape._value_local(xl[None])[0]) < inside_limit(shape):
+            raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside {shape!r}")
+    if np.array_equal(O, I):
+        raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
+    return O, I, o, i
+
+
+def inside_limit(shape) -> float:
+    """A point is inside when the implicit value is below this (``ANALYTIC_INSIDE_RTOL``, in the value's unit)."""
+    return -defaults.ANALYTIC_INSIDE_RTOL * (shape.length_scale if shape._value_is_distance else 1.0)
 
 
 @dataclass(frozen=True)
@@ -162,20 +291,25 @@ class ShapeWarmState:
     geodesic_h: float | None = None
 
 
-def to_result(shape, O: np.ndarray, I: np.ndarray, ev: PathEval, status: Status, iterations: int,
+def to_result(shape, O: np.ndarray, I: np.ndarray, out: np.ndarray, status: Status, iterations: int,
               converged: bool, diagnostics: dict, geodesic_h: float | None = None) -> WrapResult:
-    """World-frame :class:`~wrapsim.WrapResult` of the path ``ev``."""
+    """World-frame :class:`~wrapsim.WrapResult` from a :func:`summary` ``out``, which it takes over
+    (made read-only: the result's arrays are views of it).  ``O`` and ``I`` are fresh arrays it
+    takes over too."""
     warm = ShapeWarmState(shape.key, geodesic_h)
     if not status.ok:
-        return WrapResult(O, I, status, (), math.nan, ev.f, iterations, False,
-                          failure=f"{status.value}: max |f| = {np.max(np.abs(ev.f)):.3g}",
+        return WrapResult(O, I, status, (), math.nan, out[OUT_F:OUT_F + 4], iterations, False,
+                          failure=f"{status.value}: max |f| = {out[OUT_ERROR]:.3g}",
                           diagnostics=diagnostics, warm=warm)
-    R = shape.rotation
-    entry = ContactPoint(shape._to_world(ev.P), R @ ev.n_P, R @ ev.t)
-    exit_ = ContactPoint(shape._to_world(ev.Q), R @ ev.n_Q, R @ ev.T_Q)
-    length = ev.d_P + ev.length + ev.d_Q
-    return WrapResult(O, I, status, (ContactSegment(0, entry, exit_, ev.length),), length, ev.f, iterations,
-                      converged, diagnostics=diagnostics, warm=warm)
+    # the warm path's result: no copies, no checks (the kernel made every value)
+    out.setflags(write=False)
+    O.setflags(write=False)
+    I.setflags(write=False)
+    entry = ContactPoint._unchecked(out[OUT_P:OUT_P + 3], out[OUT_NP:OUT_NP + 3], out[OUT_TP:OUT_TP + 3])
+    exit_ = ContactPoint._unchecked(out[OUT_Q:OUT_Q + 3], out[OUT_NQ:OUT_NQ + 3], out[OUT_TQ:OUT_TQ + 3])
+    return WrapResult._unchecked(O, I, status, (ContactSegment(0, entry, exit_, out[OUT_GEODESIC]),),
+                                 float(out[OUT_LENGTH]), out[OUT_F:OUT_F + 4], iterations, bool(converged),
+                                 diagnostics, warm, (out[OUT_EO:OUT_EO + 3], out[OUT_EI:OUT_EI + 3]))
 
 
 def no_contact(shape, O: np.ndarray, I: np.ndarray, diagnostics: dict) -> WrapResult:

@@ -22,11 +22,12 @@ from typing import Any
 
 import numpy as np
 
+from .. import checks as _checks
 from .. import defaults
 from ..errors import InputError
-from .. import checks as _checks
-from . import geodesics
-from .path import tangent_at
+from ..mesh.surface import Surface
+from . import geodesics, implicit, meshes
+from .path import tangent
 
 
 class Shape:
@@ -37,9 +38,23 @@ class Shape:
     and a geodesic shot; everything else is shared.
     """
 
+    #: The kernels' shape code (:mod:`wrapsim.analytic.implicit`).
+    _kind = -1
+
     def __init__(self, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         self.centre = _readonly(_checks.point("centre", centre))
         self.rotation = _readonly(_checks.rotation("rotation", rotation))
+        # computed once: read on every solve
+        self._prm = _readonly(self._kernel_params())
+        self.length_scale = float(self._length_scale())
+        self.key = (type(self).__name__, self._params(), tuple(self.centre.tolist()),
+                    tuple(self.rotation.ravel().tolist()))
+
+    def _kernel_params(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _length_scale(self) -> float:
+        raise NotImplementedError
 
     # -- identity ---------------------------------------------------------------
     def _params(self) -> tuple:
@@ -52,11 +67,16 @@ class Shape:
     def __hash__(self) -> int:
         return hash((type(self).__name__, self._params(), self.centre.tobytes(), self.rotation.tobytes()))
 
+    #: key : tuple -- the shape's identity as plain values: kind, parameters, centre, rotation.
+    #: length_scale : float -- a characteristic size in metres (the solver's tolerances are relative to it).
+
     @property
-    def key(self) -> tuple:
-        """The shape's identity as plain values: kind, parameters, centre, rotation."""
-        return (type(self).__name__, self._params(), tuple(self.centre.tolist()),
-                tuple(self.rotation.ravel().tolist()))
+    def description(self) -> dict:
+        """The shape as plain values (``kind``, its parameters, ``centre``, ``rotation``), e.g.
+        ``{"kind": "sphere", "radius": 1.0, "centre": (0.0, 0.0, 0.0), "rotation": ((1.0, 0.0, 0.0), ...)}``;
+        :func:`shape_from_description` makes the shape again.  A mesh's twin is stored like this."""
+        return {"kind": type(self).__name__.lower(), **self._named_params(), "centre": tuple(self.centre.tolist()),
+                "rotation": tuple(tuple(r) for r in self.rotation.tolist())}
 
     def geodesic_polyline(self, segment: Any, n: int = 64) -> np.ndarray:
         """A (k, 3) polyline along a result's contact segment on this shape (world frame).
@@ -65,7 +85,7 @@ class Shape:
         tangent for its geodesic length.
         """
         P = self._project_local(self._to_local(segment.entry.xyz))
-        t = tangent_at(self, P, segment.entry.tangent @ self.rotation)
+        t = tangent(self, P, segment.entry.tangent @ self.rotation)
         return geodesics.geodesic_points(self, P, t, segment.geodesic_length, int(n))
 
     def __repr__(self) -> str:
@@ -73,11 +93,6 @@ class Shape:
         return f"{type(self).__name__}({args}, centre={self.centre.tolist()})"
 
     def _named_params(self) -> dict:
-        raise NotImplementedError
-
-    @property
-    def length_scale(self) -> float:
-        """A characteristic size in metres (the solver's tolerances are relative to it)."""
         raise NotImplementedError
 
     # -- frames -------------------------------------------------------------------
@@ -88,13 +103,9 @@ class Shape:
         return np.asarray(p, dtype=np.float64) @ self.rotation.T + self.centre
 
     def _points(self, x: Any) -> tuple[np.ndarray, bool]:
-        a = np.asarray(x, dtype=np.float64)
-        single = a.ndim == 1
-        a = np.atleast_2d(a)
-        if a.ndim != 2 or a.shape[1] != 3:
-            raise InputError(f"points must have shape (3,) or (n, 3); got {np.shape(x)}")
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"points must be finite; got {np.asarray(x).tolist()}")
+        """Local (n, 3) points of a (3,) point or an (n, 3) array, and whether it was one point."""
+        single = np.ndim(x) == 1
+        a = _checks.point("points", x)[None] if single else _checks.points("points", x)
         return self._to_local(a), single
 
     # -- implicit function (world frame, vectorised) -------------------------------
@@ -162,43 +173,46 @@ class Shape:
     def project(self, x: Any) -> np.ndarray:
         """A point of the surface near ``x`` (the closest one on sphere, cylinder and torus)."""
         p, single = self._points(x)
-        q = np.array([self._project_local(row) for row in p])
+        q = implicit.projections(self._kind, self._prm, self.length_scale, np.ascontiguousarray(p),
+                                 float(defaults.ANALYTIC_PROJECTION_RTOL),
+                                 int(defaults.ANALYTIC_PROJECTION_MAX_ITERATIONS))
         w = self._to_world(q)
         return w[0] if single else w
 
-    # -- for the solver (local frame) ----------------------------------------------
-    def _frame_local(self, p: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Unit normal n and shape operator S = P H P / |g| (P = I - n n^T) at a local point."""
-        p = np.asarray(p, dtype=np.float64)[None]
-        g = self._gradient_local(p)[0]
-        H = self._hessian_local(p)[0]
-        gn = math.sqrt(g @ g)
-        n = g / gn
-        Pt = _EYE - n[:, None] * n[None, :]
-        return n, Pt @ H @ Pt / gn
-
+    # -- local frame, through the kernels of wrapsim.analytic.implicit ----------------------
     #: True when :meth:`value` is a signed distance (metres), False for the ellipsoid's quadric.
     _value_is_distance = True
     #: True for sphere and cylinder, whose geodesics are closed forms (no integration error).
     _closed_form_geodesics = False
 
-    def _inside_tolerance(self) -> float:
-        return defaults.ANALYTIC_INSIDE_RTOL
+    def _value_local(self, p: np.ndarray) -> np.ndarray:
+        return implicit.values(self._kind, self._prm, np.ascontiguousarray(p, dtype=np.float64))
+
+    def _gradient_local(self, p: np.ndarray) -> np.ndarray:
+        return implicit.gradients(self._kind, self._prm, np.ascontiguousarray(p, dtype=np.float64))
+
+    def _hessian_local(self, p: np.ndarray) -> np.ndarray:
+        return implicit.hessians(self._kind, self._prm, np.ascontiguousarray(p, dtype=np.float64))
 
     def _project_local(self, p: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """A surface point near the local point p (3,)."""
+        return np.array(implicit.project(self._kind, self._prm, self.length_scale, _tup(p),
+                                         float(defaults.ANALYTIC_PROJECTION_RTOL),
+                                         int(defaults.ANALYTIC_PROJECTION_MAX_ITERATIONS)))
 
     def _deepest_local(self, o: np.ndarray, i: np.ndarray) -> tuple[float, float]:
         """Segment parameter s in [0, 1] and value there; the value is < 0 iff the segment enters."""
-        raise NotImplementedError
+        return implicit.deepest(self._kind, self._prm, _tup(o), _tup(i))
 
-    def _shot(self, P, t, length, tol_geodesic=defaults.ANALYTIC_GEODESIC_TOL, h0=None):
-        raise NotImplementedError
+    def _shot(self, P: Any, t: Any, length: float, tol_geodesic: float | None = None,
+              h0: float | None = None) -> geodesics.Shot:
+        """The geodesic from local P along local unit t for ``length`` (:func:`~wrapsim.analytic.geodesics.shoot`)."""
+        return geodesics.shoot(self, P, t, length, tol_geodesic, h0)
 
     # -- contact and extent -----------------------------------------------------
     def segment_hits(self, a: Any, b: Any) -> bool:
         """True when the segment a-b enters the shape (the wrapping contact test)."""
-        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        a, b = _checks.point("a", a), _checks.point("b", b)
         return bool(self._deepest_local(self._to_local(a), self._to_local(b))[1] < 0.0)
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
@@ -216,13 +230,11 @@ class Shape:
         Returns
         -------
         wrapsim.mesh.Surface
-            With ``analytic=self``.
+            With ``analytic=self.description`` (:func:`twin` gives the shape back).
         """
-        from ..mesh.surface import Surface
-        from . import meshes
-
         V, F = meshes.mesh_of(self, subdivisions, **kwargs)
-        return Surface(self._to_world(V), F, name=f"{type(self).__name__.lower()}-{int(subdivisions)}", analytic=self)
+        return Surface(self._to_world(V), F, name=f"{type(self).__name__.lower()}-{int(subdivisions)}",
+                       analytic=self.description)
 
 
 class Sphere(Shape):
@@ -238,10 +250,12 @@ class Sphere(Shape):
         Proper rotation (identity by default).
     """
 
+    _kind = implicit.SPHERE
+    _closed_form_geodesics = True
+
     def __init__(self, radius: float, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         self.radius = _checks.positive("radius", radius)
         super().__init__(centre, rotation)
-        self._closed_form_geodesics = True
 
     def _params(self):
         return (self.radius,)
@@ -249,33 +263,14 @@ class Sphere(Shape):
     def _named_params(self):
         return {"radius": self.radius}
 
-    @property
-    def length_scale(self) -> float:
+    def _kernel_params(self):
+        return np.array([self.radius])
+
+    def _length_scale(self):
         return self.radius
-
-    def _value_local(self, p):
-        return np.linalg.norm(p, axis=1) - self.radius
-
-    def _gradient_local(self, p):
-        return p / np.linalg.norm(p, axis=1, keepdims=True)
-
-    def _hessian_local(self, p):
-        r = np.linalg.norm(p, axis=1)
-        n = p / r[:, None]
-        return (np.eye(3)[None] - n[:, :, None] * n[:, None, :]) / r[:, None, None]
-
-    def _project_local(self, p):
-        r = np.linalg.norm(p)
-        return p * (self.radius / r) if r > 0 else np.array([0.0, 0.0, self.radius])
-
-    def _deepest_local(self, o, i):
-        return _deepest_sphere(o, i, self.radius)
 
     def _bounding_radius(self):
         return self.radius
-
-    def _shot(self, P, t, length, tol_geodesic=None, h0=None):
-        return geodesics.sphere_shot(self.radius, P, t, length)
 
 
 class Cylinder(Shape):
@@ -291,10 +286,12 @@ class Cylinder(Shape):
         Proper rotation; the axis is its third column (world z by default).
     """
 
+    _kind = implicit.CYLINDER
+    _closed_form_geodesics = True
+
     def __init__(self, radius: float, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         self.radius = _checks.positive("radius", radius)
         super().__init__(centre, rotation)
-        self._closed_form_geodesics = True
 
     def _params(self):
         return (self.radius,)
@@ -302,39 +299,16 @@ class Cylinder(Shape):
     def _named_params(self):
         return {"radius": self.radius}
 
-    @property
-    def length_scale(self) -> float:
+    def _kernel_params(self):
+        return np.array([self.radius])
+
+    def _length_scale(self):
         return self.radius
 
     @property
     def axis(self) -> np.ndarray:
         """Unit axis direction in the world frame."""
         return self.rotation[:, 2].copy()
-
-    def _value_local(self, p):
-        return np.hypot(p[:, 0], p[:, 1]) - self.radius
-
-    def _gradient_local(self, p):
-        r = np.hypot(p[:, 0], p[:, 1])
-        return np.stack([p[:, 0] / r, p[:, 1] / r, np.zeros(len(p))], axis=1)
-
-    def _hessian_local(self, p):
-        r = np.hypot(p[:, 0], p[:, 1])
-        e = np.stack([-p[:, 1] / r, p[:, 0] / r, np.zeros(len(p))], axis=1)
-        return e[:, :, None] * e[:, None, :] / r[:, None, None]
-
-    def _project_local(self, p):
-        r = math.hypot(p[0], p[1])
-        if r == 0.0:
-            return np.array([self.radius, 0.0, p[2]])
-        return np.array([p[0] * self.radius / r, p[1] * self.radius / r, p[2]])
-
-    def _deepest_local(self, o, i):
-        s, v = _deepest_sphere(np.array([o[0], o[1], 0.0]), np.array([i[0], i[1], 0.0]), self.radius)
-        return s, v
-
-    def _shot(self, P, t, length, tol_geodesic=None, h0=None):
-        return geodesics.cylinder_shot(self.radius, P, t, length)
 
     def _bounding_radius(self):
         return 2.0 * self.radius
@@ -353,6 +327,9 @@ class Ellipsoid(Shape):
         Proper rotation; column k is the direction of semi-axis k.
     """
 
+    _kind = implicit.ELLIPSOID
+    _value_is_distance = False
+
     def __init__(self, radii: Any, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         try:
             r = np.array(radii, dtype=np.float64)
@@ -364,9 +341,6 @@ class Ellipsoid(Shape):
             raise InputError(f"radii must be positive and finite; got {r.tolist()}")
         self.radii = _readonly(r)
         super().__init__(centre, rotation)
-        self._value_is_distance = False
-        a2 = r**2
-        self._rhs_params = (1 / a2[0], 1 / a2[1], 1 / a2[2], 1 / float(np.prod(a2)))
 
     def _params(self):
         return tuple(self.radii.tolist())
@@ -374,45 +348,12 @@ class Ellipsoid(Shape):
     def _named_params(self):
         return {"radii": tuple(self.radii.tolist())}
 
-    @property
-    def length_scale(self) -> float:
+    def _kernel_params(self):
+        a2 = self.radii**2
+        return np.array([*self.radii, 1 / a2[0], 1 / a2[1], 1 / a2[2], 1 / float(np.prod(a2))])
+
+    def _length_scale(self):
         return float(np.mean(self.radii))
-
-    def _value_local(self, p):
-        return 0.5 * (np.sum((p / self.radii) ** 2, axis=1) - 1.0)
-
-    def _gradient_local(self, p):
-        return p / self.radii**2
-
-    def _hessian_local(self, p):
-        return np.repeat(np.diag(1.0 / self.radii**2)[None], len(p), axis=0)
-
-    def _project_local(self, p):
-        # Newton on the level set along the gradient, then a radial polish in
-        # scaled coordinates (exactly on the quadric up to round-off).
-        u = p / self.radii
-        nu = np.linalg.norm(u)
-        if nu == 0.0:
-            return np.array([0.0, 0.0, self.radii[2]])
-        x = np.array(p, dtype=np.float64)
-        for _ in range(50):
-            g = x / self.radii**2
-            f = 0.5 * (np.sum((x / self.radii) ** 2) - 1.0)
-            step = f / (g @ g) * g
-            x = x - step
-            if np.linalg.norm(step) < 1e-15 * self.length_scale:
-                break
-        return x / np.linalg.norm(x / self.radii)
-
-    def _deepest_local(self, o, i):
-        s, v = _deepest_sphere(o / self.radii, i / self.radii, 1.0)
-        uo, ui = o / self.radii, i / self.radii
-        u = uo + s * (ui - uo)
-        return s, 0.5 * (float(u @ u) - 1.0)
-
-    def _shot(self, P, t, length, tol_geodesic=defaults.ANALYTIC_GEODESIC_TOL, h0=None):
-        return geodesics.numeric_shot(geodesics.ellipsoid_rhs, self._rhs_params, P, t, length, tol_geodesic,
-                                      self.length_scale, h0)
 
     def _bounding_radius(self):
         return float(np.max(self.radii))
@@ -433,6 +374,8 @@ class Torus(Shape):
         Proper rotation; the axis is its third column.
     """
 
+    _kind = implicit.TORUS
+
     def __init__(self, major: float, minor: float, centre: Any = (0.0, 0.0, 0.0), rotation: Any = None):
         self.major = _checks.positive("major", major)
         self.minor = _checks.positive("minor", minor)
@@ -440,7 +383,6 @@ class Torus(Shape):
             raise InputError(
                 f"minor must be smaller than major (a ring torus); got major={major!r}, minor={minor!r}")
         super().__init__(centre, rotation)
-        self._rhs_params = (self.major, self.minor)
 
     def _params(self):
         return (self.major, self.minor)
@@ -448,76 +390,49 @@ class Torus(Shape):
     def _named_params(self):
         return {"major": self.major, "minor": self.minor}
 
-    @property
-    def length_scale(self) -> float:
+    def _kernel_params(self):
+        return np.array([self.major, self.minor])
+
+    def _length_scale(self):
         return self.minor
-
-    def _tube(self, p):
-        rho = np.hypot(p[:, 0], p[:, 1])
-        q = rho - self.major
-        d = np.hypot(q, p[:, 2])
-        return rho, q, d
-
-    def _value_local(self, p):
-        return self._tube(p)[2] - self.minor
-
-    def _gradient_local(self, p):
-        rho, q, d = self._tube(p)
-        return np.stack([q * p[:, 0] / (rho * d), q * p[:, 1] / (rho * d), p[:, 2] / d], axis=1)
-
-    def _hessian_local(self, p):
-        rho, q, d = self._tube(p)
-        er = np.stack([p[:, 0] / rho, p[:, 1] / rho, np.zeros(len(p))], axis=1)
-        ez = np.array([0.0, 0.0, 1.0])
-        ephi = np.stack([-p[:, 1] / rho, p[:, 0] / rho, np.zeros(len(p))], axis=1)
-        em = (-p[:, 2] / d)[:, None] * er + (q / d)[:, None] * ez
-        return (em[:, :, None] * em[:, None, :] / d[:, None, None]
-                + (q / (rho * d))[:, None, None] * ephi[:, :, None] * ephi[:, None, :])
-
-    def _project_local(self, p):
-        rho = math.hypot(p[0], p[1])
-        er = np.array([p[0] / rho, p[1] / rho, 0.0]) if rho > 0 else np.array([1.0, 0.0, 0.0])
-        core = self.major * er
-        v = np.asarray(p, dtype=np.float64) - core
-        nv = np.linalg.norm(v)
-        if nv == 0.0:
-            v, nv = er, 1.0
-        return core + v * (self.minor / nv)
-
-    def _deepest_local(self, o, i):
-        # F(s) = (|x|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2) has the sign of the tube value
-        # (it is that value times a positive factor); minimise it over [0, 1].
-        R, r = self.major, self.minor
-        D = i - o
-        a2, a1, a0 = D @ D, 2 * (o @ D), o @ o + R * R - r * r
-        b2, b1, b0 = D[0] ** 2 + D[1] ** 2, 2 * (o[0] * D[0] + o[1] * D[1]), o[0] ** 2 + o[1] ** 2
-        quartic = np.polysub(np.polymul([a2, a1, a0], [a2, a1, a0]), 4 * R * R * np.array([b2, b1, b0]))
-        cands = [0.0, 1.0]
-        for root in np.roots(np.polyder(quartic)):
-            if abs(root.imag) < 1e-12 and 0.0 < root.real < 1.0:
-                cands.append(float(root.real))
-        s = min(cands, key=lambda c: np.polyval(quartic, c))
-        x = o + s * D
-        return s, float(self._value_local(x[None])[0])
-
-    def _shot(self, P, t, length, tol_geodesic=defaults.ANALYTIC_GEODESIC_TOL, h0=None):
-        return geodesics.numeric_shot(geodesics.torus_rhs, self._rhs_params, P, t, length, tol_geodesic,
-                                      self.length_scale, h0)
 
     def _bounding_radius(self):
         return self.major + self.minor
 
 
 _EYE = np.eye(3)
+_KINDS = {"sphere": Sphere, "cylinder": Cylinder, "ellipsoid": Ellipsoid, "torus": Torus}
 
 
-def _deepest_sphere(o: np.ndarray, i: np.ndarray, radius: float) -> tuple[float, float]:
-    """Closest point of segment o-i to the origin: parameter s and |x| - radius."""
-    D = i - o
-    dd = float(D @ D)
-    s = 0.0 if dd == 0.0 else min(1.0, max(0.0, -float(o @ D) / dd))
-    x = o + s * D
-    return s, math.sqrt(float(x @ x)) - radius
+def shape_from_description(description: Any) -> Shape:
+    """The shape a plain description stands for (:attr:`Shape.description`; ``centre`` and
+    ``rotation`` may be left out).
+
+    Raises
+    ------
+    InputError
+        For a description that is not a mapping with a known ``kind`` and that kind's parameters.
+    """
+    if isinstance(description, Shape):
+        return description
+    if not isinstance(description, dict) or description.get("kind") not in _KINDS:
+        raise InputError(f"a shape description must be a dict with kind one of {sorted(_KINDS)}; "
+                         f"got {description!r}")
+    args = {k: v for k, v in description.items() if k != "kind"}
+    try:
+        return _KINDS[description["kind"]](**args)
+    except TypeError as exc:
+        raise InputError(f"bad parameters for a {description['kind']}: {sorted(args)} ({exc})") from exc
+
+
+def twin(surface: Any) -> Shape | None:
+    """The smooth shape a mesh approximates (``surface.analytic``: a description or None), as a shape."""
+    description = getattr(surface, "analytic", None)
+    return None if description is None else shape_from_description(description)
+
+
+def _tup(v) -> tuple:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _adjugate(H: np.ndarray) -> np.ndarray:

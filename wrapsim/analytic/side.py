@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import defaults
 from ..errors import InputError
+from .implicit import CYLINDER, TORUS
 
 
 def perpendicular(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -50,8 +51,7 @@ def side_direction(shape, o: np.ndarray, i: np.ndarray, hint_local: np.ndarray |
                 f"got {shape._to_world(hint_local).tolist()}")
         return d / nd, False
     x = o + s_deep * (i - o)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = shape._gradient_local(x[None])[0]
+    g = shape._gradient_local(x[None])[0]  # NaN on a centre or axis point: the kernels do not raise
     d = perpendicular(g, u) if np.all(np.isfinite(g)) else np.zeros(3)
     nd = math.sqrt(d @ d)
     if nd > 0.0 and _offset(shape, x, u) > defaults.ANALYTIC_COLLINEAR_RTOL * scale:
@@ -67,11 +67,9 @@ def _offset(shape, x: np.ndarray, u: np.ndarray) -> float:
     Where this vanishes, a centred shape offers no preferred side.  A torus
     has no such point on a segment that enters it, so it never counts.
     """
-    from .shapes import Cylinder, Torus
-
-    if isinstance(shape, Torus):
+    if shape._kind == TORUS:
         return math.inf
-    if isinstance(shape, Cylinder):
+    if shape._kind == CYLINDER:
         return math.hypot(x[0], x[1])
     w = perpendicular(x, u)
     return math.sqrt(w @ w)

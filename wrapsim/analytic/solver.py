@@ -27,6 +27,13 @@ Initial guess, in this order
        step is halved when Newton fails).  The cable so ends on the side of
        ``d``.
     Each guess that fails falls through to the next.
+
+Compiled and Python parts
+    The warm step -- endpoint tests, contact test, guess 1, Newton with its
+    shots, Jacobians and line search, the validity test and the world-frame
+    summary -- is one kernel call (:func:`warm_solve`).  The rare paths
+    (guesses 2 and 3, the side choice, the continuation's bisection) are
+    Python calling the same :func:`newton` kernel.
 """
 
 from __future__ import annotations
@@ -36,44 +43,164 @@ from typing import Any
 
 import numpy as np
 
-from .. import defaults
+from .. import checks, defaults
+from ..compiled import kernel
 from ..errors import ConvergenceError, InputError
 from ..result import Status, WrapResult
-from .. import checks as _checks
 from . import path as _path
 from .closed_form import cylinder_params, sphere_params
+from .implicit import SPHERE, CYLINDER, deepest, project, tangent_at, value
+from .path import OUT_ERROR, OUT_H, OUT_SIZE, OUT_STEPS, PathEval, ShapeWarmState, evaluate, jacobian, summary, update
 from .side import side_direction
 
 
-def check_endpoints(shape, origin: Any, insertion: Any):
-    """Coerce O and I; raise InputError when one is inside the shape.
+# --- kernels ---------------------------------------------------------------------------------
+@kernel
+def solve4(J, b):
+    """x with J x = b for a (4, 4) J, by Gaussian elimination with partial pivoting.
+
+    Returns (x, ok); ok is False when a pivot is exactly zero (J singular).
+    """
+    A = J.copy()
+    x = np.empty(4)
+    for k in range(4):
+        x[k] = b[k]
+    for c in range(4):
+        p = c
+        for r in range(c + 1, 4):
+            if abs(A[r, c]) > abs(A[p, c]):
+                p = r
+        if A[p, c] == 0.0:
+            return x, False
+        if p != c:
+            for k in range(4):
+                A[c, k], A[p, k] = A[p, k], A[c, k]
+            x[c], x[p] = x[p], x[c]
+        for r in range(c + 1, 4):
+            m = A[r, c] / A[c, c]
+            for k in range(c, 4):
+                A[r, k] -= m * A[c, k]
+            x[r] -= m * x[c]
+    for c in range(3, -1, -1):
+        s = x[c]
+        for k in range(c + 1, 4):
+            s -= A[c, k] * x[k]
+        x[c] = s / A[c, c]
+    return x, True
+
+
+@kernel
+def newton(kind, prm, scale, o, i, P, t, length, h0, tol, max_iterations, cap, halvings, cfg):
+    """Damped Newton on the natural variations from (P, t, length).
+
+    Each step solves J delta = -f, is scaled down to at most ``cap * scale``
+    in position and length and ``cap`` radians in direction, and is halved
+    (at most ``halvings`` times) until |f| decreases.
 
     Returns
     -------
-    O, I : (3,) float
-        World frame.
-    o, i : (3,) float
-        Local frame.
+    ev : PathEval
+        The last accepted path.
+    iterations : int
+    converged : bool
+        max |f| < ``tol``.
+    h0 : float
+        The integrator's next step size (0.0 on the closed-form shapes).
     """
-    O = _checks.point("origin", origin)
-    I = _checks.point("insertion", insertion)
-    o = shape._to_local(O)
-    i = shape._to_local(I)
-    limit = -shape._inside_tolerance() * (shape.length_scale if shape._value_is_distance else 1.0)
-    for name, x, xl in (("origin", O, o), ("insertion", I, i)):
-        v = float(shape._value_local(xl[None])[0])
-        if v < limit:
-            raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside {shape!r}")
-    if np.array_equal(O, I):
-        raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
-    return O, I, o, i
+    ev = evaluate(kind, prm, scale, o, i, P, t, length, h0, cfg)
+    if ev.h != 0.0:
+        h0 = ev.h
+    norm = ev.f[0] ** 2 + ev.f[1] ** 2 + ev.f[2] ** 2 + ev.f[3] ** 2
+    for it in range(max_iterations + 1):
+        if _path._max_abs(ev.f) < tol:
+            return ev, it, True, h0
+        if it == max_iterations:
+            break
+        J = jacobian(ev)
+        minus_f = np.empty(4)
+        for k in range(4):
+            minus_f[k] = -ev.f[k]
+        delta, ok = solve4(J, minus_f)
+        if not ok:
+            break
+        big = max(abs(delta[0]), abs(delta[1]), abs(delta[3])) / (cap * scale)
+        big = max(big, abs(delta[2]) / cap)
+        if big > 1.0:
+            for k in range(4):
+                delta[k] /= big
+        step = 1.0
+        trial = ev
+        tnorm = math.inf
+        for _ in range(halvings):
+            d = (step * delta[0], step * delta[1], step * delta[2], step * delta[3])
+            Pc, tc, lc = update(kind, prm, scale, ev.P, ev.t, ev.length, d, cfg)
+            trial = evaluate(kind, prm, scale, o, i, Pc, tc, lc, h0, cfg)
+            tnorm = trial.f[0] ** 2 + trial.f[1] ** 2 + trial.f[2] ** 2 + trial.f[3] ** 2
+            if tnorm < norm or not math.isfinite(norm):
+                break
+            step *= 0.5
+        if not math.isfinite(tnorm):
+            break
+        ev, norm = trial, tnorm
+        if ev.h != 0.0:
+            h0 = ev.h
+    return ev, max_iterations, False, h0
+
+
+#: :func:`warm_solve` codes.
+ORIGIN_INSIDE, INSERTION_INSIDE, SAME_POINTS, NO_CONTACT, SOLVED, FAILED, NO_WARM = range(7)
+
+
+@kernel
+def _local(rotation, centre, x):
+    """R^T (x - c) as a 3-tuple."""
+    d0, d1, d2 = x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]
+    return (d0 * rotation[0, 0] + d1 * rotation[1, 0] + d2 * rotation[2, 0],
+            d0 * rotation[0, 1] + d1 * rotation[1, 1] + d2 * rotation[2, 1],
+            d0 * rotation[0, 2] + d1 * rotation[1, 2] + d2 * rotation[2, 2])
+
+
+@kernel
+def warm_solve(kind, prm, scale, centre, rotation, O, I, inside, warm, entry, entry_tangent, warm_length, h0,
+               tol, max_iterations, cap, halvings, cfg, out):
+    """The whole warm step in one call (module docstring).
+
+    Returns ``(code, iterations, converged, h0)``; on SOLVED and FAILED the
+    path's :func:`~wrapsim.analytic.path.summary` is in ``out``.  ``warm``
+    is False when there is no warm start in contact (code NO_WARM: the
+    caller goes on with the other guesses).
+    """
+    o = _local(rotation, centre, O)
+    i = _local(rotation, centre, I)
+    if value(kind, prm, o) < inside:
+        return ORIGIN_INSIDE, 0, False, h0
+    if value(kind, prm, i) < inside:
+        return INSERTION_INSIDE, 0, False, h0
+    if O[0] == I[0] and O[1] == I[1] and O[2] == I[2]:
+        return SAME_POINTS, 0, False, h0
+    _, v = deepest(kind, prm, o, i)
+    if v >= 0.0:
+        return NO_CONTACT, 0, True, h0
+    if not warm:
+        return NO_WARM, 0, False, h0
+    # the warm start's entry point and tangent, back on the surface in the local frame
+    P = project(kind, prm, scale, _local(rotation, centre, entry), cfg[3], cfg[4])
+    zero = np.zeros(3)
+    t = tangent_at(kind, prm, P, _local(rotation, zero, entry_tangent))
+    ev, iterations, converged, h0 = newton(kind, prm, scale, o, i, P, t, warm_length, h0, tol, max_iterations,
+                                           cap, halvings, cfg)
+    summary(ev, centre, rotation, O, I, out)
+    return (SOLVED if converged else FAILED), iterations, converged, h0
+
+
+# --- Python ----------------------------------------------------------------------------------
+def _option(name: str, value: Any, default: float, integer: bool = False):
+    return default if value is None else checks.option(name, value, integer=integer)
 
 
 def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None, hint: Any = None,
-               tol_newton: float = defaults.ANALYTIC_NEWTON_TOL,
-               max_iterations: int = defaults.ANALYTIC_NEWTON_MAX_ITERATIONS,
-               geodesic_tol: float = defaults.ANALYTIC_GEODESIC_TOL,
-               raise_on_failure: bool = False) -> WrapResult:
+               tol_newton: float | None = None, max_iterations: int | None = None,
+               geodesic_tol: float | None = None, raise_on_failure: bool = False) -> WrapResult:
     """Wrap a cable from ``origin`` to ``insertion`` over an analytic shape.
 
     Parameters
@@ -87,13 +214,15 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
         keeps the cable on its side.
     hint : (3,) float, optional
         A point (world frame) near the side to wrap on, used for a cold start.
-    tol_newton : float
-        Stop when max |f_i| is below this (at most ``ANALYTIC_CLOSED_FORM_NEWTON_TOL``
-        on sphere and cylinder, whose geodesics are exact).
-    max_iterations : int
-        Newton iterations per attempt.
-    geodesic_tol : float
-        Local error per step of the geodesic integrator (ellipsoid, torus).
+    tol_newton : float, optional
+        Stop when max |f_i| is below this (default ``ANALYTIC_NEWTON_TOL``; at
+        most ``ANALYTIC_CLOSED_FORM_NEWTON_TOL`` on sphere and cylinder, whose
+        geodesics are exact).
+    max_iterations : int, optional
+        Newton iterations per attempt (default ``ANALYTIC_NEWTON_MAX_ITERATIONS``).
+    geodesic_tol : float, optional
+        Local error per step of the geodesic integrator (ellipsoid, torus;
+        default ``ANALYTIC_GEODESIC_TOL``).
     raise_on_failure : bool
         Raise :class:`~wrapsim.ConvergenceError` instead of returning a failed result.
 
@@ -110,129 +239,110 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     InputError
         Bad endpoints (non-finite, wrong shape, inside the shape, equal), hint or option.
     """
-    O, I, o, i = check_endpoints(shape, origin, insertion)
-    tol_newton = _checks.option("tol_newton", tol_newton)
+    O = checks.point("origin", origin)
+    I = checks.point("insertion", insertion)
+    tol = _option("tol_newton", tol_newton, defaults.ANALYTIC_NEWTON_TOL)
     if shape._closed_form_geodesics:
-        tol_newton = min(tol_newton, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
-    max_iterations = _checks.option("max_iterations", max_iterations, integer=True)
-    geodesic_tol = _checks.option("geodesic_tol", geodesic_tol)
-    if warm_start is not None and not isinstance(warm_start, WrapResult):
-        raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
-    if warm_start is not None and not (isinstance(warm_start.warm, _path.ShapeWarmState)
-                                       and warm_start.warm.shape_key == shape.key):
-        raise InputError(f"warm_start must come from a solve on this shape {shape!r}; "
-                         f"got one made on {getattr(warm_start.warm, 'shape_key', type(warm_start.warm).__name__)}")
-    h = None if hint is None else shape._to_local(_checks.point("hint", hint))
-    s, v = shape._deepest_local(o, i)
-    if v >= 0.0:
+        tol = min(tol, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
+    iters_max = _option("max_iterations", max_iterations, defaults.ANALYTIC_NEWTON_MAX_ITERATIONS, integer=True)
+    cfg = _path.settings(None if geodesic_tol is None else checks.option("geodesic_tol", geodesic_tol))
+    warm = None
+    if warm_start is not None:
+        if not isinstance(warm_start, WrapResult):
+            raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
+        warm = warm_start.warm
+        if not (isinstance(warm, ShapeWarmState) and warm.shape_key == shape.key):
+            raise InputError(f"warm_start must come from a solve on this shape {shape!r}; "
+                             f"got one made on {getattr(warm, 'shape_key', type(warm).__name__)}")
+    h = None if hint is None else shape._to_local(checks.point("hint", hint))
+    newton_args = (tol, iters_max, float(defaults.ANALYTIC_NEWTON_STEP_CAP),
+                   int(defaults.ANALYTIC_LINE_SEARCH_HALVINGS), cfg)
+    out = np.empty(OUT_SIZE)
+    segments = warm_start.segments if warm is not None else ()
+    if segments:
+        entry = segments[0].entry
+        code, iterations, converged, h0 = warm_solve(
+            shape._kind, shape._prm, shape.length_scale, shape.centre, shape.rotation, O, I, _path.inside_limit(shape),
+            True, entry.xyz, entry.tangent, segments[0].geodesic_length,
+            warm.geodesic_h or 0.0, *newton_args, out)
+    else:
+        code, iterations, converged, h0 = warm_solve(
+            shape._kind, shape._prm, shape.length_scale, shape.centre, shape.rotation, O, I, _path.inside_limit(shape),
+            False, O, O, 0.0, 0.0, *newton_args, out)
+    if code == SOLVED:
+        valid = out[_path.OUT_VALID] > 0.0
+        diag = _diagnostics(out, "warm", [("warm", iterations, True)], h0)
+        return _path.to_result(shape, O, I, out, Status.CONVERGED if valid else Status.INVALID_PATH, iterations,
+                               valid, diag, diag["geodesic_h"])
+    if code == ORIGIN_INSIDE or code == INSERTION_INSIDE:
+        name, x = ("origin", O) if code == ORIGIN_INSIDE else ("insertion", I)
+        raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside {shape!r}")
+    if code == SAME_POINTS:
+        raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
+    if code == NO_CONTACT:
         return _path.no_contact(shape, O, I, {"method": "newton", "init": "none"})
-    opts = (tol_newton, max_iterations, geodesic_tol)
-    attempts = []
-    best = None
-    for name, guess in _guesses(shape, o, i, s, warm_start, h, opts):
-        if guess is None:
-            continue
-        ev, iters, ok, h0 = guess() if callable(guess) else _newton(shape, o, i, *guess, opts)
+    # the rare paths: touch-down after a warm start without contact, or a cold start
+    attempts = [("warm", iterations, False)] if code == FAILED else []
+    best = (out.copy(), iterations, "warm", h0) if code == FAILED else None
+    o, i = shape._to_local(O), shape._to_local(I)
+    s = shape._deepest_local(o, i)[0]
+    for name, guess in _guesses(shape, o, i, s, warm_start, h, newton_args):
+        ev, iters, ok, h1 = guess() if callable(guess) else _newton(shape, o, i, *guess, newton_args)
+        valid = summary(ev, shape.centre, shape.rotation, O, I, out)
         attempts.append((name, iters, ok))
-        if best is None or ev.error < best[0].error:
-            best = (ev, iters, name, h0)
+        if best is None or out[OUT_ERROR] < best[0][OUT_ERROR]:
+            best = (out.copy(), iters, name, h1)
         if ok:
-            valid = _valid(ev)
-            status = Status.CONVERGED if valid else Status.INVALID_PATH
-            diag = _diagnostics(ev, name, attempts, h0)
-            return _path.to_result(shape, O, I, ev, status, iters, valid, diag, diag["geodesic_h"])
-    ev, iters, name, h0 = best
-    diag = _diagnostics(ev, name, attempts, h0)
+            diag = _diagnostics(out, name, attempts, h1)
+            return _path.to_result(shape, O, I, out, Status.CONVERGED if valid else Status.INVALID_PATH, iters,
+                                   valid, diag, diag["geodesic_h"])
+    out, iters, name, h1 = best
+    diag = _diagnostics(out, name, attempts, h1)
     if raise_on_failure:
-        raise ConvergenceError(f"Newton did not reach max|f| < {tol_newton:g} on {shape!r} "
-                               f"(best {ev.error:.3g}; attempts {attempts})")
-    return _path.to_result(shape, O, I, ev, Status.NEWTON_FAILED, iters, False, diag, diag["geodesic_h"])
+        raise ConvergenceError(f"Newton did not reach max|f| < {tol:g} on {shape!r} "
+                               f"(best {out[OUT_ERROR]:.3g}; attempts {attempts})")
+    return _path.to_result(shape, O, I, out, Status.NEWTON_FAILED, iters, False, diag, diag["geodesic_h"])
 
 
-def _diagnostics(ev, name, attempts, h0) -> dict:
-    return {"method": "newton", "init": name, "attempts": attempts, "geodesic_steps": ev.info.get("steps", 0),
-            "geodesic_h": ev.info.get("h", h0), "ambiguous_side": False}
+def _diagnostics(out: np.ndarray, name: str, attempts: list, h0: float) -> dict:
+    h = float(out[OUT_H]) or h0 or None
+    return {"method": "newton", "init": name, "attempts": attempts, "geodesic_steps": int(out[OUT_STEPS]),
+            "geodesic_h": h, "ambiguous_side": False}
 
 
-def _valid(ev) -> bool:
-    """A tangent-continuous path: D_P along T_P, D_Q along T_Q, and a non-negative geodesic."""
-    return bool(ev.D_P @ ev.t > 0.0 and ev.D_Q @ ev.T_Q > 0.0 and ev.length >= 0.0)
+def _newton(shape, o, i, P, t, length, h0, newton_args) -> tuple[PathEval, int, bool, float]:
+    """:func:`newton` from local arrays (``h0`` None: the default first step)."""
+    tup = _path._tup
+    return newton(shape._kind, shape._prm, shape.length_scale, tup(o), tup(i), tup(P), tup(t), float(length),
+                  0.0 if h0 is None else float(h0), *newton_args)
 
 
-def _guesses(shape, o, i, s, warm_start, h, opts):
-    """Initial guesses (name, (P, t, length, h0)) in the order of the module docstring, lazily."""
-    from .shapes import Cylinder, Sphere
-
-    if warm_start is not None and warm_start.in_contact:
-        P = shape._project_local(shape._to_local(warm_start.entry.xyz))
-        t = _path.tangent_at(shape, P, warm_start.entry.tangent @ shape.rotation)
-        yield "warm", (P, t, warm_start.geodesic_length, warm_start.warm.geodesic_h)
-    elif warm_start is not None:
+def _guesses(shape, o, i, s, warm_start, h, newton_args):
+    """Initial guesses (name, (P, t, length, h0)) after the warm one, in the module docstring's order, lazily."""
+    if warm_start is not None and not warm_start.in_contact:
         yield "touchdown", _zero_length(shape, o, i, s) + (None,)
-    if isinstance(shape, (Sphere, Cylinder)):
+    if shape._kind in (SPHERE, CYLINDER):
         side, _ = side_direction(shape, o, i, h, s)
-        params = sphere_params if isinstance(shape, Sphere) else cylinder_params
+        params = sphere_params if shape._kind == SPHERE else cylinder_params
         yield "closed_form", (*params(shape.radius, o, i, side), None)
     else:
-        yield "continuation", _Continuation(shape, o, i, s, h, opts)
+        yield "continuation", lambda: _continuation_or_touchdown(shape, o, i, s, h, newton_args)
 
 
 def _zero_length(shape, o, i, s):
     """A geodesic of length zero under the point o + s (i - o), heading along i - o."""
     P = shape._project_local(o + s * (i - o))
-    return P, _path.tangent_at(shape, P, i - o), 0.0
+    return P, _path.tangent(shape, P, i - o), 0.0
 
 
-def _newton(shape, o, i, P, t, length, h0, opts):
-    """Damped Newton on the natural variations.  Returns (eval, iterations, converged, h0)."""
-    tol_newton, max_iterations, geodesic_tol = opts
-    scale = shape.length_scale
-    ev = _path.evaluate(shape, o, i, P, t, length, geodesic_tol, h0)
-    h0 = ev.info.get("h", h0)
-    norm = float(ev.f @ ev.f)
-    for it in range(max_iterations + 1):
-        if ev.error < tol_newton:
-            return ev, it, True, h0
-        if it == max_iterations:
-            break
-        try:
-            delta = np.linalg.solve(_path.jacobian(ev), -ev.f)
-        except np.linalg.LinAlgError:
-            break
-        big = max(abs(delta[0]), abs(delta[1]), abs(delta[3])) / (0.5 * scale)
-        big = max(big, abs(delta[2]) / 0.5)
-        if big > 1.0:
-            delta = delta / big
-        step = 1.0
-        for _ in range(6):
-            cand = _path.update(shape, ev.P, ev.t, ev.length, step * delta)
-            trial = _path.evaluate(shape, o, i, *cand, geodesic_tol, h0)
-            tnorm = float(trial.f @ trial.f)
-            if tnorm < norm or not math.isfinite(norm):
-                break
-            step *= 0.5
-        if not math.isfinite(tnorm):
-            break
-        ev, norm = trial, tnorm
-        h0 = ev.info.get("h", h0)
-    return ev, max_iterations, False, h0
+def _continuation_or_touchdown(shape, o, i, s, h, newton_args):
+    out = _continuation(shape, o, i, s, h, newton_args)
+    if out is None:
+        return _newton(shape, o, i, *_zero_length(shape, o, i, s), None, newton_args)
+    return out
 
 
-class _Continuation:
-    """A deferred cold start by continuation: calling it runs :func:`_continuation`."""
-
-    def __init__(self, *args):
-        self.args = args
-
-    def __call__(self):
-        out = _continuation(*self.args)
-        if out is None:
-            shape, o, i, s = self.args[:4]
-            return _newton(shape, o, i, *_zero_length(shape, o, i, s), None, self.args[-1])
-        return out
-
-
-def _continuation(shape, o, i, s, h, opts):
+def _continuation(shape, o, i, s, h, newton_args):
     """Cold start by continuation from touch-down (module docstring).  Returns a solved guess or None."""
     side, _ = side_direction(shape, o, i, h, s)
     scale = shape.length_scale
@@ -255,8 +365,7 @@ def _continuation(shape, o, i, s, h, opts):
     lam = lo
     sl, _ = shape._deepest_local(o + lam * side, i + lam * side)
     P, t, length = _zero_length(shape, o + lam * side, i + lam * side, sl)
-    h0 = None
-    ev, iters, ok, h0 = _newton(shape, o + lam * side, i + lam * side, P, t, length, h0, opts)
+    ev, iters, ok, h0 = _newton(shape, o + lam * side, i + lam * side, P, t, length, None, newton_args)
     if not ok:
         return None
     step = lam / defaults.ANALYTIC_CONTINUATION_STEPS
@@ -267,7 +376,8 @@ def _continuation(shape, o, i, s, h, opts):
         nxt = max(0.0, lam - step)
         if nxt < 1e-12 * scale:
             nxt = 0.0
-        trial, iters, ok, h1 = _newton(shape, o + nxt * side, i + nxt * side, ev.P, ev.t, ev.length, h0, opts)
+        trial, iters, ok, h1 = _newton(shape, o + nxt * side, i + nxt * side, ev.P, ev.t, ev.length,
+                                       h0, newton_args)
         total += iters
         if ok and _valid(trial):
             ev, lam, h0 = trial, nxt, h1
@@ -276,3 +386,10 @@ def _continuation(shape, o, i, s, h, opts):
         else:
             step *= 0.5
     return None
+
+
+def _valid(ev: PathEval) -> bool:
+    """A tangent-continuous path: D_P along T_P, D_Q along T_Q, and a non-negative geodesic."""
+    dp = sum(a * b for a, b in zip(ev.D_P, ev.t))
+    dq = -sum(a * b for a, b in zip(ev.D_Q, ev.t_end))
+    return bool(dp > 0.0 and dq > 0.0 and ev.length >= 0.0)

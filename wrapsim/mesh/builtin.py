@@ -94,12 +94,14 @@ def builtin_arrays(name: str) -> tuple[np.ndarray, np.ndarray]:
     raise ValueError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
 
 
-def builtin_shape(name: str, scale: float = 1.0):
-    """The smooth shape a built-in surface approximates, scaled like the mesh."""
-    from ..analytic import Ellipsoid, Sphere
+def builtin_shape(name: str, scale: float = 1.0) -> dict:
+    """A plain description of the smooth shape a built-in surface approximates, scaled like the mesh.
 
+    ``{"kind": "sphere", "radius": scale}`` or ``{"kind": "ellipsoid", "radii": scale * ELLIPSOID_RADII}``,
+    centred at the origin; :func:`wrapsim.analytic.twin` turns a surface's description into the shape.
+    """
     if name == "ellipsoid":
-        return Ellipsoid(tuple(scale * r for r in ELLIPSOID_RADII))
+        return {"kind": "ellipsoid", "radii": tuple(scale * r for r in ELLIPSOID_RADII)}
     if name in builtin_names():
-        return Sphere(scale)
+        return {"kind": "sphere", "radius": float(scale)}
     raise ValueError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
