@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from wrapsim import __version__
-from wrapsim.analytic import Shape
+from wrapsim.analytic import Shape, twin
 from wrapsim.checks import point as _point
 from wrapsim.errors import InputError
 from wrapsim.mesh import Surface, load_surface
@@ -144,7 +144,7 @@ class WrapEnv(gym.Env):
     # -- set-up helpers -------------------------------------------------------------
     def _reference(self, reference):
         if reference == "auto":
-            return getattr(self.obstacle, "analytic", None) if self.is_mesh else None
+            return twin(self.obstacle) if self.is_mesh else None
         if reference is None or isinstance(reference, Shape):
             return reference
         raise InputError(f"reference must be 'auto', None or an analytic shape; got {reference!r}")
