@@ -149,6 +149,14 @@ class ContactSegment:
         object.__setattr__(self, "obstacle", int(self.obstacle))
         object.__setattr__(self, "geodesic_length", float(self.geodesic_length))
 
+    @classmethod
+    def _unchecked(cls, obstacle: int, entry: ContactPoint, exit: ContactPoint,
+                   geodesic_length: float) -> "ContactSegment":
+        """A segment from an int, two points and a float, taken as they are (solvers' warm paths)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(obstacle=obstacle, entry=entry, exit=exit, geodesic_length=geodesic_length)
+        return obj
+
 
 def _unit_or_zero(v: np.ndarray) -> np.ndarray:
     n = math.sqrt(float(v @ v))  # what np.linalg.norm computes for a vector, without its dispatch
