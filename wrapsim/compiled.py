@@ -58,7 +58,7 @@ from numba.core import event as _event
 NOTICE = ("wrapsim: compiling numba kernels (once per install or source change, up to a minute; "
           "cached in {where})")
 
-_state: dict[str, Any] = {"location": None, "noticed": False, "dispatchers": set()}
+_state: dict[str, Any] = {"location": None, "noticed": False, "dispatchers": set(), "writable": {}}
 
 
 def _writable(path: str) -> bool:
@@ -91,7 +91,10 @@ def _choose_location(source_file: str) -> str | None:
     if _numba_config.CACHE_DIR:
         return str(_numba_config.CACHE_DIR)
     in_tree = os.path.join(os.path.dirname(os.path.abspath(source_file)), "__pycache__")
-    if _writable(in_tree):
+    known = _state["writable"]
+    if in_tree not in known:  # one test per folder, not per kernel
+        known[in_tree] = _writable(in_tree)
+    if known[in_tree]:
         return in_tree
     for candidate in _fallback_dirs():
         if _writable(candidate):

@@ -34,7 +34,7 @@ shape operator S, ``dN = S dX``, ``dB = -dtheta T - (B . dN) N`` and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -285,10 +285,15 @@ class ShapeWarmState:
         The shape's kind and parameters; a warm start from another shape is refused.
     geodesic_h : float or None
         The geodesic integrator's last step size, the next shot's first step.
+    path : (OUT_SIZE,) float or None
+        The path's world-frame :func:`summary` (read-only; the result's
+        contact points are views of it), which the next warm step reads
+        directly; None without contact.
     """
 
     shape_key: tuple
     geodesic_h: float | None = None
+    path: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 def to_result(shape, O: np.ndarray, I: np.ndarray, out: np.ndarray, status: Status, iterations: int,
@@ -296,18 +301,19 @@ def to_result(shape, O: np.ndarray, I: np.ndarray, out: np.ndarray, status: Stat
     """World-frame :class:`~wrapsim.WrapResult` from a :func:`summary` ``out``, which it takes over
     (made read-only: the result's arrays are views of it).  ``O`` and ``I`` are fresh arrays it
     takes over too."""
-    warm = ShapeWarmState(shape.key, geodesic_h)
     if not status.ok:
+        warm = ShapeWarmState(shape.key, geodesic_h)
         return WrapResult(O, I, status, (), math.nan, out[OUT_F:OUT_F + 4], iterations, False,
                           failure=f"{status.value}: max |f| = {out[OUT_ERROR]:.3g}",
                           diagnostics=diagnostics, warm=warm)
     # the warm path's result: no copies, no checks (the kernel made every value)
     out.setflags(write=False)
+    warm = ShapeWarmState(shape.key, geodesic_h, out)
     O.setflags(write=False)
     I.setflags(write=False)
     entry = ContactPoint._unchecked(out[OUT_P:OUT_P + 3], out[OUT_NP:OUT_NP + 3], out[OUT_TP:OUT_TP + 3])
     exit_ = ContactPoint._unchecked(out[OUT_Q:OUT_Q + 3], out[OUT_NQ:OUT_NQ + 3], out[OUT_TQ:OUT_TQ + 3])
-    return WrapResult._unchecked(O, I, status, (ContactSegment(0, entry, exit_, out[OUT_GEODESIC]),),
+    return WrapResult._unchecked(O, I, status, (ContactSegment._unchecked(0, entry, exit_, float(out[OUT_GEODESIC])),),
                                  float(out[OUT_LENGTH]), out[OUT_F:OUT_F + 4], iterations, bool(converged),
                                  diagnostics, warm, (out[OUT_EO:OUT_EO + 3], out[OUT_EI:OUT_EI + 3]))
 

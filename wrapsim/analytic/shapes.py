@@ -47,6 +47,8 @@ class Shape:
         # computed once: read on every solve
         self._prm = _readonly(self._kernel_params())
         self.length_scale = float(self._length_scale())
+        # everything the warm-step kernel needs, in one array: scale, centre, rotation (row-major), parameters
+        self._geometry = _readonly(np.concatenate([[self.length_scale], self.centre, self.rotation.ravel(), self._prm]))
         self.key = (type(self).__name__, self._params(), tuple(self.centre.tolist()),
                     tuple(self.rotation.ravel().tolist()))
 

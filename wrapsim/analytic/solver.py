@@ -50,7 +50,7 @@ from ..result import Status, WrapResult
 from . import path as _path
 from .closed_form import cylinder_params, sphere_params
 from .implicit import SPHERE, CYLINDER, deepest, project, tangent_at, value
-from .path import OUT_ERROR, OUT_H, OUT_SIZE, OUT_STEPS, PathEval, ShapeWarmState, evaluate, jacobian, summary, update
+from .path import OUT_ERROR, OUT_GEODESIC, OUT_H, OUT_P, OUT_SIZE, OUT_STEPS, OUT_TP, PathEval, ShapeWarmState, evaluate, jacobian, summary, update
 from .side import side_direction
 
 
@@ -161,17 +161,24 @@ def _local(rotation, centre, x):
 
 
 @kernel
-def warm_solve(kind, prm, scale, centre, rotation, O, I, inside, warm, entry, entry_tangent, warm_length, h0,
-               tol, max_iterations, cap, halvings, cfg, out):
+def warm_solve(kind, geometry, O, I, previous, warm, inside, tol, max_iterations, cap, halvings, cfg, out):
     """The whole warm step in one call (module docstring).
 
+    ``geometry`` is the shape's ``_geometry`` (length scale, centre,
+    rotation row-major, kernel parameters); ``previous`` the warm start's
+    :func:`~wrapsim.analytic.path.summary` (its entry point, tangent,
+    geodesic length and step size seed Newton), read only when ``warm``.
     Returns ``(code, iterations, converged, h0)``; on SOLVED and FAILED the
-    path's :func:`~wrapsim.analytic.path.summary` is in ``out``.  ``warm``
-    is False when there is no warm start in contact (code NO_WARM: the
-    caller goes on with the other guesses).
+    path's summary is in ``out``.  Without a warm start in contact the code
+    is NO_WARM (the caller goes on with the other guesses).
     """
+    scale = geometry[0]
+    centre = geometry[1:4]
+    rotation = geometry[4:13].reshape((3, 3))
+    prm = geometry[13:]
     o = _local(rotation, centre, O)
     i = _local(rotation, centre, I)
+    h0 = previous[OUT_H] if warm else 0.0
     if value(kind, prm, o) < inside:
         return ORIGIN_INSIDE, 0, False, h0
     if value(kind, prm, i) < inside:
@@ -184,11 +191,10 @@ def warm_solve(kind, prm, scale, centre, rotation, O, I, inside, warm, entry, en
     if not warm:
         return NO_WARM, 0, False, h0
     # the warm start's entry point and tangent, back on the surface in the local frame
-    P = project(kind, prm, scale, _local(rotation, centre, entry), cfg[3], cfg[4])
-    zero = np.zeros(3)
-    t = tangent_at(kind, prm, P, _local(rotation, zero, entry_tangent))
-    ev, iterations, converged, h0 = newton(kind, prm, scale, o, i, P, t, warm_length, h0, tol, max_iterations,
-                                           cap, halvings, cfg)
+    P = project(kind, prm, scale, _local(rotation, centre, previous[OUT_P:OUT_P + 3]), cfg[3], cfg[4])
+    t = tangent_at(kind, prm, P, _local(rotation, np.zeros(3), previous[OUT_TP:OUT_TP + 3]))
+    ev, iterations, converged, h0 = newton(kind, prm, scale, o, i, P, t, previous[OUT_GEODESIC], h0, tol,
+                                           max_iterations, cap, halvings, cfg)
     summary(ev, centre, rotation, O, I, out)
     return (SOLVED if converged else FAILED), iterations, converged, h0
 
@@ -258,20 +264,15 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     newton_args = (tol, iters_max, float(defaults.ANALYTIC_NEWTON_STEP_CAP),
                    int(defaults.ANALYTIC_LINE_SEARCH_HALVINGS), cfg)
     out = np.empty(OUT_SIZE)
-    segments = warm_start.segments if warm is not None else ()
-    if segments:
-        entry = segments[0].entry
-        code, iterations, converged, h0 = warm_solve(
-            shape._kind, shape._prm, shape.length_scale, shape.centre, shape.rotation, O, I, _path.inside_limit(shape),
-            True, entry.xyz, entry.tangent, segments[0].geodesic_length,
-            warm.geodesic_h or 0.0, *newton_args, out)
-    else:
-        code, iterations, converged, h0 = warm_solve(
-            shape._kind, shape._prm, shape.length_scale, shape.centre, shape.rotation, O, I, _path.inside_limit(shape),
-            False, O, O, 0.0, 0.0, *newton_args, out)
+    previous = warm.path if warm is not None and warm_start.segments else None
+    code, iterations, converged, h0 = warm_solve(
+        shape._kind, shape._geometry, O, I, out if previous is None else previous, previous is not None,
+        _path.inside_limit(shape), *newton_args, out)
     if code == SOLVED:
         valid = out[_path.OUT_VALID] > 0.0
-        diag = _diagnostics(out, "warm", [("warm", iterations, True)], h0)
+        diag = {"method": "newton", "init": "warm", "attempts": [("warm", iterations, True)],
+                "geodesic_steps": int(out[OUT_STEPS]), "geodesic_h": float(out[OUT_H]) or None,
+                "ambiguous_side": False}
         return _path.to_result(shape, O, I, out, Status.CONVERGED if valid else Status.INVALID_PATH, iterations,
                                valid, diag, diag["geodesic_h"])
     if code == ORIGIN_INSIDE or code == INSERTION_INSIDE:
