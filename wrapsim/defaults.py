@@ -160,6 +160,15 @@ ANALYTIC_PROJECTION_MAX_ITERATIONS = 50
 ANALYTIC_NEWTON_STEP_CAP = 0.5
 #: ... and the line search halves a step at most this many times.
 ANALYTIC_LINE_SEARCH_HALVINGS = 6
+#: Continuation: the grazing shift is bracketed up to this many length scales (beyond, no start) ...
+ANALYTIC_CONTINUATION_MAX_SHIFT = 1e6
+#: ... and bisected this many times (2**-60 of the bracket: round-off) ...
+ANALYTIC_CONTINUATION_BISECTIONS = 60
+#: ... a shift below this fraction of the length scale is taken as 0 ...
+ANALYTIC_CONTINUATION_SNAP_RTOL = 1e-12
+#: ... and after a step Newton solved in at most this many iterations the next is this much longer.
+ANALYTIC_CONTINUATION_EASY_ITERATIONS = 4
+ANALYTIC_CONTINUATION_GROWTH = 1.5
 
 # --- global stage and strip geodesics (wrapsim/geometry/strip_geodesic.py, wrapsim/wrap/global_stage.py)
 #: Barycentric coordinates may be this far below 0 (or their sum this far from 1): round-off of a

@@ -354,10 +354,10 @@ def _continuation(shape, o, i, s, h, newton_args):
     hi = scale
     while enters(hi):
         hi *= 2.0
-        if hi > 1e6 * scale:
+        if hi > defaults.ANALYTIC_CONTINUATION_MAX_SHIFT * scale:
             return None
     lo = 0.0
-    for _ in range(60):
+    for _ in range(defaults.ANALYTIC_CONTINUATION_BISECTIONS):
         mid = 0.5 * (lo + hi)
         if enters(mid):
             lo = mid
@@ -375,15 +375,15 @@ def _continuation(shape, o, i, s, h, newton_args):
         if lam == 0.0:
             return ev, total, ok, h0
         nxt = max(0.0, lam - step)
-        if nxt < 1e-12 * scale:
+        if nxt < defaults.ANALYTIC_CONTINUATION_SNAP_RTOL * scale:
             nxt = 0.0
         trial, iters, ok, h1 = _newton(shape, o + nxt * side, i + nxt * side, ev.P, ev.t, ev.length,
                                        h0, newton_args)
         total += iters
         if ok and _valid(trial):
             ev, lam, h0 = trial, nxt, h1
-            if iters <= 4:
-                step *= 1.5
+            if iters <= defaults.ANALYTIC_CONTINUATION_EASY_ITERATIONS:
+                step *= defaults.ANALYTIC_CONTINUATION_GROWTH
         else:
             step *= 0.5
     return None
