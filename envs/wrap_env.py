@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from wrapsim import checks, defaults
-from wrapsim.analytic import Shape
+from wrapsim.analytic import Shape, twin
 from wrapsim.api import wrap
 from wrapsim.errors import InputError, WrapsimError
 from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
@@ -303,7 +303,7 @@ class WrapEnv(gym.Env):
     def _reference(self, reference):
         if isinstance(reference, str) and reference == "auto":
             # A smooth obstacle is its own reference: the solve is reused, not repeated.
-            return getattr(self.obstacle, "analytic", None) if self.is_mesh else self.obstacle
+            return twin(self.obstacle) if self.is_mesh else self.obstacle
         if reference is None or isinstance(reference, Shape):
             return reference
         raise InputError(f"reference must be 'auto', None or an analytic shape; got {reference!r}")

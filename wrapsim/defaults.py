@@ -156,6 +156,31 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+#: First step of a geodesic shot without a previous step size, relative to the length scale
+#: (the Dormand-Prince controller corrects it within a step or two).
+ANALYTIC_GEODESIC_FIRST_STEP = 0.05
+#: A geodesic shot gives up (its residual becomes NaN) after this many accepted steps; the warm
+#: ellipsoid and torus shots take 10-40.
+ANALYTIC_GEODESIC_MAX_STEPS = 100000
+#: Projection onto the ellipsoid: Newton along the gradient stops at a step below this fraction of
+#: the length scale (a few ulps) ...
+ANALYTIC_PROJECTION_RTOL = 1e-15
+#: ... or after this many steps (from a point in the tangent plane it takes 3-5).
+ANALYTIC_PROJECTION_MAX_ITERATIONS = 50
+#: Newton steps on the analytic shapes are capped at this fraction of the length scale (positions,
+#: length) and at this many radians (the turn of the start direction) ...
+ANALYTIC_NEWTON_STEP_CAP = 0.5
+#: ... and the line search halves a step at most this many times.
+ANALYTIC_LINE_SEARCH_HALVINGS = 6
+#: Continuation: the grazing shift is bracketed up to this many length scales (beyond, no start) ...
+ANALYTIC_CONTINUATION_MAX_SHIFT = 1e6
+#: ... and bisected this many times (2**-60 of the bracket: round-off) ...
+ANALYTIC_CONTINUATION_BISECTIONS = 60
+#: ... a shift below this fraction of the length scale is taken as 0 ...
+ANALYTIC_CONTINUATION_SNAP_RTOL = 1e-12
+#: ... and after a step Newton solved in at most this many iterations the next is this much longer.
+ANALYTIC_CONTINUATION_EASY_ITERATIONS = 4
+ANALYTIC_CONTINUATION_GROWTH = 1.5
 
 # --- global stage and strip geodesics (wrapsim/geometry/strip_geodesic.py, wrapsim/wrap/global_stage.py)
 #: Barycentric coordinates may be this far below 0 (or their sum this far from 1): round-off of a
