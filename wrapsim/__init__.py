@@ -17,7 +17,7 @@ Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
 metrics, the study, replay, figures), :mod:`wrapsim.cli` (command line).
 """
 
-__version__ = "0.1.0"
+from .version import __version__
 
 
 def _mount_checkout_envs() -> None:

@@ -62,6 +62,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError, LogError
+from ..version import __version__
 from . import scene as sc
 from .encode import action_message, dumps, state_message, vec3
 from .mcap_file import McapFileWriter
@@ -166,8 +167,6 @@ class LogWriter:
         self._obstacles = sc.obstacle_entities(obstacles, frame_id)
         if contact_diameter is None and obstacles:
             contact_diameter = sc.default_contact_diameter(sc.obstacle_extent(obstacles))
-        from .. import __version__
-
         missing = [k for k in REQUIRED_KEYS if k != "wrapsim_version" and k not in metadata]
         if missing:
             raise InputError(f"metadata is missing required key(s) {missing}; required: {list(REQUIRED_KEYS)}")
