@@ -25,7 +25,10 @@ solver code shared):
 
 Run from the repository root::
 
-    python benchmarks/bench_taut.py [--quick] [--no-record]
+    python benchmarks/bench_taut.py [--quick] [--no-record] [--cases N] [--warm-steps N] [--ellipsoid-cases N]
+
+The full run (100 + 100 cases and 2001 warm steps per bone, 10 ellipsoid
+cases) took 12 min on the solver before issue 9 on the shared 2-core machine.
 """
 
 from __future__ import annotations
@@ -176,7 +179,7 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
         f"{STEP * 100:.0f} cm ({SPEED} m/s, {DT} s) along each paper motion (direction fixed at the start; "
         "a motion stops a quarter edge before the origin would reach the bone), each step warm-started "
         "from the previous ok result.  *failed* = status not ok (or an exception); *invalid* = ok but "
-        "breaking an invariant (free pieces and lengths; drawn geodesics not checked here); *Lipschitz* = "
+        "breaking an invariant (free pieces and lengths; drawn geodesics not checked here), with the kinds; *Lipschitz* = "
         "steps between consecutive ok results (across failed steps) with |dL| > |dO| + |dI| + 2 % of the step + 1e-6 L; *largest jump* = "
         "max |dL| / (|dO| + |dI|) (1 is the physical limit) and that step's |dL|.  Issue 9's target: "
         "0 Lipschitz violations over ≥ 2,000 warm steps per bone.",
@@ -192,14 +195,17 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
         for kind, episodes in motions.items():
             steps = failed = invalid = lip = 0
             jump = (0.0, 0.0)
-            events = Counter()
+            events, kinds = Counter(), Counter()
             seconds = []
             for results, secs in episodes:
                 seconds += secs
                 steps += len(secs)
                 rs = [r for r in results if isinstance(r, wrapsim.WrapResult)]
                 failed += len(results) - len(rs) + sum(1 for r in rs[1:] if not r.status.ok)
-                invalid += sum(1 for r in rs[1:] if r.status.ok and violations(r, surface, check_polylines=False))
+                for r in rs[1:]:
+                    found = violations(r, surface, check_polylines=False) if r.status.ok else []
+                    invalid += bool(found)
+                    kinds.update({v.kind for v in found})
                 lip += len(lipschitz_violations(rs))
                 j = largest_jump(rs)
                 jump = max(jump, j)
@@ -207,7 +213,8 @@ def warm_table(per_bone_warm: dict, surfaces: dict) -> str:
             all_seconds += seconds
             tot.update(episodes=len(episodes), steps=steps, failed=failed, invalid=invalid, lip=lip)
             tot["jump"] = max(tot["jump"], jump[0])
-            lines.append(f"| {name} | {kind} | {len(episodes)} | {steps} | {failed} | {invalid} | {lip} "
+            what = ", ".join(f"{k} {c}" for k, c in kinds.most_common())
+            lines.append(f"| {name} | {kind} | {len(episodes)} | {steps} | {failed} | {invalid}{f' ({what})' if what else ''} | {lip} "
                          f"| {jump[0]:.2f} ({jump[1] * 1e3:.1f}) | {', '.join(f'{k} {v}' for k, v in events.items()) or '-'} "
                          f"| {ms(seconds)} |")
         lines.append(f"| **{name}** | all | {tot['episodes']} | {tot['steps']} | {tot['failed']} | {tot['invalid']} "
@@ -286,8 +293,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a short run (20 cases per bone, 150 warm steps)")
     parser.add_argument("--no-record", action="store_true", help="print only; leave docs/results.md alone")
+    parser.add_argument("--cases", type=int, help="cases per bone and kind (default 100; quick 10)")
+    parser.add_argument("--warm-steps", type=int, help="warm steps per bone over the three motions (default 2001)")
+    parser.add_argument("--ellipsoid-cases", type=int, help="ellipsoid cases (default 10; quick 3)")
     args = parser.parse_args()
     n_shell, n_muscle, warm_steps, n_ell = (10, 10, 150, 3) if args.quick else (100, 100, 2001, 10)
+    if args.cases is not None:
+        n_shell = n_muscle = args.cases
+    warm_steps = args.warm_steps if args.warm_steps is not None else warm_steps
+    n_ell = args.ellipsoid_cases if args.ellipsoid_cases is not None else n_ell
+    for name, value in (("--cases", n_shell), ("--warm-steps", warm_steps), ("--ellipsoid-cases", n_ell)):
+        if value < 1:
+            parser.error(f"{name} must be at least 1; got {value}")
     t_start = time.perf_counter()
     surfaces = {name: wrapsim.load_surface(MESHES / f"{name}.vtp") for name in BONES}
     per_bone, per_bone_warm = {}, {}
@@ -301,7 +318,8 @@ def main() -> None:
     body = "\n\n".join([
         "## Taut cable on real bones: validity, shortness, continuity (issue 9)",
         f"Measured at {library_commit()}, judged by the independent checkers of tests/invariants "
-        f"(benchmarks/bench_taut.py{' --quick' if args.quick else ''}; wall time {wall / 60:.1f} min).",
+        f"({n_shell} + {n_muscle} cases and {warm_steps} warm steps per bone, {n_ell} ellipsoid cases; "
+        f"wall time {wall / 60:.1f} min).",
         *sections,
     ])
     if args.no_record:
