@@ -226,3 +226,44 @@ def test_points_on_different_components():
     solver = StripGeodesicSolver(V, F)
     with pytest.raises(InputError, match="different connected components"):
         solver.shortest((0, [1 / 3] * 3), (12, [1 / 3] * 3))
+
+
+def test_bounded_dijkstra_against_scipy():
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    from wrapsim.geometry.strip_geodesic import bounded_dijkstra
+
+    rng = np.random.default_rng(4)
+    n = 300
+    i, j = rng.integers(0, n, (2, 1500))
+    w = rng.uniform(0.1, 1.0, 1500)
+    G = sp.csr_matrix((np.r_[w, w], (np.r_[i, j], np.r_[j, i])), shape=(n, n))
+    G.sum_duplicates()
+    G.sort_indices()
+    src, src_d = np.array([3, 17]), np.array([0.5, 0.0])
+    dst, dst_d = np.array([40, 41]), np.array([0.2, 0.7])
+    # scipy on the graph with a super-source S = node n and a super-target T = node n + 1
+    H = sp.lil_matrix((n + 2, n + 2))
+    H[:n, :n] = G
+    for v, d in zip(src, src_d):
+        H[n, v] = d if d > 0 else 1e-300
+    for v, d in zip(dst, dst_d):
+        H[v, n + 1] = d
+    ref = dijkstra(H.tocsr(), directed=True, indices=n)
+    dist, pred, best, last = bounded_dijkstra(G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data,
+                                              src, src_d, dst, dst_d, 1e9)
+    finite = np.isfinite(ref[:n])
+    assert_allclose(dist[finite], ref[:n][finite], rtol=1e-12, atol=1e-12)
+    assert_allclose(best, ref[n + 1], rtol=1e-12)
+    # the path found ends at `last` and its edge weights add up to its distance
+    path = [last]
+    while pred[path[-1]] >= 0:
+        path.append(pred[path[-1]])
+    assert path[-1] in src
+    steps = sum(G[a, b] for a, b in zip(path[1:], path[:-1]))
+    assert_allclose(src_d[list(src).index(path[-1])] + steps, dist[last], rtol=1e-12)
+    # bounded: with excess 0 only nodes up to the target's distance are settled
+    d0 = bounded_dijkstra(G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data, src, src_d, dst, dst_d, 0.0)[0]
+    assert np.all(d0[np.isfinite(d0)] <= best * (1 + 1e-12))
+    assert_allclose(d0[np.isfinite(d0)], ref[:n][np.isfinite(d0)], rtol=1e-12, atol=1e-12)

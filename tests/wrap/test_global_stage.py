@@ -275,3 +275,15 @@ def test_grazing_cables_stay_grazing(bone_graph):
         best = cable_candidates(g, O, I)[0]
         assert np.linalg.norm(O - I) <= best.length <= 1.10 * np.linalg.norm(O - I)
         assert_outside(s, best)
+
+
+def test_inside_against_winding_numbers():
+    from wrapsim.wrap.global_stage import inside
+
+    cells = [(x, y, z) for z in range(2) for x in range(3) for y in range(3) if not (x == 1 and y >= 1)]
+    s = voxel_mesh(cells)
+    rng = np.random.default_rng(8)
+    X = rng.uniform(-0.5, 3.5, (300, 3)) * [1, 1, 0.7]
+    w = winding_number(s.vertices, s.faces, X)
+    assert np.all(inside(np.array(s.vertices), np.array(s.faces), X) == (w > 0.5))
+    assert 30 < np.sum(w > 0.5) < 270

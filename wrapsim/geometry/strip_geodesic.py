@@ -29,7 +29,7 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from ..compiled import kernel
 
 from .. import defaults
 from ..checks import points as _points
@@ -124,13 +124,13 @@ def _strip_array(strip: Any, F: np.ndarray) -> np.ndarray:
     return s
 
 
-# --------------------------------------------------------------------------- kernel
-@njit(cache=True)
+# --------------------------------------------------------------------------- kernels
+@kernel
 def _cross2(ax, ay, bx, by):  # pragma: no cover - compiled
     return ax * by - ay * bx
 
 
-@njit(cache=True)
+@kernel
 def _funnel_kernel(V, F, strip, pb, qb, eps_rel):  # pragma: no cover - compiled
     """Unfold ``strip`` into the plane and pull the string taut (simple stupid funnel).
 
@@ -353,7 +353,7 @@ def strip_geodesic(V: Any, F: Any, strip: Sequence[int], p_bary: Any, q_bary: An
 
 
 # --------------------------------------------------------------------------- graph search
-@njit(cache=True)
+@kernel
 def bounded_dijkstra(indptr, indices, data, src, src_dist, dst, dst_dist, excess):  # pragma: no cover
     """Multi-source Dijkstra from virtual node S (edges S -> src[k] of length src_dist[k]) that
     also tracks the virtual target T (edges dst[k] -> T of length dst_dist[k]).

@@ -36,7 +36,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from ..compiled import kernel
 from scipy.spatial import cKDTree
 
 from .. import defaults
@@ -123,7 +123,7 @@ class VisibilityGraph:
 
 
 # --------------------------------------------------------------------------- segment tests
-@njit(cache=True)
+@kernel
 def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - compiled
     s = A.shape[0]
     m = F.shape[0]
@@ -171,7 +171,7 @@ def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - 
     return out
 
 
-@njit(cache=True)
+@kernel
 def _inside_kernel(V, F, X, direction):  # pragma: no cover - compiled
     """Ray parity: X[k] inside the closed mesh when a ray from it crosses an odd number of faces."""
     out = np.zeros(X.shape[0], np.bool_)
