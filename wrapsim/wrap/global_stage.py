@@ -22,11 +22,12 @@ shortest length, since the graph path is itself a valid path -- and its chain
 of contact segments.  The maximal runs of on-surface moves are the contact
 segments; a run of one node is a contact point (the cable touches and lifts).
 
-Segment tests are vectorised: faces whose bounding sphere is near the segment
-(a matrix of squared distances, centroids against segments) are checked with
+Segment tests are a compiled loop over (segment, face) pairs: faces whose
+bounding sphere misses the segment are skipped, the others are checked with
 Möller-Trumbore.  A segment from a surface node starts a small distance along
 the segment, so that it touches the node's own faces only if it enters the
-solid there.
+solid there; a bridge that crosses no face is kept only if its midpoint is
+outside (ray parity), as it could lie wholly inside.
 """
 
 from __future__ import annotations
@@ -90,11 +91,16 @@ class VisibilityGraph:
         One face holding each node and the node's barycentric coordinates in it.
     node_faces : (N, k) int64
         The faces holding each node, padded with -1.
-    graph : scipy.sparse.csr_matrix (N, N)
-        Upper-triangular weights of the on-surface moves and the bridges.
+    rows, cols, weights : (E,) int64, int64, float64
+        The graph's moves (on-surface moves and bridges), each once, ``rows < cols``.
     bridges : set of (int, int)
-        The free moves among the graph's edges, as (i, j) with i < j.
+        The free moves among them, as (i, j) with i < j.
     mean_edge_length : float
+    tree : scipy.spatial.cKDTree
+        Over the nodes.
+    indptr, indices, data : CSR arrays of the symmetric graph, for :func:`bounded_dijkstra`.
+    V, F, face_normals, face_offsets, centroids, radii
+        The mesh, its outward face normals and plane offsets, and the faces' bounding spheres.
     """
 
     V: np.ndarray
