@@ -295,6 +295,13 @@ class ShapeWarmState:
     geodesic_h: float | None = None
     path: np.ndarray | None = field(default=None, repr=False, compare=False)
 
+    @classmethod
+    def _of(cls, shape_key: tuple, geodesic_h: float | None, path: np.ndarray) -> "ShapeWarmState":
+        """The constructor without the frozen dataclass's per-field ``object.__setattr__`` (warm path)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(shape_key=shape_key, geodesic_h=geodesic_h, path=path)
+        return obj
+
 
 def to_result(shape, O: np.ndarray, I: np.ndarray, out: np.ndarray, status: Status, iterations: int,
               converged: bool, diagnostics: dict, geodesic_h: float | None = None) -> WrapResult:
@@ -308,7 +315,7 @@ def to_result(shape, O: np.ndarray, I: np.ndarray, out: np.ndarray, status: Stat
                           diagnostics=diagnostics, warm=warm)
     # the warm path's result: no copies, no checks (the kernel made every value)
     out.setflags(write=False)
-    warm = ShapeWarmState(shape.key, geodesic_h, out)
+    warm = ShapeWarmState._of(shape.key, geodesic_h, out)
     O.setflags(write=False)
     I.setflags(write=False)
     entry = ContactPoint._unchecked(out[OUT_P:OUT_P + 3], out[OUT_NP:OUT_NP + 3], out[OUT_TP:OUT_TP + 3])

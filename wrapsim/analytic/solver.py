@@ -265,9 +265,12 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
                    int(defaults.ANALYTIC_LINE_SEARCH_HALVINGS), cfg)
     out = np.empty(OUT_SIZE)
     previous = warm.path if warm is not None and warm_start.segments else None
+    if previous is not None and (type(previous) is not np.ndarray or previous.shape != (OUT_SIZE,)):
+        previous = None  # not a state this solver made: start as without one
     code, iterations, converged, h0 = warm_solve(
         shape._kind, shape._geometry, O, I, out if previous is None else previous, previous is not None,
-        _path.inside_limit(shape), *newton_args, out)
+        -defaults.ANALYTIC_INSIDE_RTOL * (shape.length_scale if shape._value_is_distance else 1.0),  # inside_limit
+        *newton_args, out)
     if code == SOLVED:
         valid = out[_path.OUT_VALID] > 0.0
         diag = {"method": "newton", "init": "warm", "attempts": [("warm", iterations, True)],
