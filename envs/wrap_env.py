@@ -25,6 +25,7 @@ from wrapsim.wrap.cases import bounding_sphere, random_cases
 from wrapsim.wrap.motions import motion_direction
 
 from . import ENV_ID
+from .render import render_scene
 
 MOTIONS = ("tangent", "normal", "bitangent")
 MOVING = ("origin", "insertion", "both")
@@ -41,8 +42,8 @@ OBSERVATION = (
     (15, 3, "unit direction e_I along the cable into I", "1"),
     (18, 1, "length L / L0", "1"),
     (19, 1, "target length L*(t) / L0", "1"),
-    (20, 1, "rate dL/dt / L0 over the last step (Scholz et al. 2016)", "1/s"),
-    (21, 1, "target rate dL*/dt / L0", "1/s"),
+    (20, 1, "rate dL/dt over the last step (Scholz et al. 2016) / max_speed", "1"),
+    (21, 1, "target rate dL*/dt / max_speed", "1"),
     (22, 1, "sin(2 pi t / target_period)", "1"),
     (23, 1, "cos(2 pi t / target_period)", "1"),
     (24, 1, "status flag: index of this step's wrapsim.Status", "1"),
@@ -159,7 +160,9 @@ class WrapEnv(gym.Env):
     reported in ``info`` is the one actually applied.
 
     ## Observation Space
-    ``Box(float32, (26,))``; L0 is the length after reset.
+    ``Box(float32, (26,))``; L0 is the length after reset; rates are in units of
+    ``max_speed``, as actions are, so following the target's rate along e_O is
+    the action ``-e_O dL*/dt / max_speed``.
 
     | index | meaning                                                     | unit | range |
     |-------|-------------------------------------------------------------|------|-------|
@@ -171,8 +174,8 @@ class WrapEnv(gym.Env):
     | 15-17 | unit direction e_I along the cable into I                   | 1    | [-1, 1] |
     | 18    | length L / L0                                               | 1    | [0, inf) |
     | 19    | target length L*(t) / L0                                    | 1    | (0, inf) |
-    | 20    | rate dL/dt / L0 over the last step (Scholz, -e_O.v_O + e_I.v_I) | 1/s | (-inf, inf) |
-    | 21    | target rate dL*/dt / L0                                     | 1/s  | (-inf, inf) |
+    | 20    | rate dL/dt over the last step (Scholz, -e_O.v_O + e_I.v_I) / max_speed | 1 | (-inf, inf) |
+    | 21    | target rate dL*/dt / max_speed                              | 1    | (-inf, inf) |
     | 22    | sin(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 23    | cos(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path) | 1 | {0..4} |
@@ -227,7 +230,8 @@ class WrapEnv(gym.Env):
     - ``moving``: ``"origin"``, ``"insertion"`` or ``"both"``.
     - ``log_dir``: None, or a folder for one MCAP log per episode.
     - ``reference``: ``"auto"`` (default: the analytic twin,
-      ``surface.analytic``, when there is one), None or a shape.  Solved every
+      ``surface.analytic``, when there is one; a smooth obstacle is its own
+      reference, at no cost), None or a shape.  Solved every
       step, warm-started, at ``defaults.ENV_REFERENCE_GEODESIC_TOL``; None
       saves its cost (about 1.5 mesh steps on the 2562-vertex ellipsoid,
       docs/results.md) when only the mesh path matters.
@@ -298,7 +302,8 @@ class WrapEnv(gym.Env):
     # -- set-up helpers -------------------------------------------------------------
     def _reference(self, reference):
         if isinstance(reference, str) and reference == "auto":
-            return twin(self.obstacle) if self.is_mesh else None
+            # A smooth obstacle is its own reference: the solve is reused, not repeated.
+            return twin(self.obstacle) if self.is_mesh else self.obstacle
         if reference is None or isinstance(reference, Shape):
             return reference
         raise InputError(f"reference must be 'auto', None or an analytic shape; got {reference!r}")
@@ -442,6 +447,8 @@ class WrapEnv(gym.Env):
 
     def _solve_reference(self, previous: WrapResult | None, mesh_result: WrapResult) -> WrapResult | None:
         """The analytic twin's solution, warm-started; its side hinted by the mesh path."""
+        if self.reference is self.obstacle:
+            return mesh_result
         hint = None
         if previous is None or not previous.in_contact:
             if mesh_result.in_contact:
@@ -503,7 +510,8 @@ class WrapEnv(gym.Env):
         stale = 0.0 if result.status.ok else 1.0
         obs = np.concatenate([
             self._O, self._I, P, Q, e_o, e_i,
-            [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / L0, info["target_rate"] / L0,
+            [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / self.max_speed,
+             info["target_rate"] / self.max_speed,
              math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale],
         ]).astype(np.float32)
         if not np.all(np.isfinite(obs)):  # never expected: every input above is finite
@@ -559,8 +567,6 @@ class WrapEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from wrapsim.analysis.render import render_scene
-
         self._figure, image = render_scene(self._figure, self.obstacle, self._shown)
         return image
 

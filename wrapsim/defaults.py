@@ -70,6 +70,11 @@ DISTANCE_BATCH_BYTES = 64 * 1024**2
 NEWTON_TOL = 1e-8
 #: ... and gives up after this many iterations.
 NEWTON_MAX_ITERATIONS = 100
+#: Newton stuck at a kink of the piecewise-smooth residual (no descent along the Newton
+#: direction on either side of the edge) accepts the point when |f| is below this: f holds sines of
+#: angles, and a kink of 0.01 rad changes the length by ~l * 5e-5 (relative).  Measured stalls on the
+#: shipped bones: |f| 0.002-0.008 where Newton used to report newton_failed.
+NEWTON_STALL_TOL = 1e-2
 #: Below this tolerance |f| is round-off (the residual is a product of unit vectors).
 NEWTON_MIN_TOL = 1e-14
 #: Backtracking halves the Newton step at most this many times.
@@ -91,6 +96,8 @@ WALK_MAX_CROSSINGS = 10_000
 SILHOUETTE_MAX_CHECKS = 16
 #: ... and returns at most this many distinct starts.
 SILHOUETTE_STARTS = 3
+#: Cold solves on non-convex meshes also start from this many global-stage candidates.
+GLOBAL_STARTS = 2
 #: A path has at most this many contact segments (over all obstacles).
 MAX_CONTACTS = 8
 #: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.
@@ -105,8 +112,13 @@ FREE_SEGMENT_DIP = 1.0
 #: ... or this fraction of the mean edge length, whichever is larger (measured tangent dips on
 #: the shipped bones: below 0.07 h; tests/invariants counts points inside beyond max(0.1 h, 1.5 s)).
 FREE_SEGMENT_DIP_FLOOR = 0.08
-#: Depth samples per stretch of a free segment between two face crossings.
-FREE_SEGMENT_SAMPLES = 5
+#: Lift-off test: a contact with a geodesic longer than this many mean edges is kept when the
+#: straight bypass of it crosses its surface at all (it wraps too far to be a tangent dip).
+LIFT_OFF_PROBE = 4.0
+#: A touch-down contact starts at the deepest of this many samples of the free segment.
+TOUCH_DOWN_SAMPLES = 17
+#: Depth samples per inside stretch of a free segment between two face crossings.
+FREE_SEGMENT_SAMPLES = 9
 #: Segment tests clip to the bounding sphere enlarged by this fraction (and one mean edge).
 BOUNDS_MARGIN = 1e-6
 #: Random cases: endpoints in the shell between these radii, in units of the bounding radius R.
@@ -181,9 +193,12 @@ STRIP_POINT_RTOL = 1e-12
 STRIP_ANGLE_TOL = 1e-9
 #: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
 STRIP_MAX_REROUTES = 200
-#: Steiner points per mesh edge in the global stage's graph (3 keeps the femur query near 5 ms;
+#: Steiner points per mesh edge in the global stage's graph, at most (3 on the femur, 2 on the pelvis;
 #: the graph length exceeds the polyhedral shortest path by O(h / (k + 1)) per contact).
 GLOBAL_EDGE_POINTS = 3
+#: ... unless that would make more than this many edge points in all (then fewer per edge, >= 1):
+#: the query time grows with the node count (search and contour moves).
+GLOBAL_EDGE_POINT_BUDGET = 4500
 #: Segment-versus-face tests work on at most this many (segment, face) pairs at a time (memory).
 GLOBAL_CHUNK_ELEMENTS = 2_000_000
 #: A face "faces" a viewer when the viewer is above its plane by more than -this fraction of h
@@ -195,7 +210,7 @@ GLOBAL_SEGMENT_SHIFT_RTOL = 1e-6
 #: The global stage returns at most this many candidates ...
 GLOBAL_CANDIDATES = 4
 #: ... each at most this fraction longer than the shortest ...
-GLOBAL_MAX_EXCESS = 0.25
+GLOBAL_MAX_EXCESS = 0.15
 #: ... and distinct: fewer than GLOBAL_MAX_OVERLAP of its nodes within GLOBAL_SEPARATION_RTOL h
 #: of an earlier candidate's nodes; at most GLOBAL_MAX_TRIES via-nodes are tried.
 GLOBAL_SEPARATION_RTOL = 3.0
@@ -203,6 +218,9 @@ GLOBAL_MAX_OVERLAP = 0.5
 GLOBAL_MAX_TRIES = 40
 #: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
 GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
+#: The global stage first tests the free moves from O (and to I) to the GLOBAL_FIRST_MOVES nodes x with the
+#: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
+GLOBAL_FIRST_MOVES = 48
 
 # --- environment (wrapsim/Wrap-v0) -------------------------------------------
 #: The workspace is the ball of this many bounding radii around the obstacle; random starts

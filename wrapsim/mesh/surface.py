@@ -25,6 +25,7 @@ from ..checks import choice, non_negative_int, positive, positive_int
 from ..checks import point as _point
 from ..geometry.distance_table import DistanceTable
 from ..geometry.heat import HeatSolver, HeatSource
+from ..geometry.strip_geodesic import polyhedral_geodesic
 from . import tables
 from .locate import PointLocator, SurfacePoint
 from .measures import Measures
@@ -202,7 +203,7 @@ class Surface:
 
     def subdivided(self, levels: int = 1) -> "Surface":
         """The same polyhedron, each face split into 4 through its edge midpoints, ``levels`` times."""
-        import trimesh  # lazy: trimesh's import costs ~0.3 s and only tests and benchmarks subdivide
+        import trimesh  # lazy: importing trimesh costs 0.8 s of CPU here, and only tests and benchmarks subdivide
 
         levels = non_negative_int("levels", levels)
         V, F = self.vertices, self.faces
@@ -220,18 +221,33 @@ class Surface:
     def geodesic_polyline(self, segment: Any, n: int = 64) -> np.ndarray:
         """A (k, 3) polyline on the surface along a result's contact segment, first point its entry.
 
+        The exact polyhedral geodesic between the segment's ends (strip
+        unfolding, :mod:`wrapsim.geometry.strip_geodesic`): every point lies
+        on a face, and its length is the segment's ``geodesic_length`` on
+        non-convex surfaces (within the heat method's error on convex ones).
+
         Parameters
         ----------
         segment : wrapsim.result.ContactSegment
             A contact segment of a result solved on this surface.
         n : int
-            Points requested.
+            Points requested: at least the polyline's own corners (one per crossed edge) are
+            returned, and more points are added on its straight pieces up to about ``n``.
         """
-        # Lazy: tracing lives with the solver's tangent fields (wrapsim.wrap); TODO(issue 9) move down.
-        from ..wrap.geodesic_path import trace_geodesic
-
-        return trace_geodesic(self, (segment.entry.face, segment.entry.bary),
-                              (segment.exit.face, segment.exit.bary), n)
+        n = max(positive_int("n", n), 2)
+        path = polyhedral_geodesic(self.vertices, self.faces, (segment.entry.face, segment.entry.bary),
+                                   (segment.exit.face, segment.exit.bary))
+        pts = path.points
+        if len(pts) >= n:
+            return pts
+        # Densify: extra points on the longest pieces (each piece is straight inside one face).
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        extra = np.floor((n - len(pts)) * seg / max(seg.sum(), 1e-300)).astype(int)
+        out = [pts[0]]
+        for k in range(len(seg)):
+            t = np.linspace(0.0, 1.0, extra[k] + 2)[1:]
+            out.extend(pts[k] + t[:, None] * (pts[k + 1] - pts[k]))
+        return np.array(out)
 
     @cached_property
     def locator(self) -> PointLocator:
