@@ -153,3 +153,11 @@ def test_slow_build_says_so_on_one_line(cache_dir, monkeypatch, capsys):
     assert str(cache_dir) in err[0]
     wrapsim.load_surface("sphere-162").distance_matrix()  # from the cache: nothing to say
     assert capsys.readouterr().err == ""
+
+
+def test_matrix_of_a_rows_mode_surface_comes_from_the_cache_without_a_heat_solver(cache_dir):
+    s = wrapsim.load_surface("sphere-642", distance_mode="rows")
+    D = s.distance_matrix()
+    again = wrapsim.load_surface("sphere-642", distance_mode="rows")
+    np.testing.assert_array_equal(again.distance_matrix(), D)
+    assert "heat" not in again.__dict__ and again.distance_table.mode == "matrix"

@@ -323,8 +323,8 @@ class Surface:
         above ``matrix_max_bytes``.  Built once (or read from the disk cache) and
         shared with the solver.
         """
-        table = self.distance_table
-        if table.mode != "matrix":
+        table = self.__dict__.get("distance_table")
+        if table is None or table.mode != "matrix":  # never build a row cache only to replace it
             table = self._table("matrix")
             self.__dict__["distance_table"] = table
         return table.matrix
