@@ -65,12 +65,66 @@ BUILD_NOTICE_SECONDS = 1.0
 #: many bytes: 64 MiB holds 273 columns on the 2562-vertex ellipsoid and stays cache-friendly.
 DISTANCE_BATCH_BYTES = 64 * 1024**2
 
-# --- wrapping solver -------------------------------------------------------
+# --- wrapping solver (mesh) -----------------------------------------------
+#: Newton stops when |f| (paper eq. 2, dimensionless) is below this ...
 NEWTON_TOL = 1e-8
+#: ... and gives up after this many iterations.
 NEWTON_MAX_ITERATIONS = 100
+#: Newton stuck at a kink of the piecewise-smooth residual (no descent along the Newton
+#: direction on either side of the edge) accepts the point when |f| is below this: f holds sines of
+#: angles, and a kink of 0.01 rad changes the length by ~l * 5e-5 (relative).  Measured stalls on the
+#: shipped bones: |f| 0.002-0.008 where Newton used to report newton_failed.
+NEWTON_STALL_TOL = 1e-2
+#: Below this tolerance |f| is round-off (the residual is a product of unit vectors).
+NEWTON_MIN_TOL = 1e-14
+#: Backtracking halves the Newton step at most this many times.
+NEWTON_MAX_BACKTRACKS = 8
+#: Armijo constant of the backtracking line search on |f| (sufficient decrease).
+NEWTON_ARMIJO = 1e-4
+#: A Newton step moves a point at most this fraction of the surface's length scale.
+NEWTON_MAX_STEP = 0.5
+#: After a failed line search the Jacobian is re-taken this fraction of an edge along the step
+#: (just across the kink of the piecewise-smooth residual).
+NEWTON_KINK_PROBE = 0.1
+#: Marching step k, tolerance on |e| and iteration limit (paper §2.3; k = 0.2 as in Table 1).
 MARCHING_STEP = 0.2
 MARCHING_TOL = 0.05
 MARCHING_MAX_ITERATIONS = 200
+#: A walk crossing more edges than this in one step was an absurd step; it stops there.
+WALK_MAX_CROSSINGS = 10_000
+#: The silhouette start checks this many of its shortest candidate pairs for visibility.
+SILHOUETTE_MAX_CHECKS = 16
+#: ... and returns at most this many distinct starts.
+SILHOUETTE_STARTS = 3
+#: Cold solves on non-convex meshes also start from this many global-stage candidates.
+GLOBAL_STARTS = 2
+#: A path has at most this many contact segments (over all obstacles).
+MAX_CONTACTS = 8
+#: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.
+MAX_TOPOLOGY_CHANGES = 12
+#: A failed warm step is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps.
+WARM_MAX_SUBSTEPS = 16
+#: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
+VERIFY_RTOL = 1e-9
+#: A free segment tangent to the interpolated surface may dip into the flat faces by this many
+#: times the local sagitta l theta / 8 of the crossed faces (wrapsim/wrap/verify.py) ...
+FREE_SEGMENT_DIP = 1.0
+#: ... or this fraction of the mean edge length, whichever is larger (measured tangent dips on
+#: the shipped bones: below 0.07 h; tests/invariants counts points inside beyond max(0.1 h, 1.5 s)).
+FREE_SEGMENT_DIP_FLOOR = 0.08
+#: Lift-off test: a contact with a geodesic longer than this many mean edges is kept when the
+#: straight bypass of it crosses its surface at all (it wraps too far to be a tangent dip).
+LIFT_OFF_PROBE = 4.0
+#: A touch-down contact starts at the deepest of this many samples of the free segment.
+TOUCH_DOWN_SAMPLES = 17
+#: Depth samples per inside stretch of a free segment between two face crossings.
+FREE_SEGMENT_SAMPLES = 9
+#: Segment tests clip to the bounding sphere enlarged by this fraction (and one mean edge).
+BOUNDS_MARGIN = 1e-6
+#: Random cases: endpoints in the shell between these radii, in units of the bounding radius R.
+CASE_SHELL = (1.2, 3.0)
+#: random_cases gives up after this many drawn pairs.
+CASE_MAX_DRAWS = 1_000_000
 #: Geodesics shorter than SHORT_GEODESIC[0] mean edge lengths take their tangents and length
 #: from the chord P-Q, longer than SHORT_GEODESIC[1] from the distance fields; smoothstep between.
 #: A heat field is smoothed over ~sqrt(t) = 1.4 h around its source; (2, 5) measured best on the
@@ -102,6 +156,31 @@ ANALYTIC_CONTINUATION_STEPS = 8
 #: On sphere and cylinder (exact geodesics) Newton goes on to this: the rate is first order in f,
 #: and the closed-form comparison asks for 1e-12.
 ANALYTIC_CLOSED_FORM_NEWTON_TOL = 1e-14
+#: First step of a geodesic shot without a previous step size, relative to the length scale
+#: (the Dormand-Prince controller corrects it within a step or two).
+ANALYTIC_GEODESIC_FIRST_STEP = 0.05
+#: A geodesic shot gives up (its residual becomes NaN) after this many accepted steps; the warm
+#: ellipsoid and torus shots take 10-40.
+ANALYTIC_GEODESIC_MAX_STEPS = 100000
+#: Projection onto the ellipsoid: Newton along the gradient stops at a step below this fraction of
+#: the length scale (a few ulps) ...
+ANALYTIC_PROJECTION_RTOL = 1e-15
+#: ... or after this many steps (from a point in the tangent plane it takes 3-5).
+ANALYTIC_PROJECTION_MAX_ITERATIONS = 50
+#: Newton steps on the analytic shapes are capped at this fraction of the length scale (positions,
+#: length) and at this many radians (the turn of the start direction) ...
+ANALYTIC_NEWTON_STEP_CAP = 0.5
+#: ... and the line search halves a step at most this many times.
+ANALYTIC_LINE_SEARCH_HALVINGS = 6
+#: Continuation: the grazing shift is bracketed up to this many length scales (beyond, no start) ...
+ANALYTIC_CONTINUATION_MAX_SHIFT = 1e6
+#: ... and bisected this many times (2**-60 of the bracket: round-off) ...
+ANALYTIC_CONTINUATION_BISECTIONS = 60
+#: ... a shift below this fraction of the length scale is taken as 0 ...
+ANALYTIC_CONTINUATION_SNAP_RTOL = 1e-12
+#: ... and after a step Newton solved in at most this many iterations the next is this much longer.
+ANALYTIC_CONTINUATION_EASY_ITERATIONS = 4
+ANALYTIC_CONTINUATION_GROWTH = 1.5
 
 # --- global stage and strip geodesics (wrapsim/geometry/strip_geodesic.py, wrapsim/wrap/global_stage.py)
 #: Barycentric coordinates may be this far below 0 (or their sum this far from 1): round-off of a
@@ -114,3 +193,48 @@ STRIP_POINT_RTOL = 1e-12
 STRIP_ANGLE_TOL = 1e-9
 #: At most this many re-routes per query (each strictly shortens the path; bones need < 20).
 STRIP_MAX_REROUTES = 200
+#: Steiner points per mesh edge in the global stage's graph, at most (3 on the femur, 2 on the pelvis;
+#: the graph length exceeds the polyhedral shortest path by O(h / (k + 1)) per contact).
+GLOBAL_EDGE_POINTS = 3
+#: ... unless that would make more than this many edge points in all (then fewer per edge, >= 1):
+#: the query time grows with the node count (search and contour moves).
+GLOBAL_EDGE_POINT_BUDGET = 4500
+#: Segment-versus-face tests work on at most this many (segment, face) pairs at a time (memory).
+GLOBAL_CHUNK_ELEMENTS = 2_000_000
+#: A face "faces" a viewer when the viewer is above its plane by more than -this fraction of h
+#: (round-off for viewers in the plane of a face, e.g. a bridge along a flat region).
+GLOBAL_FACING_RTOL = 1e-9
+#: A segment from a surface node is tested from this fraction of h along it (so the node's own faces
+#: count only if the segment enters the solid there).
+GLOBAL_SEGMENT_SHIFT_RTOL = 1e-6
+#: The global stage returns at most this many candidates ...
+GLOBAL_CANDIDATES = 4
+#: ... each at most this fraction longer than the shortest ...
+GLOBAL_MAX_EXCESS = 0.15
+#: ... and distinct: fewer than GLOBAL_MAX_OVERLAP of its nodes within GLOBAL_SEPARATION_RTOL h
+#: of an earlier candidate's nodes; at most GLOBAL_MAX_TRIES via-nodes are tried.
+GLOBAL_SEPARATION_RTOL = 3.0
+GLOBAL_MAX_OVERLAP = 0.5
+GLOBAL_MAX_TRIES = 40
+#: Ray direction of the global stage's parity inside test (generic: no mesh edge is parallel to it).
+GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296225)
+#: The global stage first tests the free moves from O (and to I) to the GLOBAL_FIRST_MOVES nodes x with the
+#: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
+GLOBAL_FIRST_MOVES = 48
+
+# --- environment (wrapsim/Wrap-v0) -------------------------------------------
+#: The workspace is the ball of this many bounding radii around the obstacle; random starts
+#: lie within 3 radii (wrapsim.wrap.cases.OUTER), so an agent has one radius of room beyond them.
+ENV_WORKSPACE_RADII = 4.0
+#: A step that would leave the workspace stops this fraction of its radius inside the boundary.
+ENV_WORKSPACE_MARGIN = 0.999
+#: Random starts redrawn at most this many times until the cold solve converges.
+ENV_START_DRAWS = 100
+#: The default target length L0 (1 + A sin(2 pi t / period)): relative amplitude A ...
+ENV_TARGET_AMPLITUDE = 0.05
+#: ... and period in seconds (1 Hz, the observation's phase uses the same period).
+ENV_TARGET_PERIOD = 1.0
+#: The analytic reference solves with this geodesic integrator tolerance: on the paper's three
+#: motions it moves the reference length by < 1e-10 m (1e-7 of the mesh's own length error on the
+#: 2562-vertex ellipsoid) and takes 0.64x the time of the default 1e-10 (benchmarks/bench_env.py).
+ENV_REFERENCE_GEODESIC_TOL = 1e-8

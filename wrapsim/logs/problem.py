@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import LogError
+
 #: Every problem code, with what it means.
 CODES = {
     "empty": "the file has no bytes",
@@ -14,7 +16,7 @@ CODES = {
     "bad_chunk": "a chunk cannot be decompressed or its size is wrong",
     "bad_footer": "the footer, closing magic or summary offsets are inconsistent",
     "unknown_channel": "a message refers to a channel (or a channel to a schema) never defined",
-    "bad_schema": "a schema is not JSON, not jsonschema-encoded, or uses keywords wrapsim cannot check",
+    "bad_schema": "a schema is not JSON, not jsonschema-encoded, or not a usable JSON Schema",
     "bad_channel": "a channel has the wrong message encoding or schema, or a wrapsim channel is missing",
     "decode": "a message is not valid UTF-8 JSON",
     "schema": "a message does not match its channel's schema",
@@ -46,7 +48,7 @@ class Problem:
 
     def __post_init__(self) -> None:
         if self.code not in CODES:
-            raise ValueError(f"unknown problem code {self.code!r}; expected one of {sorted(CODES)}")
+            raise LogError(f"unknown problem code {self.code!r}; expected one of {sorted(CODES)}")
 
     def __str__(self) -> str:
         where = f" (byte {self.offset})" if self.offset is not None else ""

@@ -7,7 +7,9 @@ It checks that
 
 - the file is MCAP, every record parses, every CRC matches, and the file was
   closed cleanly (summary, footer, closing magic);
-- every channel has a ``jsonschema`` schema that this package can check and
+- a schema named ``foxglove.SceneUpdate`` is Foxglove's official one (messages
+  on it are checked against the official schema in any case);
+- every channel has a ``jsonschema`` schema (compiled with ``fastjsonschema``) and
   ``json`` messages, and the three wrapsim channels exist with their schema names;
 - every message decodes as JSON and matches the schema stored in the file;
 - log times never decrease (in file order), and on ``/wrap/state`` and
@@ -25,15 +27,16 @@ import os
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from ..errors import LogError
-from .jsonschema_lite import check_supported, schema_errors
-from .mcap_scan import McapScan, scan_mcap
+from .encode import load_json
+from .mcap_file import McapScan, scan_mcap
 from .metadata import METADATA_NAME, REQUIRED_KEYS, decode_metadata
 from .problem import Problem
-from .reader import load_json
-from .schemas import ACTION_TOPIC, CHANNELS, STATE_TOPIC
+from .schemas import ACTION_TOPIC, CHANNELS, SCENE_TOPIC, SCENE_UPDATE_SCHEMA, STATE_TOPIC, compiled
 
+SCENE_UPDATE_NAME = CHANNELS[SCENE_TOPIC][0]
 #: At most this many problems of one code are listed; the rest are summarised in one line.
 MAX_PER_CODE = 10
 
@@ -102,12 +105,12 @@ class _Problems:
         return tuple(self.items)
 
 
-def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, dict | None]:
-    """Channel id -> the decoded schema its messages are checked against (None: cannot check)."""
+def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, Callable | None]:
+    """Channel id -> the compiled check of the schema stored for it (None: cannot check)."""
     schemas = {**scan.summary_schemas, **scan.schemas}
     channels = {**scan.summary_channels, **scan.channels}
-    checked: dict[int, dict | None] = {}
-    decoded: dict[int, dict | None] = {}
+    checked: dict[int, Callable | None] = {}
+    decoded: dict[int, Callable | None] = {}
     for schema_id, schema in schemas.items():
         if schema.encoding != "jsonschema":
             out.add("bad_schema", f"schema {schema.name!r} has encoding {schema.encoding!r}, expected 'jsonschema'")
@@ -115,12 +118,16 @@ def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, dict | None]:
             continue
         try:
             body = load_json(schema.data)
-            check_supported(body)
+            decoded[schema_id] = compiled(bytes(schema.data))
         except (ValueError, LogError) as e:
             out.add("bad_schema", f"schema {schema.name!r} cannot be used: {e}")
             decoded[schema_id] = None
             continue
-        decoded[schema_id] = body
+        if schema.name == SCENE_UPDATE_NAME and body != SCENE_UPDATE_SCHEMA:
+            # Foxglove checks scene messages against its own schema, whatever the file stores
+            out.add("bad_schema", f"schema {SCENE_UPDATE_NAME!r} must be Foxglove's official schema; got a different "
+                                  "one (messages are checked against the official schema)")
+            decoded[schema_id] = compiled(SCENE_UPDATE_SCHEMA)
     by_topic = {}
     for channel_id, channel in channels.items():
         by_topic[channel.topic] = channel
@@ -142,7 +149,7 @@ def _channel_schemas(scan: McapScan, out: _Problems) -> dict[int, dict | None]:
     return checked
 
 
-def _check_messages(scan: McapScan, checked: dict[int, dict | None], out: _Problems) -> Counter:
+def _check_messages(scan: McapScan, checked: dict[int, Callable | None], out: _Problems) -> Counter:
     channels = {**scan.summary_channels, **scan.channels}
     counts: Counter = Counter()
     previous = None
@@ -163,11 +170,11 @@ def _check_messages(scan: McapScan, checked: dict[int, dict | None], out: _Probl
         except ValueError as e:
             out.add("decode", f"{label} is not JSON: {e}", message.offset)
             continue
-        schema = checked.get(message.channel_id)
-        if schema is not None:
-            errors = schema_errors(record, schema, where=topic, limit=3)
-            if errors:
-                out.add("schema", f"{label}: " + "; ".join(errors), message.offset)
+        check = checked.get(message.channel_id)
+        if check is not None:
+            error = check(record)
+            if error:
+                out.add("schema", f"{label}: {error}", message.offset)
                 continue
         if topic in (STATE_TOPIC, ACTION_TOPIC) and isinstance(record, dict) \
                 and isinstance(record.get("t"), (int, float)) and not isinstance(record["t"], bool):
@@ -205,6 +212,18 @@ def _check_summary(scan: McapScan, out: _Problems) -> None:
             topic = channels[channel_id].topic if channel_id in channels else f"channel {channel_id}"
             out.add("count_mismatch", f"summary statistics give {claimed} messages on {topic}; the file has {found}")
     _check_chunk_index(scan, out)
+    _check_metadata_index(scan, out)
+
+
+def _check_metadata_index(scan: McapScan, out: _Problems) -> None:
+    found = {offset: m.name for offset, m in scan.metadata}
+    for index in scan.metadata_indexes:
+        if found.get(index.offset) != index.name:
+            out.add("count_mismatch", f"the metadata index lists {index.name!r} at byte {index.offset}; the file has "
+                                      f"{'no metadata record there' if index.offset not in found else repr(found[index.offset])}")
+    if len(scan.metadata_indexes) != len(scan.metadata):
+        out.add("count_mismatch", f"the metadata index lists {len(scan.metadata_indexes)} records; the file has "
+                                  f"{len(scan.metadata)}")
 
 
 def _check_chunk_index(scan: McapScan, out: _Problems) -> None:

@@ -1,0 +1,63 @@
+"""Per-surface solver data (walker, contact model, tangent stencils), owned by the solver layer.
+
+The data are built once per :class:`~wrapsim.Surface` on first use and kept in
+a weak-keyed dictionary: they live as long as the surface does and are never
+written into the surface.  Nothing in a cache entry refers back to its
+surface strongly (that would keep every surface alive for ever).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+
+from ..geometry.strip_geodesic import StripGeodesicSolver
+from ..mesh.surface import Surface
+from .contact_model import ContactModel
+from .global_stage import VisibilityGraph, visibility_graph
+from .walker import SurfaceWalker
+
+
+@dataclass
+class SolverCache:
+    """What the mesh solver precomputes on one surface."""
+
+    walker: SurfaceWalker
+    model: ContactModel
+    #: Exact polyhedral geodesics between contact points (non-convex surfaces), built on first use.
+    strips: StripGeodesicSolver | None = field(default=None)
+    #: The global stage's visibility graph (non-convex surfaces), built on first use.
+    graph: VisibilityGraph | None = field(default=None)
+
+
+_CACHE: "weakref.WeakKeyDictionary[Surface, SolverCache]" = weakref.WeakKeyDictionary()
+
+
+def solver_cache(surface: Surface) -> SolverCache:
+    """The surface's :class:`SolverCache`, built on first use."""
+    hit = _CACHE.get(surface)
+    if hit is None:
+        walker = SurfaceWalker(surface)
+        hit = _CACHE[surface] = SolverCache(walker, ContactModel(surface, walker))
+    return hit
+
+
+def strip_solver(surface: Surface) -> StripGeodesicSolver:
+    """The surface's exact polyhedral geodesic solver (:mod:`wrapsim.geometry.strip_geodesic`)."""
+    cache = solver_cache(surface)
+    if cache.strips is None:
+        cache.strips = StripGeodesicSolver(surface.vertices, surface.faces, surface.face_adjacency)
+    return cache.strips
+
+
+def graph_of(surface: Surface) -> VisibilityGraph:
+    """The surface's visibility graph for the global stage (:mod:`wrapsim.wrap.global_stage`)."""
+    cache = solver_cache(surface)
+    if cache.graph is None:
+        cache.graph = visibility_graph(surface.vertices, surface.faces)
+    return cache.graph
+
+
+def model_of(surface: Surface) -> ContactModel:
+    """The surface's :class:`~wrapsim.wrap.contact_model.ContactModel` (from :func:`solver_cache`)."""
+    return solver_cache(surface).model

@@ -1,0 +1,193 @@
+"""Verification of a wrapping path before it is reported ``ok``.
+
+A converged residual is not enough: f = 0 also holds on paths that fold back,
+pass through the bone or whose heat-method geodesic undercuts its own chord.
+:func:`path_failure` checks a finished chain with plain geometry (segment and
+triangle intersections, signed distances), sharing nothing with the Newton
+solver but the points it produced:
+
+1. every contact point lies on its surface (barycentric coordinates >= 0,
+   summing to 1);
+2. every geodesic is at least as long as its chord;
+3. every free segment stays outside every obstacle, except that a segment
+   tangent to the *interpolated* surface (the paper's smooth normals, eq. 4)
+   may dip into the flat faces.  That dip is bounded by the sagitta between
+   the faces and the smooth surface through their corners: a chord of
+   length l on a circle of curvature kappa is l**2 kappa / 8 = l theta / 8
+   inside it (theta the turning angle between the faces at the chord), and a
+   line tangent to the circle through a point of the chord is at most that
+   deep below the chords.  A free segment may be
+   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s(f))`` deep at a
+   sample point, f the face nearest to it, s(f) the largest l theta / 8 over
+   f's edges and h the mean edge length
+   (the floor absorbs the heat method's slightly tilted tangents: measured
+   dips of converged tangent segments on the shipped bones are below 0.07 h);
+   depth is sampled at ``defaults.FREE_SEGMENT_SAMPLES`` points of every
+   stretch between two crossings;
+4. the total length is at least |O - I|.
+
+It returns what failed in words, or an empty string.
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from .. import defaults
+from ..mesh.surface import Surface
+
+
+def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The part of segment a-b inside the surface's bounding sphere (slightly enlarged), or None.
+
+    Intersection tests sample the segment at the face scale; clipping first
+    keeps them prompt for endpoints at any distance.
+    """
+    c, R = _bounds(surface)
+    d = b - a
+    dd = float(d @ d)
+    if dd == 0.0:
+        return None
+    t0 = float(-(a - c) @ d / dd)
+    closest = a + min(max(t0, 0.0), 1.0) * d
+    if np.linalg.norm(closest - c) > R:
+        return None
+    half = np.sqrt(max(R * R - float(np.linalg.norm(a + t0 * d - c)) ** 2, 0.0) / dd)
+    lo, hi = max(0.0, t0 - half), min(1.0, t0 + half)
+    return a + lo * d, a + hi * d
+
+
+def _bounds(surface: Surface) -> tuple[np.ndarray, float]:
+    V = surface.vertices
+    c = V.mean(axis=0)
+    return c, float(np.linalg.norm(V - c, axis=1).max()) * (1.0 + defaults.BOUNDS_MARGIN) \
+        + surface.mean_edge_length
+
+
+def crossing_parameters(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Parameters t in [0, 1] where segment a-b meets faces of the surface, and those faces."""
+    clipped = clip_to_bounds(surface, a, b)
+    if clipped is None:
+        return np.zeros(0), np.zeros(0, np.int64)
+    faces = surface.locator.segment_crossings(*clipped)
+    if len(faces) == 0:
+        return np.zeros(0), faces
+    tri = surface.vertices[surface.faces[faces]]
+    d = b - a
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    n = np.cross(e1, e2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.einsum("ij,ij->i", tri[:, 0] - a, n) / (n @ d)
+    keep = np.isfinite(t)
+    return np.clip(t[keep], 0.0, 1.0), faces[keep]
+
+
+_SAGITTA: "weakref.WeakKeyDictionary[Surface, np.ndarray]" = weakref.WeakKeyDictionary()
+
+
+def face_sagitta(surface: Surface) -> np.ndarray:
+    """Per face (m,), the largest ``l theta / 8`` over its edges (edge length l, turning angle theta)."""
+    hit = _SAGITTA.get(surface)
+    if hit is None:
+        V, F, N, adj = surface.vertices, surface.faces, surface.face_normals, surface.face_adjacency
+        a, b = V[np.roll(F, -1, axis=1)], V[np.roll(F, -2, axis=1)]   # edge opposite corner k
+        lengths = np.linalg.norm(b - a, axis=2)                        # (m, 3)
+        n1, n2 = N[:, None, :], N[adj]
+        turning = np.arctan2(np.linalg.norm(np.cross(n1, n2), axis=2), np.einsum("mkc,mkc->mk", n1, n2))
+        hit = _SAGITTA[surface] = (lengths * turning / 8.0).max(axis=1)
+    return hit
+
+
+def dip_allowance(surface: Surface, faces) -> float:
+    """How deep (m) a free segment tangent to the interpolated surface may dip below these
+    faces (the smallest of their sagittas)."""
+    s = float(face_sagitta(surface)[np.asarray(faces)].min())
+    return max(defaults.FREE_SEGMENT_DIP_FLOOR * surface.mean_edge_length, defaults.FREE_SEGMENT_DIP * s)
+
+
+def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outside: bool = False) -> tuple[float, float]:
+    """(depth, allowance): how deep segment a-b goes inside the surface (m, 0 if it stays out)
+    and the dip it may have there (the stretch with the largest depth over allowance wins).
+
+    The segment is cut at its face crossings; the first stretch is outside
+    when ``a_outside`` (a is an endpoint), else one signed distance at its
+    middle decides, as for every other stretch.  Each inside stretch is
+    sampled at ``defaults.FREE_SEGMENT_SAMPLES`` evenly spaced points.
+    """
+    t, faces = crossing_parameters(surface, a, b)
+    if len(t) == 0:
+        return 0.0, 0.0
+    order = np.argsort(t)
+    t, faces = t[order], faces[order]
+    length = float(np.linalg.norm(b - a))
+    h = surface.mean_edge_length
+    gap = defaults.ON_SURFACE_RTOL * h / max(length, 1e-300)
+    keep = np.concatenate([[True], np.diff(t) > gap])  # one crossing where a segment meets an edge or vertex
+    t, faces = t[keep], faces[keep]
+    # Stretches: [0, t0], [t0, t1], ..., [t_last, 1].
+    bounds = np.concatenate([[0.0], t, [1.0]])
+    many = (np.arange(defaults.FREE_SEGMENT_SAMPLES) + 0.5) / defaults.FREE_SEGMENT_SAMPLES
+    depth, allowance, worst = 0.0, 0.0, -np.inf
+    for k in range(len(bounds) - 1):
+        lo, hi = bounds[k], bounds[k + 1]
+        if hi - lo <= gap or (k == 0 and a_outside):
+            continue
+        # One signed distance tells inside from outside (parity miscounts at edges and vertices).
+        if surface.signed_distance(a + 0.5 * (lo + hi) * (b - a)) < 0.0:
+            for f in many:
+                sd, nearest = surface.locator.signed_distance(a + (lo + f * (hi - lo)) * (b - a))
+                if sd >= 0.0:
+                    continue
+                allowed = dip_allowance(surface, [nearest.face])
+                if -sd - allowed > worst:
+                    depth, allowance, worst = -sd, allowed, -sd - allowed
+    return depth, allowance
+
+
+def free_segments(O, I, segments) -> list[tuple[np.ndarray, np.ndarray, set]]:
+    """The free segments (start, end, obstacles their contact ends lie on) of a chain."""
+    ends = [(O, None)] + [x for s in segments for x in ((s.entry.xyz, s.obstacle), (s.exit.xyz, s.obstacle))] \
+        + [(I, None)]
+    return [(ends[k][0], ends[k + 1][0], {ends[k][1], ends[k + 1][1]} - {None}) for k in range(0, len(ends), 2)]
+
+
+def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments, length: float) -> str:
+    """What is wrong with the path, or "" when it passes every check (module docstring).
+
+    Parameters
+    ----------
+    surfaces : list of Surface
+        The obstacles, indexed by ``segment.obstacle``.
+    O, I : (3,) float
+    segments : sequence of wrapsim.result.ContactSegment
+        The contact segments in order.
+    length : float
+        The total length the solver would report.
+    """
+    rtol = defaults.VERIFY_RTOL
+    for j, s in enumerate(segments):
+        surface = surfaces[s.obstacle]
+        for name, p in (("entry", s.entry), ("exit", s.exit)):
+            b = p.bary
+            on = b is not None and np.all(b >= -rtol) and abs(b.sum() - 1.0) <= rtol and \
+                np.linalg.norm(b @ surface.vertices[surface.faces[p.face]] - p.xyz) <= rtol * surface.length_scale
+            if not on:
+                return f"contact {j} {name} {np.round(p.xyz, 6).tolist()} is not on obstacle {s.obstacle}"
+        chord = float(np.linalg.norm(s.exit.xyz - s.entry.xyz))
+        if s.geodesic_length < chord * (1.0 - rtol):
+            return (f"contact {j}: geodesic {s.geodesic_length:.6g} m is shorter than its chord "
+                    f"{chord:.6g} m")
+    for k, (a, b, on) in enumerate(free_segments(O, I, segments)):
+        for index, surface in enumerate(surfaces):
+            if surface.is_convex and index in on:
+                continue  # a segment tangent to a convex surface at one end cannot enter it
+            depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
+            if depth > allowed:
+                return (f"free segment {k} ({np.round(a, 6).tolist()} to {np.round(b, 6).tolist()}) "
+                        f"is {depth:.3g} m inside obstacle {index} (allowed dip {allowed:.3g} m)")
+    chord = float(np.linalg.norm(I - O))
+    if length < chord * (1.0 - rtol):
+        return f"length {length:.9g} m is shorter than |O - I| = {chord:.9g} m"
+    return ""
