@@ -42,8 +42,9 @@ POISSON_SHIFT = 1e-8
 HEAT_SCALE = 1e250
 #: Faces with a corner's heat below this (or not positive) get X from a larger t.
 HEAT_FLOOR = 1e-290
-#: Face gradients are rescaled by their largest entry before squaring when that entry reaches this
-#: (its square would overflow float64, max ~1e308).
+#: The guarded (numpy) path rescales face gradients by their largest entry before squaring when that
+#: entry reaches this (its square would overflow float64, max ~1e308); the compiled pass always
+#: divides each field by its largest value instead.
 HEAT_GRADIENT_RESCALE = 1e150
 #: A squared face-gradient norm at or below this (float64's normal range ends near 1e-308, with
 #: margin for the rescaling) has no usable direction: the guarded path takes over.
