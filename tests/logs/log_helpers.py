@@ -2,16 +2,26 @@
 
 from __future__ import annotations
 
+import atexit
 import json
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
+from hypothesis.configuration import set_hypothesis_home_dir
 
 from wrapsim.logs import LogWriter
 from wrapsim.logs.mcap_file import McapFileWriter
 from wrapsim.logs.encode import state_message
 from wrapsim.logs.metadata import METADATA_NAME, encode_metadata
 from wrapsim.logs.schemas import CHANNELS, schema_bytes
+
+# hypothesis keeps its cache in a temporary folder, not in the checkout (.hypothesis/); set on import, before the
+# test modules' @given decorators run
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="wrapsim-hypothesis-")
+set_hypothesis_home_dir(_HYPOTHESIS_HOME)
+atexit.register(shutil.rmtree, _HYPOTHESIS_HOME, True)
 
 METADATA = {
     "surface": {"name": "ellipsoid", "n_vertices": 2562, "n_faces": 5120, "content_hash": "ab" * 32},

@@ -9,6 +9,7 @@ import jsonschema
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from log_helpers import METADATA  # noqa: F401 (also moves hypothesis' cache out of the checkout)
 
 from wrapsim.logs import STATE_SCHEMA
 from wrapsim.logs.encode import state_message

@@ -84,11 +84,11 @@ def _compressor(compression: str):
     if compression == "":
         return lambda data: data
     if compression == "lz4":
-        import lz4.frame
+        import lz4.frame  # on first use: a file needs only its own codec (lz4 and zstandard come with mcap)
 
         return lz4.frame.compress
     if compression == "zstd":
-        import zstandard
+        import zstandard  # on first use, as lz4 above
 
         return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
     raise InputError(f"compression must be one of {COMPRESSIONS}; got {compression!r}")
@@ -391,10 +391,10 @@ def _open_chunk(scan: McapScan, info: ChunkInfo) -> None:
         if chunk.compression == "":
             raw = chunk.data
         elif chunk.compression == "zstd":
-            import zstandard
+            import zstandard  # on first use: only compressed chunks need a codec
             raw = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
         elif chunk.compression == "lz4":
-            import lz4.frame
+            import lz4.frame  # on first use, as zstandard above
             raw = lz4.frame.decompress(chunk.data)
         else:
             scan.add("bad_chunk", f"unsupported chunk compression {chunk.compression!r}", offset)

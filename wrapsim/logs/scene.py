@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analytic.shapes import Cylinder, Ellipsoid, Shape, Sphere
 from ..errors import InputError
 
 FRAME_ID = "world"
@@ -254,8 +255,6 @@ def obstacle_primitives(obstacle: Any) -> tuple[str, dict[str, list[str]]]:
     InputError
         When ``obstacle`` is neither an analytic shape nor a mesh (``.vertices`` and ``.faces``).
     """
-    from ..analytic.shapes import Cylinder, Ellipsoid, Shape, Sphere
-
     if isinstance(obstacle, Sphere):
         d = 2.0 * obstacle.radius
         return "Sphere", {"spheres": [f'{{"pose":{_pose(obstacle.centre, obstacle.rotation)},"size":{_size(d, d, d)},'
