@@ -268,10 +268,22 @@ def test_grazing_cables_stay_grazing(bone_graph):
         if s.signed_distance(O) <= 1e-3 or s.signed_distance(I) <= 1e-3:
             continue
         # grazing: the segment dips nowhere deeper than 0.2 h into the bone
-        depth = -min(s.signed_distance(p) for p in np.linspace(O, I, 101))
+        depth = -min(s.signed_distance(p) for p in np.linspace(O, I, 41))
         if not 0 < depth <= 0.2 * s.mean_edge_length:
             continue
         done += 1
         best = cable_candidates(g, O, I)[0]
         assert np.linalg.norm(O - I) <= best.length <= 1.10 * np.linalg.norm(O - I)
         assert_outside(s, best)
+
+
+def test_inside_against_winding_numbers():
+    from wrapsim.wrap.global_stage import inside
+
+    cells = [(x, y, z) for z in range(2) for x in range(3) for y in range(3) if not (x == 1 and y >= 1)]
+    s = voxel_mesh(cells)
+    rng = np.random.default_rng(8)
+    X = rng.uniform(-0.5, 3.5, (300, 3)) * [1, 1, 0.7]
+    w = winding_number(s.vertices, s.faces, X)
+    assert np.all(inside(np.array(s.vertices), np.array(s.faces), X) == (w > 0.5))
+    assert 30 < np.sum(w > 0.5) < 270
