@@ -42,8 +42,9 @@ POISSON_SHIFT = 1e-8
 HEAT_SCALE = 1e250
 #: Faces with a corner's heat below this (or not positive) get X from a larger t.
 HEAT_FLOOR = 1e-290
-#: Face gradients are rescaled by their largest entry before squaring when that entry reaches this
-#: (its square would overflow float64, max ~1e308).
+#: The guarded (numpy) path rescales face gradients by their largest entry before squaring when that
+#: entry reaches this (its square would overflow float64, max ~1e308); the compiled pass always
+#: divides each field by its largest value instead.
 HEAT_GRADIENT_RESCALE = 1e150
 #: A squared face-gradient norm at or below this (float64's normal range ends near 1e-308, with
 #: margin for the rescaling) has no usable direction: the guarded path takes over.
@@ -104,6 +105,10 @@ MAX_CONTACTS = 8
 MAX_TOPOLOGY_CHANGES = 12
 #: A failed warm step is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps.
 WARM_MAX_SUBSTEPS = 16
+#: A warm path longer than |O - I| by more than this fraction is compared with a grazing chain ...
+WARM_SHORTCUT_RTOL = 1e-3
+#: ... when the segment O-I enters the obstacle by at most this many mean edge lengths.
+WARM_SHORTCUT_DEPTH = 1.5
 #: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
 VERIFY_RTOL = 1e-9
 #: A free segment tangent to the interpolated surface may dip into the flat faces by this many
