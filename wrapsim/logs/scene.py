@@ -30,12 +30,13 @@ in ``/wrap/state``.
 
 from __future__ import annotations
 
-from typing import Any
-
+import functools
 import json
+from typing import Any
 
 import numpy as np
 
+from ..analytic.shapes import Cylinder, Ellipsoid, Shape, Sphere
 from ..errors import InputError
 
 FRAME_ID = "world"
@@ -189,7 +190,17 @@ def path_entity(path_points: np.ndarray, entry: list[float] | None, exit: list[f
         if point is not None:
             spheres.append(f'{{"pose":{{"position":{_point(point)},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},'
                            f'"size":{{"x":{d},"y":{d},"z":{d}}},"color":{color}}}')
-    return stamped(_entity_body("path", frame_id, {}, lines=[line], spheres=spheres), t_ns)
+    head, middle, tail = _path_parts(frame_id)
+    return f'{{"timestamp":{stamp(t_ns)},{head}{",".join(spheres)}{middle}{line}{tail}'
+
+
+@functools.lru_cache(maxsize=8)
+def _path_parts(frame_id: str) -> tuple[str, str, str]:
+    """The path entity's text around its spheres and line (built once per frame id; a step only fills them in)."""
+    text = _entity_body("path", frame_id, {}, lines=["\0L"], spheres=["\0S"])
+    head, rest = text.split("\0S")
+    middle, tail = rest.split("\0L")
+    return head, middle, tail
 
 
 def scene_update(entities: list[str]) -> bytes:
@@ -244,8 +255,6 @@ def obstacle_primitives(obstacle: Any) -> tuple[str, dict[str, list[str]]]:
     InputError
         When ``obstacle`` is neither an analytic shape nor a mesh (``.vertices`` and ``.faces``).
     """
-    from ..analytic.shapes import Cylinder, Ellipsoid, Shape, Sphere
-
     if isinstance(obstacle, Sphere):
         d = 2.0 * obstacle.radius
         return "Sphere", {"spheres": [f'{{"pose":{_pose(obstacle.centre, obstacle.rotation)},"size":{_size(d, d, d)},'

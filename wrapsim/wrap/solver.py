@@ -36,7 +36,8 @@ from ..checks import choice, point, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import model_of
+from .cache import graph_of, model_of, strip_solver
+from .global_stage import cable_candidates
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
@@ -272,6 +273,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     after = len(outcome.contacts)
     if not events:
         events = _events(before, after) if warm is not None else ()
+        if "shortcut" in diagnostics:  # the followed branch was left for a shorter grazing one
+            events = events + (Event.SIDE_SWITCH,)
     previous = None
     if seed and after == before:
         previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
@@ -313,8 +316,15 @@ class _Solver:
         self.last_residual = np.zeros(0)
 
     # --- settling one chain -------------------------------------------------------------
-    def settle(self, contacts, O, I, chain: ChainEvaluation | None = None) -> _Settled | None:
-        """Newton plus topology changes until none applies, then verification; None on failure."""
+    def settle(self, contacts, O, I, chain: ChainEvaluation | None = None, *, follow: bool = False
+               ) -> _Settled | None:
+        """Newton plus topology changes until none applies, then verification; None on failure.
+
+        ``follow`` (warm steps): keep following each contact's branch; a contact
+        lifts off only when its geodesic has shrunk below ``LIFT_OFF_PROBE`` mean
+        edges (or it folds back), so the length stays continuous.  Cold solves
+        drop any contact whose neighbours see each other past it.
+        """
         contacts = tuple(contacts)
         opts = self.opts
         seen = set()
@@ -324,17 +334,20 @@ class _Solver:
             out = newton_chain(self.models, contacts, O, I, tol=opts.tol, max_iterations=opts.max_iterations,
                                chain=chain)
             self.diagnostics["newton_iterations"].append(out.iterations)
+            if out.stalled:
+                self.diagnostics["kink_stall"] = out.chain.residual_norm
             chain = out.chain
             contacts = chain.contacts
             if not out.converged:
                 self._fail(Status.NEWTON_FAILED, f"|f| = {chain.residual_norm:.3g} after {out.iterations} "
                            f"iterations with {len(contacts)} contact(s)", chain.f)
                 return None
-            changed = self._lift_off(contacts, chain, O, I)
+            changed = self._lift_off(contacts, chain, O, I, follow)
+            clean = False
             if changed is None:
-                changed = self._touch_down(contacts, chain, O, I, opts.max_contacts)
-            if changed is None:
-                return self._verified(contacts, chain, O, I)
+                changed, clean = self._touch_down(contacts, chain, O, I, opts.max_contacts)
+            if changed is None:  # when clean, the touch-down scan has just passed every free segment
+                return self._verified(contacts, chain, O, I, free_checked=clean)
             key = tuple((c.obstacle, c.P[0], c.Q[0]) for c in changed)
             if key in seen:
                 break
@@ -353,44 +366,69 @@ class _Solver:
         after = I if j == len(contacts) - 1 else position(m[contacts[j + 1].obstacle], contacts[j + 1].P)
         return before, after
 
-    def _clear(self, a, b) -> bool:
-        return all(depth <= allowed for depth, allowed in (free_segment_depth(s, a, b) for s in self.surfaces))
+    def _clear(self, a, b, a_outside: bool = False) -> bool:
+        return all(depth <= allowed for depth, allowed in
+                   (free_segment_depth(s, a, b, a_outside=a_outside) for s in self.surfaces))
 
-    def _lift_off(self, contacts, chain, O, I):
-        """Drop a contact that folds back or whose neighbours see each other past it; None if none."""
+    def _lift_off(self, contacts, chain, O, I, follow: bool = False):
+        """Drop a contact that folds back or whose neighbours see each other past it; None if none.
+
+        A contact whose geodesic is longer than ``defaults.LIFT_OFF_PROBE`` mean
+        edges and whose bypass crosses its surface at all is kept without measuring
+        the bypass's depth: it wraps too far to be a dip.
+        """
         for j, ev in enumerate(chain.evaluations):
             folds = ev.P.D @ ev.P.T <= 0.0 or ev.Q.D @ ev.Q.T <= 0.0
             before, after = self._ends(contacts, O, I, j)
-            if folds or self._clear(before, after):
+            if folds:
+                return contacts[:j] + contacts[j + 1:]
+            surface = self.surfaces[contacts[j].obstacle]
+            if ev.geodesic_length > defaults.LIFT_OFF_PROBE * surface.mean_edge_length:
+                if follow:
+                    continue
+                clipped = clip_to_bounds(surface, before, after)
+                if clipped is not None and surface.locator.segment_hit_face(
+                        *clipped, first_try=surface.locator.faces_around(ev.P.face)) >= 0:
+                    continue
+            if self._clear(before, after, a_outside=j == 0):
                 return contacts[:j] + contacts[j + 1:]
         return None
 
     def _touch_down(self, contacts, chain, O, I, max_contacts):
-        """Insert a contact where a free segment enters an obstacle; None if none does."""
-        ends = [O] + [x for ev in chain.evaluations for x in (ev.P.x, ev.Q.x)] + [I]
+        """Insert a contact where a free segment enters an obstacle.
+
+        Returns (new contacts or None, clean): clean when every free segment
+        stays within its dip allowance.
+        """
+        ends = [(O, None)] + [x for c, ev in zip(contacts, chain.evaluations)
+                              for x in ((ev.P.x, c.obstacle), (ev.Q.x, c.obstacle))] + [(I, None)]
+        clean = True
         for k in range(0, len(ends), 2):
-            a, b = ends[k], ends[k + 1]
+            (a, on_a), (b, on_b) = ends[k], ends[k + 1]
             for index, surface in enumerate(self.surfaces):
-                depth, allowed = free_segment_depth(surface, a, b)
+                if surface.is_convex and index in (on_a, on_b):
+                    continue  # tangent at one end to a convex surface: cannot enter it
+                depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
                 if depth <= allowed:
                     continue
+                clean = False
                 if len(contacts) >= max_contacts:
-                    return None
-                new = _crossing_contact(surface, index, a, b)
+                    return None, False
+                new = _crossing_contact(surface, index, a, b, deepest=True)
                 if new is None:
                     continue
-                return contacts[:k // 2] + (new,) + contacts[k // 2:]
-        return None
+                return contacts[:k // 2] + (new,) + contacts[k // 2:], False
+        return None, clean
 
-    def _verified(self, contacts, chain, O, I) -> _Settled | None:
+    def _verified(self, contacts, chain, O, I, free_checked: bool = False) -> _Settled | None:
         if not contacts:
-            if not self._clear(O, I):
+            if not self._clear(O, I, a_outside=True):
                 self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
                 return None
             return _Settled((), None, "", float(np.linalg.norm(I - O)))
-        segments = _segments(chain, self.opts)
+        segments = _segments(chain, self.opts, self.surfaces)
         length = _length(O, I, segments)
-        failure = path_failure(self.surfaces, O, I, segments, length)
+        failure = path_failure(self.surfaces, O, I, segments, length, free_checked=free_checked)
         if failure:
             self._fail(Status.INVALID_PATH, failure, chain.f)
             return None
@@ -401,16 +439,16 @@ class _Solver:
         """Follow the warm start's branch: directly, then in sub-steps from its endpoints."""
         seed = tuple(seed)
         predicted = _predict(self.models, warm, seed, O, I)
-        got = self.settle(predicted[0], O, I, predicted[1])
+        got = self.settle(predicted[0], O, I, predicted[1], follow=True)
         if got is not None:
-            return got
+            return self._shortcut(got, O, I)
         O0, I0 = warm_start.origin, warm_start.insertion
         n = 2
         while n <= self.opts.max_substeps:
             contacts, ok = seed, True
             for k in range(1, n + 1):
                 s = k / n
-                step = self.settle(contacts, O0 + s * (O - O0), I0 + s * (I - I0)) if contacts else None
+                step = self.settle(contacts, O0 + s * (O - O0), I0 + s * (I - I0), follow=True) if contacts else None
                 if step is None:
                     ok = False
                     break
@@ -424,17 +462,64 @@ class _Solver:
             n *= 2
         return None
 
+    def _shortcut(self, got: _Settled, O, I) -> _Settled:
+        """A grazing branch, when the followed one has grown long while O-I barely dips in.
+
+        A warm branch can keep wrapping round while the straight segment O-I
+        enters the obstacle only a little (a cable that should graze); then a
+        chain touching down at O-I's deepest point is settled too and kept when
+        it is verified and shorter.  The switch changes the length by less than
+        the followed path's excess over |O - I|, which is small exactly then.
+        """
+        chord = float(np.linalg.norm(I - O))
+        if got.length <= chord * (1.0 + defaults.WARM_SHORTCUT_RTOL):
+            return got
+        for index, surface in enumerate(self.surfaces):
+            depth, _ = free_segment_depth(surface, O, I, a_outside=True)
+            if depth <= 0.0 or depth > defaults.WARM_SHORTCUT_DEPTH * surface.mean_edge_length:
+                continue
+            for deepest in (False, True):
+                new = _crossing_contact(surface, index, O, I, deepest=deepest)
+                if new is None:
+                    continue
+                other = self.settle((new,), O, I)
+                if other is not None and other.length < got.length:
+                    self.diagnostics["shortcut"] = got.length - other.length
+                    got = other
+                    break
+        return got
+
     def cold(self, O, I, hits) -> _Settled | None:
-        """Every start settled; the shortest verified path."""
+        """Every start settled; the shortest verified path.
+
+        On one convex surface the first verified path is taken (Marching's, as
+        in the paper): a convex obstacle has one locally shortest path per side
+        and Marching finds the side; the other starts are fallbacks there.
+        """
         best = None
         tried = []
+        first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_convex
         for label, contacts in self._starts(O, I, hits):
+            if tried and best is None:
+                self.diagnostics["fallbacks"].append(label)
             tried.append(label)
             got = self.settle(contacts, O, I)
             if got is not None and (best is None or got.length < best.length - 1e-12):
                 best = got
+            if best is not None and first_wins:
+                break
         self.diagnostics["starts"] = tried
         return best
+
+    def _march(self, index, O, I):
+        """Marching on one obstacle from the surface points closest to O and I (paper §2.3)."""
+        surface, opts = self.surfaces[index], self.opts
+        P0, Q0 = surface.closest_point(O), surface.closest_point(I)
+        m = march(self.models[index], O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=opts.marching_step,
+                  tol=opts.marching_tol, max_iterations=opts.marching_max_iterations)
+        self.diagnostics["marching_iterations"] = self.diagnostics.get("marching_iterations", 0) + m.iterations
+        self.diagnostics["marching_converged"] = self.diagnostics.get("marching_converged", True) and m.converged
+        return m
 
     def _starts(self, O, I, hits):
         """Cold starts: (label, contacts)."""
@@ -447,24 +532,47 @@ class _Solver:
                 crossing.append((float(t.min()), c))
         crossing.sort(key=lambda x: x[0])
         if len(surfaces) == 1:
-            surface, model = surfaces[0], models[0]
-            P0, Q0 = surface.closest_point(O), surface.closest_point(I)
-            m = march(model, O, I, (P0.face, P0.bary), (Q0.face, Q0.bary), step=opts.marching_step,
-                      tol=opts.marching_tol, max_iterations=opts.marching_max_iterations)
-            self.diagnostics["marching_iterations"] = m.iterations
-            self.diagnostics["marching_converged"] = m.converged
+            surface = surfaces[0]
+            if not surface.is_convex:
+                # The global stage: shortest visibility-graph paths, each a chain of contacts.
+                for cand in cable_candidates(graph_of(surface), O, I, count=defaults.GLOBAL_STARTS):
+                    if cand.contacts:
+                        yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
+                                                      (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
+            m = self._march(0, O, I)
             yield "marching", (Contact(0, m.P, m.Q),)
             for P, Q in silhouette_starts(surface, O, I):
                 yield "silhouette", (Contact(0, P, Q),)
+        elif crossing:
+            # Marching on each crossed obstacle alone, chained in the order O-I meets them.
+            chained = []
+            for _, c in crossing:
+                m = self._march(c.obstacle, O, I)
+                chained.append(Contact(c.obstacle, m.P, m.Q))
+            yield "marching", tuple(chained)
         if crossing:
             yield "crossing", tuple(c for _, c in crossing)
 
 
-def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray) -> Contact | None:
-    """A contact from where segment a-b first enters the surface to where it last leaves it."""
+def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray,
+                      deepest: bool = False) -> Contact | None:
+    """A contact from where segment a-b first enters the surface to where it last leaves it.
+
+    With one crossing only (the segment reaches a contact point from inside),
+    or with ``deepest``, the contact starts at the surface point closest to the
+    deepest sample of the segment, so that it does not sit on the neighbouring contact.
+    """
     t, faces = crossing_parameters(surface, a, b)
     if len(t) == 0:
         return None
+    if deepest or len(t) == 1:
+        samples = a + np.linspace(0.0, 1.0, defaults.TOUCH_DOWN_SAMPLES)[1:-1, None] * (b - a)
+        depth = [-surface.signed_distance(x) for x in samples]
+        k = int(np.argmax(depth))
+        if depth[k] <= 0.0:
+            return None
+        p = surface.closest_point(samples[k])
+        return Contact(index, (p.face, p.bary), (p.face, p.bary))
     lo, hi = int(np.argmin(t)), int(np.argmax(t))
     return Contact(index, _on_face(surface, int(faces[lo]), a + t[lo] * (b - a)),
                    _on_face(surface, int(faces[hi]), a + t[hi] * (b - a)))
@@ -479,10 +587,25 @@ def _on_face(surface: Surface, face: int, x: np.ndarray):
     return face, bary / bary.sum()
 
 
-def _segments(chain: ChainEvaluation, opts: MeshOptions) -> tuple[ContactSegment, ...]:
+def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[ContactSegment, ...]:
+    """The contact segments with their geodesic lengths.
+
+    ``gradient``: the gradient-corrected heat interpolation on convex
+    surfaces; on non-convex ones the exact polyhedral geodesic between the
+    contact points (:mod:`wrapsim.geometry.strip_geodesic`), because there the
+    heat field of a coarse bone misses it by up to 12 % (measured on the
+    humerus as shipped) and can undercut the chord.  ``linear``: the paper's
+    barycentric interpolation.
+    """
     out = []
     for c, ev in zip(chain.contacts, chain.evaluations):
-        g = ev.geodesic_length if opts.length_interpolation == "gradient" else ev.linear_length
+        surface = surfaces[c.obstacle]
+        if opts.length_interpolation == "linear":
+            g = ev.linear_length
+        elif surface.is_convex:
+            g = ev.geodesic_length
+        else:
+            g = strip_solver(surface).shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length
         P, Q = ev.P, ev.Q
         out.append(ContactSegment(c.obstacle, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
                                   ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary), g))
