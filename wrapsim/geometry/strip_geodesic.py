@@ -29,7 +29,7 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from ..compiled import kernel
 
 from .. import defaults
 from ..checks import points as _points
@@ -124,13 +124,13 @@ def _strip_array(strip: Any, F: np.ndarray) -> np.ndarray:
     return s
 
 
-# --------------------------------------------------------------------------- kernel
-@njit(cache=True)
+# --------------------------------------------------------------------------- kernels
+@kernel
 def _cross2(ax, ay, bx, by):  # pragma: no cover - compiled
     return ax * by - ay * bx
 
 
-@njit(cache=True)
+@kernel
 def _funnel_kernel(V, F, strip, pb, qb, eps_rel):  # pragma: no cover - compiled
     """Unfold ``strip`` into the plane and pull the string taut (simple stupid funnel).
 
@@ -353,7 +353,7 @@ def strip_geodesic(V: Any, F: Any, strip: Sequence[int], p_bary: Any, q_bary: An
 
 
 # --------------------------------------------------------------------------- graph search
-@njit(cache=True)
+@kernel
 def bounded_dijkstra(indptr, indices, data, src, src_dist, dst, dst_dist, excess):  # pragma: no cover
     """Multi-source Dijkstra from virtual node S (edges S -> src[k] of length src_dist[k]) that
     also tracks the virtual target T (edges dst[k] -> T of length dst_dist[k]).
@@ -518,8 +518,8 @@ class StripGeodesicSolver:
         if len(verts) == 1:
             return w, self._star(verts[0]).copy()
         a, b = verts
-        sa, sb = self._star(a), self._star(b)
-        return w, np.intersect1d(sa, sb)
+        both = set(self._star(a).tolist()).intersection(self._star(b).tolist())
+        return w, np.array(sorted(both), np.int64)
 
     def _bary_in(self, face: int, w: dict) -> np.ndarray:
         f = self.F[face]
@@ -539,6 +539,9 @@ class StripGeodesicSolver:
         dst = np.asarray(targets, np.int64)
         _, pred, _, last = bounded_dijkstra(self._indptr, self._indices, self._data, src, np.zeros(len(src)),
                                             dst, np.zeros(len(dst)), 0.0)
+        if last < 0:
+            raise InputError(f"no surface path joins faces {src.tolist()} and {dst.tolist()}: they lie on "
+                             "different connected components of the mesh")
         path = [int(last)]
         while pred[path[-1]] >= 0:
             path.append(int(pred[path[-1]]))
@@ -663,6 +666,8 @@ class StripGeodesicSolver:
         _, pred, _, last = bounded_dijkstra(self._vptr, self._vidx, self._vlen, src,
                                             np.linalg.norm(V[src] - xs, axis=1), dst,
                                             np.linalg.norm(V[dst] - xt, axis=1), 0.0)
+        if last < 0:
+            return []
         path = [int(last)]
         while pred[path[-1]] >= 0:
             path.append(int(pred[path[-1]]))
@@ -671,10 +676,9 @@ class StripGeodesicSolver:
             return []
         out = []
         for side in (0, 1):
-            faces = []
-            for u, w in zip(path, path[1:]):
-                a, b = (u, w) if side == 0 else (w, u)
-                faces.append(self._directed_face[(a, b)])
+            faces = [self._directed_face.get((u, w) if side == 0 else (w, u)) for u, w in zip(path, path[1:])]
+            if None in faces:  # faces not consistently oriented: no left/right
+                continue
             strip = [fs]
             prev = None
             for i, f in enumerate(faces):
@@ -712,9 +716,9 @@ class StripGeodesicSolver:
         g = None if guide is None else _strip_array_loose(guide, len(self.F))
         ws, src = self._carriers(fs, bs)
         wt, dst = self._carriers(ft, bt)
-        common = np.intersect1d(src, dst)
-        if len(common):
-            f = int(common[0])
+        common = set(src.tolist()).intersection(dst.tolist())
+        if common:
+            f = min(common)
             return StripPath(*_funnel(self.V, self.F, np.array([f]), self._bary_in(f, ws), self._bary_in(f, wt))[:2],
                              np.array([f]), np.zeros(0, np.int64))
         if g is not None:
@@ -756,7 +760,7 @@ def _strip_array_loose(guide: Any, m: int) -> list[int]:
         raise InputError(f"guide must be a 1-D sequence of face indices; got {guide!r}")
     if len(g) and (g.min() < 0 or g.max() >= m):
         raise InputError(f"guide faces must be in [0, {m - 1}]; got {g[(g < 0) | (g >= m)].tolist()}")
-    return [int(x) for x in g]
+    return g.astype(np.int64).tolist()
 
 
 def _face_adjacency(F: np.ndarray) -> np.ndarray:

@@ -203,7 +203,7 @@ class Surface:
 
     def subdivided(self, levels: int = 1) -> "Surface":
         """The same polyhedron, each face split into 4 through its edge midpoints, ``levels`` times."""
-        import trimesh  # lazy: trimesh's import costs ~0.3 s and only tests and benchmarks subdivide
+        import trimesh  # lazy: importing trimesh costs 0.8 s of CPU here, and only tests and benchmarks subdivide
 
         levels = non_negative_int("levels", levels)
         V, F = self.vertices, self.faces
@@ -339,8 +339,8 @@ class Surface:
         above ``matrix_max_bytes``.  Built once (or read from the disk cache) and
         shared with the solver.
         """
-        table = self.distance_table
-        if table.mode != "matrix":
+        table = self.__dict__.get("distance_table")
+        if table is None or table.mode != "matrix":  # never build a row cache only to replace it
             table = self._table("matrix")
             self.__dict__["distance_table"] = table
         return table.matrix

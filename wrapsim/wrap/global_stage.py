@@ -22,11 +22,12 @@ shortest length, since the graph path is itself a valid path -- and its chain
 of contact segments.  The maximal runs of on-surface moves are the contact
 segments; a run of one node is a contact point (the cable touches and lifts).
 
-Segment tests are vectorised: faces whose bounding sphere is near the segment
-(a matrix of squared distances, centroids against segments) are checked with
+Segment tests are a compiled loop over (segment, face) pairs: faces whose
+bounding sphere misses the segment are skipped, the others are checked with
 Möller-Trumbore.  A segment from a surface node starts a small distance along
 the segment, so that it touches the node's own faces only if it enters the
-solid there.
+solid there; a bridge that crosses no face is kept only if its midpoint is
+outside (ray parity), as it could lie wholly inside.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from ..compiled import kernel
 from scipy.spatial import cKDTree
 
 from .. import defaults
@@ -90,11 +91,16 @@ class VisibilityGraph:
         One face holding each node and the node's barycentric coordinates in it.
     node_faces : (N, k) int64
         The faces holding each node, padded with -1.
-    graph : scipy.sparse.csr_matrix (N, N)
-        Upper-triangular weights of the on-surface moves and the bridges.
+    rows, cols, weights : (E,) int64, int64, float64
+        The graph's moves (on-surface moves and bridges), each once, ``rows < cols``.
     bridges : set of (int, int)
-        The free moves among the graph's edges, as (i, j) with i < j.
+        The free moves among them, as (i, j) with i < j.
     mean_edge_length : float
+    tree : scipy.spatial.cKDTree
+        Over the nodes.
+    indptr, indices, data : CSR arrays of the symmetric graph, for :func:`bounded_dijkstra`.
+    V, F, face_normals, face_offsets, centroids, radii
+        The mesh, its outward face normals and plane offsets, and the faces' bounding spheres.
     """
 
     V: np.ndarray
@@ -123,7 +129,7 @@ class VisibilityGraph:
 
 
 # --------------------------------------------------------------------------- segment tests
-@njit(cache=True)
+@kernel
 def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - compiled
     s = A.shape[0]
     m = F.shape[0]
@@ -171,7 +177,7 @@ def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - 
     return out
 
 
-@njit(cache=True)
+@kernel
 def _inside_kernel(V, F, X, direction):  # pragma: no cover - compiled
     """Ray parity: X[k] inside the closed mesh when a ray from it crosses an odd number of faces."""
     out = np.zeros(X.shape[0], np.bool_)
@@ -535,17 +541,10 @@ def _faces_of(g: VisibilityGraph, i: int) -> np.ndarray:
 
 
 def _point_in(g: VisibilityGraph, i: int, face: int) -> tuple[int, np.ndarray]:
-    """Node i as (face, bary) in a given face holding it."""
-    x = g.nodes[i]
-    T = g.V[g.F[face]]
-    # barycentric coordinates by least squares on the face's plane (exact for points on it)
-    M = np.stack([T[1] - T[0], T[2] - T[0]], axis=1)
-    uv, *_ = np.linalg.lstsq(M, x - T[0], rcond=None)
-    b = np.array([1.0 - uv.sum(), uv[0], uv[1]])
-    b[np.abs(b) < defaults.BARY_TOL] = 0.0
-    b = np.clip(b, 0.0, None)
-    if i < len(g.V):  # a vertex: exact one-hot
-        b = (g.F[face] == i).astype(float)
+    """Node i as (face, bary) in a given face holding it (exact: the weights of its edge's ends)."""
+    home = g.F[g.node_face[i]]
+    weight = {int(v): float(w) for v, w in zip(home, g.node_bary[i]) if w > 0.0}
+    b = np.array([weight.get(int(v), 0.0) for v in g.F[face]])
     return face, b / b.sum()
 
 
@@ -567,8 +566,8 @@ def _candidate(g: VisibilityGraph, O, I, inner: list[int], chord: float) -> Cand
     for r in runs:
         faces = []
         for a, b in zip(r, r[1:]):
-            common = np.intersect1d(_faces_of(g, a), _faces_of(g, b))
-            faces.append(int(common[0]))
+            common = set(_faces_of(g, a).tolist()).intersection(_faces_of(g, b).tolist())
+            faces.append(min(common))
         if faces:
             entry = _point_in(g, r[0], faces[0])
             exit_ = _point_in(g, r[-1], faces[-1])
