@@ -318,15 +318,14 @@ def femur_solve(quick: bool, femur_meshes, precompute: dict[str, float]) -> str:
 
 
 def invalid_reason(surface, r) -> str:
-    """Why an invalid_path result was rejected: a fold (D.T < 0 at P or Q) or a straight segment
-    through the bone (the solver's own clearance test, repeated here)."""
-    if (r.entry.xyz - r.origin) @ r.entry.tangent <= 0 or (r.exit.xyz - r.insertion) @ r.exit.tangent <= 0:
-        return "folded"
-    margin = 0.5 * surface.mean_edge_length
-    for end, point in ((r.origin, r.entry.xyz), (r.insertion, r.exit.xyz)):
-        d = point - end
-        if surface.locator.segment_hits(end, point - margin * d / np.linalg.norm(d)):
-            return "segment through bone"
+    """Why an invalid_path result was rejected, from its ``failure`` text (a failed result
+    claims no geometry; the verification in wrapsim/wrap/verify.py names what failed)."""
+    text = r.failure
+    for key, label in (("inside obstacle", "segment through bone"), ("shorter than its chord", "geodesic < chord"),
+                       ("shorter than |O - I|", "length < |O - I|"), ("did not settle", "topology did not settle"),
+                       ("passes through", "straight segment through bone")):
+        if key in text:
+            return label
     return "other"
 
 
