@@ -25,7 +25,7 @@ def register() -> None:
     ``gymnasium.make`` wraps it in ``TimeLimit(max_episode_steps=50)``;
     ``gymnasium.make(..., max_episode_steps=N)`` sets another limit.
     """
-    import gymnasium
+    import gymnasium  # lazy: `import wrapsim.envs` for ENV_ID alone stays light
 
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="wrapsim.envs.wrap_env:WrapEnv",

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wrapsim.mesh import Surface
+
 BACKGROUND = np.array([255, 255, 255], np.float64)
 BONE = np.array([222, 205, 170], np.float64)
 CABLE = np.array([214, 39, 40], np.float64)
@@ -23,8 +25,6 @@ LIGHT = np.array([0.35, 0.45, 0.82]) / np.linalg.norm([0.35, 0.45, 0.82])
 
 
 def _obstacle_triangles(obstacle):
-    from wrapsim.mesh import Surface
-
     surface = obstacle if isinstance(obstacle, Surface) else obstacle.to_mesh(3)
     return surface.vertices, surface.faces, surface.face_normals
 

@@ -539,7 +539,7 @@ class WrapEnv(gym.Env):
         }
 
     def _open_log(self) -> None:
-        from wrapsim.logs import LogWriter, episode_path
+        from wrapsim.logs import LogWriter, episode_path  # lazy: only episodes that log load MCAP and the schemas
 
         stem = f"{getattr(self.obstacle, 'name', type(self.obstacle).__name__)}-{self.motion or 'agent'}"
         # The mesh (or shape) the cable wraps; the analytic twin is not drawn over it.

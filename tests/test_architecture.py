@@ -114,3 +114,21 @@ def test_the_checker_sees_lazy_and_relative_imports(tmp_path):
 def test_env_module_does_not_import_the_package_root(name):
     modules = _modules()
     assert all(t != "wrapsim" for t, _ in _imports(name, modules[name], modules))
+
+
+def test_every_lazy_import_says_why():
+    # A run of imports inside a function needs a comment (on its first line or just above it):
+    # lazy imports stay only where they buy start-up time or spare an optional dependency.
+    silent = []
+    for module, path in _modules().items():
+        lines = path.read_text().split("\n")
+        inside = set()
+        for fn in ast.walk(ast.parse("\n".join(lines))):
+            if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                inside |= {n.lineno for n in ast.walk(fn) if isinstance(n, (ast.Import, ast.ImportFrom))}
+        for line in sorted(inside):
+            if line - 1 in inside:
+                continue  # the run's first line speaks for it
+            if "#" not in lines[line - 1] and not lines[line - 2].strip().startswith("#"):
+                silent.append(f"{path.relative_to(ROOT)}:{line}: {lines[line - 1].strip()}")
+    assert not silent, "lazy imports without a reason:\n" + "\n".join(silent)

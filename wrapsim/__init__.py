@@ -17,6 +17,10 @@ Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
 metrics, the study, replay, figures), :mod:`wrapsim.cli` (command line).
 """
 
+import importlib.util
+import sys
+from pathlib import Path
+
 from .version import __version__
 
 
@@ -28,10 +32,6 @@ def _mount_checkout_envs() -> None:
     ``python -c`` run from the repository root) has no such subpackage, so the
     folder beside this package is loaded under that name.
     """
-    import importlib.util
-    import sys
-    from pathlib import Path
-
     if importlib.util.find_spec(f"{__name__}.envs") is not None:
         return
     folder = Path(__file__).resolve().parent.parent / "envs"

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import WrapsimError
+
 
 class Progress:
     """Progress on stderr: a bar redrawn in place on a terminal, else one line per tenth of the work."""
@@ -47,7 +49,7 @@ class Progress:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from .analysis.study import run_study
+    from .analysis.study import run_study  # lazy: each command loads only what it runs
     from .analysis.table import format_table
 
     rows, png = run_study(args.surface, args.motions, args.steps, args.speed, args.out, args.seed, args.methods,
@@ -60,7 +62,7 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from .analysis.continuity import log_continuity
+    from .analysis.continuity import log_continuity  # lazy: each command loads only what it runs
     from .logs import read_log
 
     results, logs = {}, []
@@ -78,14 +80,14 @@ def _analyze(args: argparse.Namespace) -> int:
             for key, value in figures.items():
                 print(f"  {key:24s} {value if value is None else f'{value:.6g}'}")
     if args.png:
-        from .analysis.figure import continuity_figure
+        from .analysis.figure import continuity_figure  # lazy: each command loads only what it runs
 
         print(f"figure: {continuity_figure(logs, args.png)}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from .analysis.figure import continuity_figure
+    from .analysis.figure import continuity_figure  # lazy: each command loads only what it runs
     from .errors import LogError
     from .logs import read_log
 
@@ -101,11 +103,11 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from .analysis.replay import replay
+    from .analysis.replay import replay  # lazy: each command loads only what it runs
 
     surface = None
     if args.surface:
-        from .mesh import load_surface
+        from .mesh import load_surface  # lazy: each command loads only what it runs
 
         surface = load_surface(args.surface)
     report = replay(args.log, surface)
@@ -114,7 +116,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .mesh import load_surface
+    from .mesh import load_surface  # lazy: each command loads only what it runs
 
     surface = load_surface(args.surface)
     start = time.perf_counter()
@@ -132,7 +134,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    from .analysis.study import METHODS, MOTIONS
+    from .analysis.study import METHODS, MOTIONS  # lazy: each command loads only what it runs
 
     top = argparse.ArgumentParser(prog="wrapsim", description="Muscle wrapping on bone meshes.")
     sub = top.add_subparsers(dest="command", required=True)
@@ -183,8 +185,6 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .errors import WrapsimError
-
     args = parser().parse_args(argv)
     try:
         return args.run(args)

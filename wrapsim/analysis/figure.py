@@ -14,10 +14,10 @@ import numpy as np
 def _pyplot():
     """matplotlib.pyplot on the Agg backend, or an ImportError naming the ``plot`` extra."""
     try:
-        import matplotlib
+        import matplotlib  # lazy: matplotlib is the optional [plot] extra
 
         matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: as above
     except ImportError as err:  # depends on the installation
         raise ImportError("figures need matplotlib: pip install 'wrapsim[plot]'") from err
     return plt

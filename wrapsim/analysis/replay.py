@@ -6,9 +6,13 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import gymnasium
 import numpy as np
 
+from ..envs import ENV_ID
 from ..errors import LogError
+from ..logs import read_log
+from ..mesh import load_surface
 
 
 @dataclass
@@ -38,12 +42,6 @@ def replay(path: str | Path, surface=None) -> ReplayReport:
         state message), does not name its surface, or was made on another
         surface.
     """
-    import gymnasium
-
-    from ..envs import ENV_ID
-    from ..logs import read_log
-    from ..mesh import load_surface
-
     log = read_log(path)
     if len(log) == 0:
         raise LogError(f"{path}: the log holds no step (it was cut before its first /wrap/state message); "

@@ -15,8 +15,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
+import gymnasium
+
+from ..envs import ENV_ID
 from ..errors import InputError
+from ..logs import read_log
+from ..mesh import load_surface
 from .continuity import Continuity, log_continuity
+from .figure import continuity_figure
 
 MOTIONS = ("tangent", "normal", "bitangent")
 #: The study's methods: length interpolation of the mesh solver.
@@ -35,10 +41,6 @@ class StudyRow:
 
 
 def _make_env(surface, motion, speed, steps, log_dir, length_interpolation):
-    import gymnasium
-
-    from ..envs import ENV_ID
-
     return gymnasium.make(
         f"wrapsim:{ENV_ID}", surface=surface, motion=motion, speed=speed, max_episode_steps=steps,
         log_dir=str(log_dir), solver_options={"length_interpolation": length_interpolation},
@@ -62,9 +64,6 @@ def run_study(surface: str = "ellipsoid", motions: Sequence[str] = MOTIONS, step
             raise InputError(f"methods must be among {tuple(METHODS)}; got {m!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    from ..logs import read_log
-    from ..mesh import load_surface
-
     name = Path(str(surface)).stem
     surface = load_surface(surface)  # once: every episode shares its distance table
 
@@ -90,8 +89,6 @@ def run_study(surface: str = "ellipsoid", motions: Sequence[str] = MOTIONS, step
             rows.append(StudyRow(motion, method, path, log_continuity(log), failures))
     png = None
     try:
-        from .figure import continuity_figure
-
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d-%H%M%S")
         png = continuity_figure(logs, out / f"study-{name}-{stamp}.png")
     except ImportError:

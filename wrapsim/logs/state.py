@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Field:
@@ -121,8 +123,6 @@ def state_schema() -> dict:
 
 def missing_state() -> dict:
     """A state with every field at its "missing" value (NaN, NaN x 3, "", 0, False): a template for ``info``."""
-    import numpy as np
-
     fill = {"float": lambda: float("nan"), "int": lambda: 0, "bool": lambda: False, "str": lambda: "",
             "vec3": lambda: np.full(3, np.nan), "str_list": lambda: ""}
     return {f.name: fill[f.kind]() for f in STATE_FIELDS}
