@@ -1,10 +1,8 @@
 """Issue 9's physical properties of the taut cable, on the shipped bones and the ellipsoid.
 
-PENDING: today's solver fails these; the file is named so pytest does not
-collect it.  When the new solver lands, rename it to test_taut_properties.py.
-Run it by hand meanwhile::
-
-    PYTHONPATH=. python -m pytest -q -p no:cacheprovider tests/wrap/taut_properties_pending.py
+Where the solver does not reach a property yet the case is marked
+``xfail(strict=True)`` with the measured gap: the mark must go as soon as the
+property holds (a strict xfail that passes fails the run).
 
 Every check is independent of the solver (tests/invariants):
 
@@ -40,6 +38,19 @@ from invariants import (MOTIONS, SteinerBound, circumscribed_mesh, exact_geodesi
 
 MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
 BONES = ("femur_r", "pelvis_rv", "humerus_rv", "tibia_r")
+
+
+def _open(bone: str, reason: str):
+    """``bone`` as a parameter whose property issue 9 has not reached yet (strict: it must fail)."""
+    return pytest.param(bone, marks=pytest.mark.xfail(strict=True, reason=f"issue 9 not reached: {reason}"))
+
+
+#: Measured on the merged solver (docs/results.md, bench_taut).
+_COLD_OK = [b if b != "pelvis_rv" else _open(b, "2 of 10 pelvis cold solves fail (init_failed, newton_failed)")
+            for b in BONES]
+_COLD_SHORTEST = [b if b != "pelvis_rv" else _open(b, "a pelvis cold solve is 2.3 % over the bound") for b in BONES]
+_WARM = [_open(b, "warm steps fail (newton_failed) or break the Lipschitz bound") if b in ("femur_r", "pelvis_rv")
+         else b for b in BONES]
 N_SHELL, N_MUSCLE = 5, 5  # cold cases per bone and kind
 N_WARM, WARM_STEPS, STEP = 2, 12, 0.01  # motions from the first cold results; 0.5 m/s x 0.02 s steps
 GEODESIC_RTOL = 0.01  # issue 9 §5
@@ -85,7 +96,7 @@ def describe(O, I, r) -> str:
     return f"O={O.tolist()}, I={I.tolist()}: {r.status.value}, L={r.length:.5f}"
 
 
-@pytest.mark.parametrize("bone", BONES)
+@pytest.mark.parametrize("bone", _COLD_OK)
 def test_cold_solves_are_ok(cold, bone):
     bad = [describe(O, I, r) for O, I, r, _ in cold[bone] if not solved(r)]
     assert not bad, f"{len(bad)} of {len(cold[bone])} cold solves failed: " + "; ".join(bad[:3])
@@ -103,7 +114,7 @@ def test_ok_results_are_valid(bones, cold, bone):
     assert not bad, f"{len(bad)} of {len(cold[bone])} results are impossible cables: " + "; ".join(bad[:3])
 
 
-@pytest.mark.parametrize("bone", BONES)
+@pytest.mark.parametrize("bone", _COLD_SHORTEST)
 def test_cold_solves_are_shortest(cold, bone):
     over = [f"{describe(O, I, r)} vs bound {b:.5f} ({(r.length / b - 1) * 100:+.2f} %)"
             for O, I, r, b in cold[bone] if solved(r) and r.length > shortest_allowance(r, b)]
@@ -123,7 +134,7 @@ def test_geodesics_match_exact_polyhedral_geodesics(bones, cold, bone):
     assert not bad, f"{len(bad)} contact geodesics off the exact one by > 1 %: " + "; ".join(bad[:4])
 
 
-@pytest.mark.parametrize("bone", BONES)
+@pytest.mark.parametrize("bone", _WARM)
 def test_warm_motions_are_ok_and_lipschitz(warm, bone):
     assert warm[bone], "no contact result to start a motion from"
     failed, jumps = [], []
@@ -157,7 +168,8 @@ def ellipsoid_motions(ellipsoids) -> dict:
     return out
 
 
-@pytest.mark.parametrize("shape", ["analytic", "mesh"])
+@pytest.mark.parametrize("shape", ["analytic", pytest.param("mesh", marks=pytest.mark.xfail(
+    strict=True, reason="issue 9 not reached: the 2562-vertex twin loses a normal motion's branch"))])
 def test_ellipsoid_warm_motions_keep_their_branch(ellipsoid_motions, shape):
     runs = ellipsoid_motions[shape]
     assert len(runs) >= 9
@@ -204,7 +216,10 @@ HUMERUS_O = [0.16660211069023625, -0.5679971115226548, -0.13024581712243538]
 HUMERUS_I = [-0.12280753007211508, 0.3833187143294563, 0.0982393818691729]
 
 
-@pytest.mark.parametrize("bone, O, I", [("pelvis_rv", PELVIS_O, PELVIS_I), ("humerus_rv", HUMERUS_O, HUMERUS_I)])
+@pytest.mark.parametrize("bone, O, I", [
+    pytest.param("pelvis_rv", PELVIS_O, PELVIS_I, marks=pytest.mark.xfail(
+        strict=True, reason="issue 9 not reached: newton_failed (no impossible length any more)")),
+    ("humerus_rv", HUMERUS_O, HUMERUS_I)])
 def test_known_bad_cases(bones, bone, O, I):
     surface = bones[bone]
     O, I = np.array(O), np.array(I)
