@@ -130,6 +130,29 @@ class VisibilityGraph:
 
 # --------------------------------------------------------------------------- segment tests
 @kernel
+def _ray_face(V, F, f, ax, ay, az, dx, dy, dz):  # pragma: no cover - compiled
+    """Moller-Trumbore: the parameter t where the line A + t d meets face f, or -1 when it misses it."""
+    i0, i1, i2 = F[f, 0], F[f, 1], F[f, 2]
+    px, py, pz = V[i0, 0], V[i0, 1], V[i0, 2]
+    e1x, e1y, e1z = V[i1, 0] - px, V[i1, 1] - py, V[i1, 2] - pz
+    e2x, e2y, e2z = V[i2, 0] - px, V[i2, 1] - py, V[i2, 2] - pz
+    hx, hy, hz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
+    det = e1x * hx + e1y * hy + e1z * hz
+    if det == 0.0:
+        return -1.0
+    inv = 1.0 / det
+    tx, ty, tz = ax - px, ay - py, az - pz
+    u = (tx * hx + ty * hy + tz * hz) * inv
+    if u < 0.0 or u > 1.0:
+        return -1.0
+    qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
+    v = (dx * qx + dy * qy + dz * qz) * inv
+    if v < 0.0 or u + v > 1.0:
+        return -1.0
+    return (e2x * qx + e2y * qy + e2z * qz) * inv
+
+
+@kernel
 def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - compiled
     s = A.shape[0]
     m = F.shape[0]
@@ -152,25 +175,7 @@ def _segments_clear_kernel(V, F, centroids, radii, A, B):  # pragma: no cover - 
             r = radii[f]
             if ex * ex + ey * ey + ez * ez > r * r * (1.0 + 1e-9) + 1e-300:
                 continue
-            # Moller-Trumbore on the closed segment
-            i0, i1, i2 = F[f, 0], F[f, 1], F[f, 2]
-            px, py, pz = V[i0, 0], V[i0, 1], V[i0, 2]
-            e1x, e1y, e1z = V[i1, 0] - px, V[i1, 1] - py, V[i1, 2] - pz
-            e2x, e2y, e2z = V[i2, 0] - px, V[i2, 1] - py, V[i2, 2] - pz
-            hx, hy, hz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
-            det = e1x * hx + e1y * hy + e1z * hz
-            if det == 0.0:
-                continue
-            inv = 1.0 / det
-            tx, ty, tz = ax - px, ay - py, az - pz
-            u = (tx * hx + ty * hy + tz * hz) * inv
-            if u < 0.0 or u > 1.0:
-                continue
-            qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
-            v = (dx * qx + dy * qy + dz * qz) * inv
-            if v < 0.0 or u + v > 1.0:
-                continue
-            tt = (e2x * qx + e2y * qy + e2z * qz) * inv
+            tt = _ray_face(V, F, f, ax, ay, az, dx, dy, dz)  # on the closed segment: 0 <= t <= 1
             if tt >= 0.0 and tt <= 1.0:
                 out[k] = False
                 break
@@ -186,24 +191,7 @@ def _inside_kernel(V, F, X, direction):  # pragma: no cover - compiled
         ax, ay, az = X[k, 0], X[k, 1], X[k, 2]
         count = 0
         for f in range(F.shape[0]):
-            i0, i1, i2 = F[f, 0], F[f, 1], F[f, 2]
-            px, py, pz = V[i0, 0], V[i0, 1], V[i0, 2]
-            e1x, e1y, e1z = V[i1, 0] - px, V[i1, 1] - py, V[i1, 2] - pz
-            e2x, e2y, e2z = V[i2, 0] - px, V[i2, 1] - py, V[i2, 2] - pz
-            hx, hy, hz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
-            det = e1x * hx + e1y * hy + e1z * hz
-            if det == 0.0:
-                continue
-            inv = 1.0 / det
-            tx, ty, tz = ax - px, ay - py, az - pz
-            u = (tx * hx + ty * hy + tz * hz) * inv
-            if u < 0.0 or u > 1.0:
-                continue
-            qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
-            v = (dx * qx + dy * qy + dz * qz) * inv
-            if v < 0.0 or u + v > 1.0:
-                continue
-            if (e2x * qx + e2y * qy + e2z * qz) * inv > 0.0:
+            if _ray_face(V, F, f, ax, ay, az, dx, dy, dz) > 0.0:
                 count += 1
         out[k] = count % 2 == 1
     return out
