@@ -42,10 +42,9 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from numba import njit
-
 from .. import defaults
 from ..checks import positive
+from ..compiled import kernel
 from ..errors import ConvergenceError
 from . import operators
 from .factor import cholesky
@@ -80,7 +79,7 @@ def _unit_directions(g: np.ndarray, u: np.ndarray, F: np.ndarray) -> tuple[np.nd
     return X, ok
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _divergence_of_directions(U, F, basis, area, floor, norm2_floor, out):  # pragma: no cover (compiled)
     """Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
     ``out[:, j] = D @ X_j`` with ``X_j = -grad U_j / |grad U_j|`` (D the divergence of
