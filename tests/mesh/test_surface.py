@@ -25,9 +25,13 @@ def test_builtin_shapes():
     a, b, c = ELLIPSOID_RADII
     x, y, z = e.vertices.T
     np.testing.assert_allclose((x / a) ** 2 + (y / b) ** 2 + (z / c) ** 2, 1.0, rtol=1e-14)
+    from wrapsim.mesh.builtin import builtin_arrays, builtin_shape
+
     with pytest.raises(wrapsim.InputError, match="unknown built-in surface"):
-        from wrapsim.mesh.builtin import builtin_arrays
         builtin_arrays("sphere-7")
+    with pytest.raises(wrapsim.InputError, match="unknown built-in surface 'cube'"):
+        builtin_shape("cube")
+    assert builtin_shape("ellipsoid", 2.0) == {"kind": "ellipsoid", "radii": tuple(2.0 * r for r in ELLIPSOID_RADII)}
     for bad in (-1, 1.5, True, "2"):
         with pytest.raises(wrapsim.InputError, match="subdivisions must be a non-negative integer"):
             icosphere(bad)

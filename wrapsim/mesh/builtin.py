@@ -106,4 +106,4 @@ def builtin_shape(name: str, scale: float = 1.0) -> dict:
         return {"kind": "ellipsoid", "radii": tuple(scale * r for r in ELLIPSOID_RADII)}
     if name in builtin_names():
         return {"kind": "sphere", "radius": float(scale)}
-    raise ValueError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
+    raise InputError(f"unknown built-in surface {name!r}; expected one of {builtin_names()}")
