@@ -99,6 +99,10 @@ SILHOUETTE_MAX_CHECKS = 16
 SILHOUETTE_STARTS = 3
 #: Cold solves on non-convex meshes also start from this many global-stage candidates.
 GLOBAL_STARTS = 2
+#: A cold solve keeps Newton's path unless it is longer than the taut global-stage path by more than
+#: this fraction (then the taut path is the answer; a tenth of issue 9's 0.5 % allowance), and stops
+#: trying starts once a global start verifies within it.
+COLD_TAUT_RTOL = 5e-4
 #: A path has at most this many contact segments (over all obstacles).
 MAX_CONTACTS = 8
 #: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.
@@ -226,6 +230,13 @@ GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296
 #: The global stage first tests the free moves from O (and to I) to the GLOBAL_FIRST_MOVES nodes x with the
 #: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
 GLOBAL_FIRST_MOVES = 48
+#: polish (the graph path pulled taut along its edges): at most this many L-BFGS-B iterations, ...
+GLOBAL_POLISH_ITERATIONS = 200
+#: ... stopped at this relative change of the length (1e-9 of a metre-long cable: far below any
+#: length tolerance) ...
+GLOBAL_POLISH_RTOL = 1e-9
+#: ... and a blocked free move halves the step back to the graph path at most this many times.
+GLOBAL_POLISH_HALVINGS = 6
 
 # --- environment (wrapsim/Wrap-v0) -------------------------------------------
 #: The workspace is the ball of this many bounding radii around the obstacle; random starts

@@ -67,13 +67,17 @@ class Candidate(NamedTuple):
         For each contact segment, the faces its on-surface moves cross (a guide
         for :meth:`wrapsim.geometry.strip_geodesic.StripGeodesicSolver.shortest`).
     points : (k, 3) float64
-        The graph path's polyline, O first, I last.
+        The path's polyline, O first, I last.
+    nodes : (k - 2,) int64
+        The graph nodes the path passes (the polyline's inner points; after
+        :func:`polish`, the edges they slid along are those of these nodes).
     """
 
     length: float
     contacts: tuple
     guides: tuple
     points: np.ndarray
+    nodes: np.ndarray = np.zeros(0, np.int64)
 
 
 @dataclass(eq=False)
@@ -91,6 +95,9 @@ class VisibilityGraph:
         One face holding each node and the node's barycentric coordinates in it.
     node_faces : (N, k) int64
         The faces holding each node, padded with -1.
+    node_ends, node_t : (N, 2) int64, (N,) float64
+        Node i is ``(1 - t) V[a] + t V[b]`` with (a, b) = node_ends[i], t = node_t[i]
+        (a = b, t = 0 for a vertex).
     rows, cols, weights : (E,) int64, int64, float64
         The graph's moves (on-surface moves and bridges), each once, ``rows < cols``.
     bridges : set of (int, int)
@@ -113,6 +120,8 @@ class VisibilityGraph:
     node_face: np.ndarray
     node_bary: np.ndarray
     node_faces: np.ndarray
+    node_ends: np.ndarray
+    node_t: np.ndarray
     rows: np.ndarray
     cols: np.ndarray
     weights: np.ndarray
@@ -291,6 +300,8 @@ def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> Visib
     node_faces[F.ravel()[vf_order], slot] = vf_order // 3
     node_faces[n:, :2] = np.repeat(edge_faces, k, axis=0)
     node_face = node_faces[:, 0].copy()
+    node_ends = np.concatenate([np.repeat(np.arange(n)[:, None], 2, axis=1), np.repeat(edges, k, axis=0)])
+    node_t = np.concatenate([np.zeros(n), np.tile(ts, n_e)])
     node_bary = np.zeros((N, 3))
     node_bary[np.arange(n), np.argmax(F[node_face[:n]] == np.arange(n)[:, None], axis=1)] = 1.0
     if k:
@@ -326,7 +337,8 @@ def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> Visib
     bridges = set(zip(bi.tolist(), bj.tolist()))
     G = sp.csr_matrix((np.r_[weights, weights], (np.r_[rows, cols], np.r_[cols, rows])), shape=(N, N))
     G.sort_indices()
-    return VisibilityGraph(V, F, N_f, off, cen, rad, nodes, node_face, node_bary, node_faces, rows, cols,
+    return VisibilityGraph(V, F, N_f, off, cen, rad, nodes, node_face, node_bary, node_faces,
+                           node_ends.astype(np.int64), node_t, rows, cols,
                            weights, bridges, h, cKDTree(nodes), G.indptr.astype(np.int64),
                            G.indices.astype(np.int64), G.data.astype(np.float64))
 
@@ -528,49 +540,116 @@ def _faces_of(g: VisibilityGraph, i: int) -> np.ndarray:
     return f[f >= 0]
 
 
-def _point_in(g: VisibilityGraph, i: int, face: int) -> tuple[int, np.ndarray]:
-    """Node i as (face, bary) in a given face holding it (exact: the weights of its edge's ends)."""
-    home = g.F[g.node_face[i]]
-    weight = {int(v): float(w) for v, w in zip(home, g.node_bary[i]) if w > 0.0}
-    b = np.array([weight.get(int(v), 0.0) for v in g.F[face]])
-    return face, b / b.sum()
+def _point_in(g: VisibilityGraph, i: int, t: float, face: int) -> tuple[int, np.ndarray]:
+    """The point at parameter t on node i's edge as (face, bary) in a face holding that edge."""
+    a, b = (int(v) for v in g.node_ends[i])
+    weight = {a: 1.0} if a == b else {a: 1.0 - t, b: t}
+    bary = np.array([weight.get(int(v), 0.0) for v in g.F[face]])
+    return face, bary / bary.sum()
 
 
-def _candidate(g: VisibilityGraph, O, I, inner: list[int], chord: float) -> Candidate:
-    """The candidate for the graph path O -> inner nodes -> I."""
-    pts = np.concatenate([O[None], g.nodes[inner], I[None]])
+def _positions(g: VisibilityGraph, inner, t) -> np.ndarray:
+    ends = g.node_ends[inner]
+    return g.V[ends[:, 0]] * (1.0 - t)[:, None] + g.V[ends[:, 1]] * t[:, None]
+
+
+def _candidate(g: VisibilityGraph, O, I, inner, chord: float, t: np.ndarray | None = None) -> Candidate:
+    """The candidate for the path O -> inner nodes -> I, the nodes at parameters t along their
+    edges (default: where the nodes are)."""
+    inner = np.asarray(inner, np.int64)
+    t = g.node_t[inner] if t is None else t
+    pts = np.concatenate([O[None], _positions(g, inner, t), I[None]])
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     length = max(float(seg.sum()), chord)
     # split into runs of on-surface moves
-    runs, cur = [], [inner[0]]
-    for a, b in zip(inner, inner[1:]):
+    runs, cur = [], [0]
+    for j in range(1, len(inner)):
+        a, b = int(inner[j - 1]), int(inner[j])
         if (min(a, b), max(a, b)) in g.bridges:
             runs.append(cur)
-            cur = [b]
+            cur = [j]
         else:
-            cur.append(b)
+            cur.append(j)
     runs.append(cur)
     contacts, guides = [], []
     for r in runs:
         faces = []
-        for a, b in zip(r, r[1:]):
-            common = set(_faces_of(g, a).tolist()).intersection(_faces_of(g, b).tolist())
+        for ja, jb in zip(r, r[1:]):
+            common = set(_faces_of(g, inner[ja]).tolist()).intersection(_faces_of(g, inner[jb]).tolist())
             faces.append(min(common))
         if faces:
-            entry = _point_in(g, r[0], faces[0])
-            exit_ = _point_in(g, r[-1], faces[-1])
+            entry = _point_in(g, inner[r[0]], t[r[0]], faces[0])
+            exit_ = _point_in(g, inner[r[-1]], t[r[-1]], faces[-1])
             guide = [faces[0]] + [f for p, f in zip(faces, faces[1:]) if f != p]
         else:  # a contact point: the face the cable presses on most
-            i = r[0]
-            j = inner.index(i)
+            j = r[0]
             d_in = pts[j + 1] - pts[j]
             d_out = pts[j + 2] - pts[j + 1]
             d_in /= max(np.linalg.norm(d_in), 1e-300)
             d_out /= max(np.linalg.norm(d_out), 1e-300)
-            fs = _faces_of(g, i)
+            fs = _faces_of(g, inner[j])
             f = int(fs[np.argmax(g.face_normals[fs] @ (d_in - d_out))])
-            entry = exit_ = _point_in(g, i, f)
+            entry = exit_ = _point_in(g, inner[j], t[j], f)
             guide = [f]
         contacts.append((entry, exit_))
         guides.append(np.array(guide, np.int64))
-    return Candidate(length, tuple(contacts), tuple(guides), pts)
+    return Candidate(length, tuple(contacts), tuple(guides), pts, inner)
+
+
+def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Candidate:
+    """The candidate pulled taut along the edges its nodes lie on (never longer, still outside).
+
+    Each Steiner node of the path slides along its mesh edge (a vertex stays):
+    with the sequence of edges fixed, the length is a sum of norms of affine
+    functions of the edge parameters, a convex function on the box [0, 1]^k,
+    minimized by L-BFGS-B with its exact gradient.  On-surface moves stay on
+    their faces (both ends stay on that face's boundary); bridges join
+    vertices and do not move; the free moves from O and to I are tested again
+    (:func:`segments_clear`) and, if one is blocked, the step back to the
+    graph path is halved until they clear (by convexity the length stays at
+    most the graph path's).  Most of the Steiner zigzag goes; what is left is
+    where the path would leave the graph's edge sequence (at a vertex).
+    """
+    from scipy.optimize import minimize  # lazy: spares scipy.optimize's import when no cold solve runs
+
+    g = graph
+    O, I = _point("O", O), _point("I", I)
+    inner = np.asarray(candidate.nodes, np.int64)
+    if len(inner) == 0:
+        return candidate
+    ends = g.node_ends[inner]
+    movable = np.flatnonzero(ends[:, 0] != ends[:, 1])
+    t0 = g.node_t[inner].astype(np.float64)
+    if len(movable) == 0:
+        return candidate
+    A = g.V[ends[:, 0]]
+    U = g.V[ends[:, 1]] - A
+
+    def length(tv):
+        t = t0.copy()
+        t[movable] = tv
+        X = np.concatenate([O[None], A + t[:, None] * U, I[None]])
+        d = np.diff(X, axis=0)
+        n = np.sqrt(np.einsum("ij,ij->i", d, d))
+        unit = d / np.maximum(n, 1e-300)[:, None]
+        grad = np.einsum("ij,ij->i", unit[:-1] - unit[1:], U)
+        return float(n.sum()), grad[movable]
+
+    scale = max(candidate.length, 1e-300)
+    out = minimize(length, t0[movable], jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(movable),
+                   options={"maxiter": defaults.GLOBAL_POLISH_ITERATIONS,
+                            "ftol": defaults.GLOBAL_POLISH_RTOL, "gtol": defaults.GLOBAL_POLISH_RTOL * scale})
+    step = np.clip(out.x, 0.0, 1.0) - t0[movable]
+    chord = float(np.linalg.norm(I - O))
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+    for _ in range(defaults.GLOBAL_POLISH_HALVINGS):
+        t = t0.copy()
+        t[movable] += step
+        X = _positions(g, inner[[0, -1]], t[[0, -1]])
+        starts = X + (delta / np.maximum(np.linalg.norm([O, I] - X, axis=1), 1e-300))[:, None] * ([O, I] - X)
+        if segments_clear(g.V, g.F, g.centroids, g.radii, starts, np.array([O, I])).all():
+            polished = _candidate(g, O, I, inner, chord, t)
+            if polished.length <= candidate.length:
+                return polished
+        step *= 0.5
+    return candidate

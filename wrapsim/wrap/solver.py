@@ -37,7 +37,7 @@ from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, strip_solver
-from .global_stage import cable_candidates
+from .global_stage import cable_candidates, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
@@ -314,6 +314,7 @@ class _Solver:
         self.last_failure = ""
         self.last_status = Status.NEWTON_FAILED
         self.last_residual = np.zeros(0)
+        self._taut = None  # the shortest verified taut global-stage path of a cold solve
 
     # --- settling one chain -------------------------------------------------------------
     def settle(self, contacts, O, I, chain: ChainEvaluation | None = None, *, follow: bool = False
@@ -508,10 +509,22 @@ class _Solver:
         On one convex surface the first verified path is taken (Marching's, as
         in the paper): a convex obstacle has one locally shortest path per side
         and Marching finds the side; the other starts are fallbacks there.
+
+        On a non-convex surface the global stage's candidates, pulled taut
+        along their edges (:func:`~wrapsim.wrap.global_stage.polish`), start
+        Newton first; the other starts run only when none of those verifies
+        within ``COLD_TAUT_RTOL`` of the shortest taut candidate.  The taut
+        candidate itself is a verified path outside the bone (an exact
+        polyhedral one: straight moves on faces and tangent free moves), so it
+        is the answer when every Newton path is longer by more than
+        ``COLD_TAUT_RTOL`` or none verifies (``diagnostics["taut"]``): the
+        heat residual's discrete kinks and degenerate contact points (a cable
+        grazing one edge) need not have a root near the shortest path.
         """
         best = None
         tried = []
         first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_convex
+        self._taut = None
         for label, contacts in self._starts(O, I, hits):
             if tried and best is None:
                 self.diagnostics["fallbacks"].append(label)
@@ -521,8 +534,27 @@ class _Solver:
                 best = got
             if best is not None and first_wins:
                 break
+            if label == "global" and best is not None and self._taut is not None \
+                    and best.length <= self._taut.length * (1.0 + defaults.COLD_TAUT_RTOL):
+                break
         self.diagnostics["starts"] = tried
+        taut = self._taut
+        if taut is not None and (best is None or best.length > taut.length * (1.0 + defaults.COLD_TAUT_RTOL)):
+            self.diagnostics["taut"] = True
+            best = taut
         return best
+
+    def _taut_path(self, candidate) -> _Settled | None:
+        """A polished global-stage candidate as a verified path (None when it fails verification)."""
+        contacts = tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)), (int(Q[0]), np.asarray(Q[1], float)))
+                         for P, Q in candidate.contacts)
+        O, I = candidate.points[0], candidate.points[-1]
+        chain = evaluate_chain(self.models, contacts, O, I)
+        segments = _segments(chain, self.opts, self.surfaces)
+        length = _length(O, I, segments)
+        if path_failure(self.surfaces, O, I, segments, length):
+            return None
+        return _Settled(contacts, chain, "", length, segments)
 
     def _march(self, index, O, I):
         """Marching on one obstacle from the surface points closest to O and I (paper §2.3)."""
@@ -547,11 +579,17 @@ class _Solver:
         if len(surfaces) == 1:
             surface = surfaces[0]
             if not surface.is_convex:
-                # The global stage: shortest visibility-graph paths, each a chain of contacts.
-                for cand in cable_candidates(graph_of(surface), O, I, count=defaults.GLOBAL_STARTS):
-                    if cand.contacts:
-                        yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
-                                                      (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
+                # The global stage: shortest visibility-graph paths, each a chain of contacts, pulled taut.
+                graph = graph_of(surface)
+                cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
+                taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
+                for cand in taut:
+                    path = self._taut_path(cand)
+                    if path is not None and (self._taut is None or path.length < self._taut.length):
+                        self._taut = path
+                for cand in taut:
+                    yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
+                                                  (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
             m = self._march(0, O, I)
             yield "marching", (Contact(0, m.P, m.Q),)
             for P, Q in silhouette_starts(surface, O, I):

@@ -17,9 +17,11 @@ solver but the points it produced:
    inside it (theta the turning angle between the faces at the chord), and a
    line tangent to the circle through a point of the chord is at most that
    deep below the chords.  A free segment may be
-   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s(f))`` deep at a
-   sample point, f the face nearest to it, s(f) the largest l theta / 8 over
-   f's edges and h the mean edge length
+   ``max(FREE_SEGMENT_DIP_FLOOR * h, FREE_SEGMENT_DIP * s)`` deep at a
+   sample point, s the smallest of s(f) over the face nearest to it, the
+   faces where its stretch of the segment enters and leaves the solid, and
+   the faces sharing a vertex with those, s(f)
+   the largest l theta / 8 over f's edges and h the mean edge length
    (the floor absorbs the heat method's slightly tilted tangents: measured
    dips of converged tangent segments on the shipped bones are below 0.07 h);
    depth is sampled at ``defaults.FREE_SEGMENT_SAMPLES`` points of every
@@ -100,10 +102,31 @@ def face_sagitta(surface: Surface) -> np.ndarray:
     return hit
 
 
+_RING_SAGITTA: "weakref.WeakKeyDictionary[Surface, np.ndarray]" = weakref.WeakKeyDictionary()
+
+
+def ring_sagitta(surface: Surface) -> np.ndarray:
+    """Per face (m,), the smallest :func:`face_sagitta` over the faces sharing a vertex with it.
+
+    Which face is nearest to a point deep under a sharp ridge is a tie between
+    the ridge's two sides (and their neighbours), so the dip allowed there is
+    the smallest over that neighbourhood, not the sagitta of whichever face
+    wins the tie.
+    """
+    hit = _RING_SAGITTA.get(surface)
+    if hit is None:
+        F, s = surface.faces, face_sagitta(surface)
+        at_vertex = np.full(surface.n_vertices, np.inf)
+        for c in range(3):
+            np.minimum.at(at_vertex, F[:, c], s)
+        hit = _RING_SAGITTA[surface] = at_vertex[F].min(axis=1)
+    return hit
+
+
 def dip_allowance(surface: Surface, faces) -> float:
     """How deep (m) a free segment tangent to the interpolated surface may dip below these
-    faces (the smallest of their sagittas)."""
-    s = float(face_sagitta(surface)[np.asarray(faces)].min())
+    faces (the smallest sagitta over them and the faces sharing a vertex with them)."""
+    s = float(ring_sagitta(surface)[np.asarray(faces)].min())
     return max(defaults.FREE_SEGMENT_DIP_FLOOR * surface.mean_edge_length, defaults.FREE_SEGMENT_DIP * s)
 
 
@@ -136,11 +159,14 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
             continue
         # One signed distance tells inside from outside (parity miscounts at edges and vertices).
         if surface.signed_distance(a + 0.5 * (lo + hi) * (b - a)) < 0.0:
+            # The faces the stretch enters and leaves by bound its dip too: deep inside a thin ridge the
+            # nearest face is ambiguous (either side), and its sagitta may be the ridge's large one.
+            crossed = [int(faces[j]) for j in (k - 1, k) if 0 <= j < len(faces)]
             for f in many:
                 sd, nearest = surface.locator.signed_distance(a + (lo + f * (hi - lo)) * (b - a))
                 if sd >= 0.0:
                     continue
-                allowed = dip_allowance(surface, [nearest.face])
+                allowed = dip_allowance(surface, [nearest.face] + crossed)
                 if -sd - allowed > worst:
                     depth, allowance, worst = -sd, allowed, -sd - allowed
     return depth, allowance
