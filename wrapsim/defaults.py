@@ -97,12 +97,16 @@ WALK_MAX_CROSSINGS = 10_000
 SILHOUETTE_MAX_CHECKS = 16
 #: ... and returns at most this many distinct starts.
 SILHOUETTE_STARTS = 3
-#: Cold solves on non-convex meshes also start from this many global-stage candidates.
-GLOBAL_STARTS = 2
+#: Cold solves on non-convex meshes also start from this many global-stage candidates (pulled taut;
+#: the shortest bounds the answer; from a taut start, which is tangent to the flat faces, Newton on the
+#: interpolated normals converged in under half of the femur cases, the silhouette start in 80 %).
+GLOBAL_STARTS = 1
 #: A cold solve keeps Newton's path unless it is longer than the taut global-stage path by more than
-#: this fraction (then the taut path is the answer; a tenth of issue 9's 0.5 % allowance), and stops
-#: trying starts once a global start verifies within it.
-COLD_TAUT_RTOL = 5e-4
+#: this fraction (then the taut path is the answer; 0.4 of issue 9's 0.5 % allowance over the bound,
+#: which the taut path never exceeds), and stops trying starts once one verifies within it ...
+COLD_TAUT_RTOL = 2e-3
+#: ... or once this many starts were settled (with a taut path in hand).
+COLD_MAX_STARTS = 4
 #: A path has at most this many contact segments (over all obstacles).
 MAX_CONTACTS = 8
 #: Settling a chain (Newton, then lift-off / touch-down) changes its topology at most this often.

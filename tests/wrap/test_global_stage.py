@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 
 import wrapsim
 from wrapsim.errors import InputError
-from wrapsim.wrap.global_stage import cable_candidates, segments_clear, visibility_graph
+from wrapsim.wrap.global_stage import cable_candidates, polish, segments_clear, visibility_graph
 
 from conftest import bone_path
 
@@ -287,3 +287,70 @@ def test_inside_against_winding_numbers():
     w = winding_number(s.vertices, s.faces, X)
     assert np.all(inside(np.array(s.vertices), np.array(s.faces), X) == (w > 0.5))
     assert 30 < np.sum(w > 0.5) < 270
+
+
+# --- polish: the graph path pulled taut along its edges -----------------------------------------
+def test_polish_reaches_the_shortest_bend_over_a_cube_edge(cube):
+    # The cable bends over the edge y = -0.5, z = +0.5 at x = -0.05 (the unfolded straight line; both
+    # endpoints are sqrt(0.3125) from the edge's line), not at a Steiner point (x = -0.25, 0, 0.25).
+    O, I = np.array([0.1, -0.75, 0.0]), np.array([-0.2, 0.0, 0.75])
+    g = visibility_graph(cube.vertices, cube.faces)
+    best = cable_candidates(g, O, I, count=1)[0]
+    taut = polish(g, O, I, best)
+    exact = np.sqrt(0.3 ** 2 + 4 * 0.3125)
+    assert best.length > exact * (1 + 1e-3)  # the graph's own path zigzags through a Steiner point
+    assert_allclose(taut.length, exact, rtol=1e-7)
+    (entry, exit_), = taut.contacts
+    assert_allclose(cube.point_xyz(*entry), [-0.05, -0.5, 0.5], atol=1e-5)
+    assert_allclose(taut.points[[0, -1]], [O, I])
+    assert_outside(cube, taut)
+
+
+def test_polished_bone_candidates_are_shorter_valid_paths(bone_graph):
+    s, g = bone_graph
+    rng = np.random.default_rng(11)
+    polished = 0
+    for _ in range(10):
+        O, I = muscle_endpoints(s, rng)
+        if s.signed_distance(O) <= 0 or s.signed_distance(I) <= 0:
+            continue
+        for c in cable_candidates(g, O, I, count=2):
+            p = polish(g, O, I, c)
+            assert p.length <= c.length * (1 + 1e-12)
+            assert p.length >= np.linalg.norm(O - I) * (1 - 1e-12)
+            assert_allclose(p.length, max(np.linalg.norm(np.diff(p.points, axis=0), axis=1).sum(),
+                                          np.linalg.norm(O - I)), rtol=1e-12)
+            assert_outside(s, p)
+            for (fe, be), (fx, bx) in p.contacts:
+                assert_allclose([be.sum(), bx.sum()], 1.0) and be.min() >= 0 and bx.min() >= 0
+            polished += p.length < c.length * (1 - 1e-9)
+    assert polished > 0
+
+
+def test_polish_leaves_a_path_without_contact(cube):
+    O, I = np.array([2.0, 0.0, 0.0]), np.array([0.0, 2.0, 0.0])
+    g = visibility_graph(cube.vertices, cube.faces)
+    (c,) = cable_candidates(g, O, I)
+    assert polish(g, O, I, c) is c
+
+
+def test_cold_solve_over_a_non_convex_block_is_the_shortest(tmp_path):
+    """An L-shaped block of three voxels (non-convex): the cable from in front of the side y = 0 to
+    above the top z = 1 bends over the edge (x, 0, 1); its length is the 1-D minimum over x, found
+    here by scipy (independent of the solver).  The cold solve is ok, valid and no longer than that
+    (it may be shorter: Newton's path is tangent to the interpolated normals, which round the 90
+    degree edges, and may cut the edge within the sagitta allowance)."""
+    from scipy.optimize import minimize_scalar
+
+    from invariants import violations
+
+    s = voxel_mesh([(0, 0, 0), (1, 0, 0), (0, 1, 0)])
+    assert not s.is_convex
+    O, I = np.array([0.3, -0.5, 0.5]), np.array([1.4, 0.5, 1.25])
+    bend = minimize_scalar(lambda x: np.linalg.norm(O - [x, 0, 1]) + np.linalg.norm([x, 0, 1] - I),
+                           bounds=(0.0, 2.0), method="bounded", options={"xatol": 1e-12})
+    r = wrapsim.wrap(s, O, I)
+    assert r.status.ok, r.failure
+    assert violations(r, s) == []
+    assert r.length <= bend.fun * (1 + 2e-3)  # defaults.COLD_TAUT_RTOL: Newton's path may be this much longer
+    assert r.length >= np.linalg.norm(I - O)

@@ -511,9 +511,10 @@ class _Solver:
         and Marching finds the side; the other starts are fallbacks there.
 
         On a non-convex surface the global stage's candidates, pulled taut
-        along their edges (:func:`~wrapsim.wrap.global_stage.polish`), start
-        Newton first; the other starts run only when none of those verifies
-        within ``COLD_TAUT_RTOL`` of the shortest taut candidate.  The taut
+        along their edges (:func:`~wrapsim.wrap.global_stage.polish`), bound
+        the answer: the starts are settled in turn until one verifies within
+        ``COLD_TAUT_RTOL`` of the shortest taut candidate (or
+        ``COLD_MAX_STARTS`` have been tried).  The taut
         candidate itself is a verified path outside the bone (an exact
         polyhedral one: straight moves on faces and tangent free moves), so it
         is the answer when every Newton path is longer by more than
@@ -534,8 +535,8 @@ class _Solver:
                 best = got
             if best is not None and first_wins:
                 break
-            if label == "global" and best is not None and self._taut is not None \
-                    and best.length <= self._taut.length * (1.0 + defaults.COLD_TAUT_RTOL):
+            if self._taut is not None and ((best is not None and best.length <= self._taut.length * (
+                    1.0 + defaults.COLD_TAUT_RTOL)) or len(tried) >= defaults.COLD_MAX_STARTS):
                 break
         self.diagnostics["starts"] = tried
         taut = self._taut
@@ -568,18 +569,25 @@ class _Solver:
 
     def _starts(self, O, I, hits):
         """Cold starts: (label, contacts)."""
-        surfaces, models, opts = self.surfaces, self.models, self.opts
-        crossing = []
-        for index, surface in enumerate(surfaces):
-            c = _crossing_contact(surface, index, O, I)
-            if c is not None:
-                t, _ = crossing_parameters(surface, O, I)
-                crossing.append((float(t.min()), c))
-        crossing.sort(key=lambda x: x[0])
+        surfaces = self.surfaces
+
+        def crossing_chain():
+            """From where O-I enters each surface to where it leaves it, in the order O-I meets them."""
+            found = []
+            for index, surface in enumerate(surfaces):
+                c = _crossing_contact(surface, index, O, I)
+                if c is not None:
+                    t, _ = crossing_parameters(surface, O, I)
+                    found.append((float(t.min()), c))
+            return [c for _, c in sorted(found, key=lambda x: x[0])]
+
         if len(surfaces) == 1:
             surface = surfaces[0]
+            silhouette = None
             if not surface.is_convex:
-                # The global stage: shortest visibility-graph paths, each a chain of contacts, pulled taut.
+                # The global stage: the shortest visibility-graph paths, pulled taut (each a chain of
+                # contacts), bound what the Newton starts must reach.  The silhouette start (tangent to the
+                # interpolated normals, as Newton's residual) goes first: it converges most often.
                 graph = graph_of(surface)
                 cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
                 taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
@@ -587,22 +595,31 @@ class _Solver:
                     path = self._taut_path(cand)
                     if path is not None and (self._taut is None or path.length < self._taut.length):
                         self._taut = path
+                silhouette = silhouette_starts(surface, O, I)
+                if silhouette:
+                    yield "silhouette", (Contact(0, *silhouette.pop(0)),)
                 for cand in taut:
                     yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
                                                   (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
             m = self._march(0, O, I)
             yield "marching", (Contact(0, m.P, m.Q),)
-            for P, Q in silhouette_starts(surface, O, I):
+            crossing = crossing_chain()
+            if crossing and not surface.is_convex:
+                yield "crossing", tuple(crossing)
+            for P, Q in silhouette_starts(surface, O, I) if silhouette is None else silhouette:
                 yield "silhouette", (Contact(0, P, Q),)
-        elif crossing:
+            if crossing and surface.is_convex:
+                yield "crossing", tuple(crossing)
+            return
+        crossing = crossing_chain()
+        if crossing:
             # Marching on each crossed obstacle alone, chained in the order O-I meets them.
             chained = []
-            for _, c in crossing:
+            for c in crossing:
                 m = self._march(c.obstacle, O, I)
                 chained.append(Contact(c.obstacle, m.P, m.Q))
             yield "marching", tuple(chained)
-        if crossing:
-            yield "crossing", tuple(c for _, c in crossing)
+            yield "crossing", tuple(crossing)
 
 
 def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray,

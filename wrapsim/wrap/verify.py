@@ -137,7 +137,10 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
     The segment is cut at its face crossings; the first stretch is outside
     when ``a_outside`` (a is an endpoint), else one signed distance at its
     middle decides, as for every other stretch.  Each inside stretch is
-    sampled at ``defaults.FREE_SEGMENT_SAMPLES`` evenly spaced points.
+    sampled at ``defaults.FREE_SEGMENT_SAMPLES`` evenly spaced points.  A
+    stretch whose points are all within the dip floor of a crossing (a point
+    on the surface) cannot be deeper than that: it is not sampled, and its
+    depth is reported as that bound.
     """
     t, faces = crossing_parameters(surface, a, b)
     if len(t) == 0:
@@ -152,18 +155,28 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
     # Stretches: [0, t0], [t0, t1], ..., [t_last, 1].
     bounds = np.concatenate([[0.0], t, [1.0]])
     many = (np.arange(defaults.FREE_SEGMENT_SAMPLES) + 0.5) / defaults.FREE_SEGMENT_SAMPLES
+    floor = defaults.FREE_SEGMENT_DIP_FLOOR * h
     depth, allowance, worst = 0.0, 0.0, -np.inf
     for k in range(len(bounds) - 1):
         lo, hi = bounds[k], bounds[k + 1]
         if hi - lo <= gap or (k == 0 and a_outside):
             continue
+        # A point of the stretch is no deeper than its distance to a crossing (a surface point):
+        # a stretch too short to reach below the dip floor needs no distance query.
+        reach = (hi - lo) * length * (0.5 if 0 < k < len(bounds) - 2 else 1.0)
+        if reach <= floor:
+            if reach - floor > worst:
+                depth, allowance, worst = reach, floor, reach - floor
+            continue
         # One signed distance tells inside from outside (parity miscounts at edges and vertices).
-        if surface.signed_distance(a + 0.5 * (lo + hi) * (b - a)) < 0.0:
+        mid = surface.locator.signed_distance(a + 0.5 * (lo + hi) * (b - a))
+        if mid[0] < 0.0:
             # The faces the stretch enters and leaves by bound its dip too: deep inside a thin ridge the
             # nearest face is ambiguous (either side), and its sagitta may be the ridge's large one.
             crossed = [int(faces[j]) for j in (k - 1, k) if 0 <= j < len(faces)]
             for f in many:
-                sd, nearest = surface.locator.signed_distance(a + (lo + f * (hi - lo)) * (b - a))
+                x = a + (lo + f * (hi - lo)) * (b - a)
+                sd, nearest = mid if f == 0.5 else surface.locator.signed_distance(x)
                 if sd >= 0.0:
                     continue
                 allowed = dip_allowance(surface, [nearest.face] + crossed)
