@@ -234,8 +234,9 @@ GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296
 #: The global stage first tests the free moves from O (and to I) to the GLOBAL_FIRST_MOVES nodes x with the
 #: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
 GLOBAL_FIRST_MOVES = 48
-#: polish (the graph path pulled taut along its edges): at most this many L-BFGS-B iterations, ...
-GLOBAL_POLISH_ITERATIONS = 200
+#: polish (the graph path pulled taut along its edges): at most this many projected Newton steps
+#: (the length is convex in the edge parameters; 3-10 steps measured on the bones), ...
+GLOBAL_POLISH_ITERATIONS = 50
 #: ... stopped at this relative change of the length (1e-9 of a metre-long cable: far below any
 #: length tolerance) ...
 GLOBAL_POLISH_RTOL = 1e-9

@@ -596,22 +596,79 @@ def _candidate(g: VisibilityGraph, O, I, inner, chord: float, t: np.ndarray | No
     return Candidate(length, tuple(contacts), tuple(guides), pts, inner)
 
 
+def _taut_parameters(O, I, A, U, t, movable, scale):
+    """Minimize the length of the polyline O, A + t U, I over t[movable] in [0, 1] (projected Newton).
+
+    The length is a sum of norms of affine functions of t (convex); its Hessian
+    couples neighbours only: with unit pieces u_j of lengths n_j and
+    H_j = (1 - u_j u_j^T) / n_j, the diagonal is U_i^T (H_i + H_{i+1}) U_i and
+    the coupling of i and i + 1 is -U_i^T H_{i+1} U_{i+1}.  Parameters at a
+    bound whose gradient pushes outwards are held there.
+    """
+    t = t.copy()
+    is_movable = np.zeros(len(t), bool)
+    is_movable[movable] = True
+    floor = 1e-12 * scale
+
+    def evaluate(t):
+        X = np.concatenate([O[None], A + t[:, None] * U, I[None]])
+        d = np.diff(X, axis=0)
+        n = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), floor)
+        return X, d, n
+
+    X, d, n = evaluate(t)
+    L = float(n.sum())
+    for _ in range(defaults.GLOBAL_POLISH_ITERATIONS):
+        u = d / n[:, None]
+        grad = np.einsum("ij,ij->i", u[:-1] - u[1:], U)
+        UU = np.einsum("ij,ij->i", U, U)
+        uU_in, uU_out = np.einsum("ij,ij->i", u[:-1], U), np.einsum("ij,ij->i", u[1:], U)
+        diag = (UU - uU_in ** 2) / n[:-1] + (UU - uU_out ** 2) / n[1:]
+        off = -(np.einsum("ij,ij->i", U[:-1], U[1:]) - uU_out[:-1] * uU_in[1:]) / n[1:-1]
+        free = is_movable & ~((t <= 0.0) & (grad > 0.0)) & ~((t >= 1.0) & (grad < 0.0))
+        idx = np.flatnonzero(free)
+        if len(idx) == 0:
+            break
+        H = np.diag(diag) + np.diag(off, 1) + np.diag(off, -1)
+        H = H[np.ix_(idx, idx)] + np.eye(len(idx)) * (1e-12 * max(float(diag[idx].max()), 1e-300))
+        try:
+            step = np.linalg.solve(H, grad[idx])
+        except np.linalg.LinAlgError:
+            step = grad[idx] / np.maximum(diag[idx], 1e-300)
+        alpha, moved = 1.0, False
+        for _ in range(defaults.GLOBAL_POLISH_HALVINGS * 4):
+            trial = t.copy()
+            trial[idx] = np.clip(t[idx] - alpha * step, 0.0, 1.0)
+            Xt, dt, nt = evaluate(trial)
+            Lt = float(nt.sum())
+            if Lt < L:
+                moved = True
+                break
+            alpha *= 0.5
+        if not moved:
+            break
+        gain = L - Lt
+        t, X, d, n, L = trial, Xt, dt, nt, Lt
+        if gain <= defaults.GLOBAL_POLISH_RTOL * L:
+            break
+    return t
+
+
 def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Candidate:
     """The candidate pulled taut along the edges its nodes lie on (never longer, still outside).
 
     Each Steiner node of the path slides along its mesh edge (a vertex stays):
     with the sequence of edges fixed, the length is a sum of norms of affine
     functions of the edge parameters, a convex function on the box [0, 1]^k,
-    minimized by L-BFGS-B with its exact gradient.  On-surface moves stay on
-    their faces (both ends stay on that face's boundary); bridges join
-    vertices and do not move; the free moves from O and to I are tested again
-    (:func:`segments_clear`) and, if one is blocked, the step back to the
-    graph path is halved until they clear (by convexity the length stays at
-    most the graph path's).  Most of the Steiner zigzag goes; what is left is
-    where the path would leave the graph's edge sequence (at a vertex).
+    minimized by projected Newton (:func:`_taut_parameters`).  On-surface
+    moves stay on their faces (both ends stay on that face's boundary);
+    bridges join vertices and do not move; the free moves from O and to I are
+    tested again (:func:`segments_clear`) and, if one is blocked, the step
+    back to the graph path is halved until they clear (by convexity the
+    length stays at most the graph path's).  Most of the Steiner zigzag goes;
+    what is left is where the path would leave the graph's edge sequence (at
+    a vertex).
     """
-    from scipy.optimize import minimize  # lazy: spares scipy.optimize's import when no cold solve runs
-
     g = graph
     O, I = _point("O", O), _point("I", I)
     inner = np.asarray(candidate.nodes, np.int64)
@@ -624,22 +681,8 @@ def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Cand
         return candidate
     A = g.V[ends[:, 0]]
     U = g.V[ends[:, 1]] - A
-
-    def length(tv):
-        t = t0.copy()
-        t[movable] = tv
-        X = np.concatenate([O[None], A + t[:, None] * U, I[None]])
-        d = np.diff(X, axis=0)
-        n = np.sqrt(np.einsum("ij,ij->i", d, d))
-        unit = d / np.maximum(n, 1e-300)[:, None]
-        grad = np.einsum("ij,ij->i", unit[:-1] - unit[1:], U)
-        return float(n.sum()), grad[movable]
-
-    scale = max(candidate.length, 1e-300)
-    out = minimize(length, t0[movable], jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(movable),
-                   options={"maxiter": defaults.GLOBAL_POLISH_ITERATIONS,
-                            "ftol": defaults.GLOBAL_POLISH_RTOL, "gtol": defaults.GLOBAL_POLISH_RTOL * scale})
-    step = np.clip(out.x, 0.0, 1.0) - t0[movable]
+    best = _taut_parameters(O, I, A, U, t0, movable, max(candidate.length, 1e-300))
+    step = best[movable] - t0[movable]
     chord = float(np.linalg.norm(I - O))
     delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
     for _ in range(defaults.GLOBAL_POLISH_HALVINGS):

@@ -50,20 +50,18 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
     if len(tP) == 0 or len(tQ) == 0:
         return []
     table = surface.distance_table
-    rows = np.concatenate([iP, jP])
-    cols = np.concatenate([iQ, jQ])
-    block = table.block(np.unique(rows), np.unique(cols))
-    r_index = {v: k for k, v in enumerate(np.unique(rows))}
-    c_index = {v: k for k, v in enumerate(np.unique(cols))}
-    ri = np.array([r_index[v] for v in iP])
-    rj = np.array([r_index[v] for v in jP])
-    ci = np.array([c_index[v] for v in iQ])
-    cj = np.array([c_index[v] for v in jQ])
-    a, b = tP[:, None], tQ[None, :]
-    d = ((1 - a) * (1 - b) * block[ri[:, None], ci] + (1 - a) * b * block[ri[:, None], cj]
-         + a * (1 - b) * block[rj[:, None], ci] + a * b * block[rj[:, None], cj])
+    rows, r_inv = np.unique(np.concatenate([iP, jP]), return_inverse=True)
+    cols, c_inv = np.unique(np.concatenate([iQ, jQ]), return_inverse=True)
+    block = table.block(rows, cols)
+    ri, rj = r_inv[:len(iP)], r_inv[len(iP):]
+    ci, cj = c_inv[:len(iQ)], c_inv[len(iQ):]
+    rows_P = (1 - tP)[:, None] * block[ri] + tP[:, None] * block[rj]   # rows interpolated first
+    d = (1 - tQ)[None, :] * rows_P[:, ci] + tQ[None, :] * rows_P[:, cj]
     total = np.linalg.norm(xP - O, axis=1)[:, None] + d + np.linalg.norm(I - xQ, axis=1)[None, :]
-    order = np.argsort(total, axis=None)
+    # Only the first SILHOUETTE_MAX_CHECKS pairs in the order are ever looked at.
+    first = min(defaults.SILHOUETTE_MAX_CHECKS, total.size)
+    order = np.argpartition(total, first - 1, axis=None)[:first]
+    order = order[np.argsort(total.ravel()[order])]
     h = surface.mean_edge_length
     checked, found, used = 0, [], set()
     for flat in order:

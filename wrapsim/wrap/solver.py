@@ -601,15 +601,20 @@ class _Solver:
                 for cand in taut:
                     yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
                                                   (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
+                # Then the cheap starts (Marching takes up to MARCHING_MAX_ITERATIONS evaluations).
+                if silhouette:
+                    yield "silhouette", (Contact(0, *silhouette.pop(0)),)
+                crossing = crossing_chain()
+                if crossing:
+                    yield "crossing", tuple(crossing)
             m = self._march(0, O, I)
             yield "marching", (Contact(0, m.P, m.Q),)
-            crossing = crossing_chain()
-            if crossing and not surface.is_convex:
-                yield "crossing", tuple(crossing)
             for P, Q in silhouette_starts(surface, O, I) if silhouette is None else silhouette:
                 yield "silhouette", (Contact(0, P, Q),)
-            if crossing and surface.is_convex:
-                yield "crossing", tuple(crossing)
+            if surface.is_convex:
+                crossing = crossing_chain()
+                if crossing:
+                    yield "crossing", tuple(crossing)
             return
         crossing = crossing_chain()
         if crossing:
