@@ -46,10 +46,9 @@ def _open(bone: str, reason: str):
 
 
 #: Measured on the merged solver (docs/results.md, bench_taut).
-_COLD_OK = [b if b != "pelvis_rv" else _open(b, "2 of 10 pelvis cold solves fail (init_failed, newton_failed)")
-            for b in BONES]
-_COLD_SHORTEST = [b if b != "pelvis_rv" else _open(b, "a pelvis cold solve is 2.3 % over the bound") for b in BONES]
-_WARM = [_open(b, "warm steps fail (newton_failed) or break the Lipschitz bound") if b in ("femur_r", "pelvis_rv")
+_COLD_OK = list(BONES)
+_COLD_SHORTEST = list(BONES)
+_WARM = [_open(b, "warm steps fail (newton_failed) or break the Lipschitz bound") if b == "femur_r"
          else b for b in BONES]
 N_SHELL, N_MUSCLE = 5, 5  # cold cases per bone and kind
 N_WARM, WARM_STEPS, STEP = 2, 12, 0.01  # motions from the first cold results; 0.5 m/s x 0.02 s steps
@@ -217,8 +216,7 @@ HUMERUS_I = [-0.12280753007211508, 0.3833187143294563, 0.0982393818691729]
 
 
 @pytest.mark.parametrize("bone, O, I", [
-    pytest.param("pelvis_rv", PELVIS_O, PELVIS_I, marks=pytest.mark.xfail(
-        strict=True, reason="issue 9 not reached: newton_failed (no impossible length any more)")),
+    ("pelvis_rv", PELVIS_O, PELVIS_I),
     ("humerus_rv", HUMERUS_O, HUMERUS_I)])
 def test_known_bad_cases(bones, bone, O, I):
     surface = bones[bone]
