@@ -16,13 +16,12 @@ bones); the paper's closest-point start stays the default.
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
 from .. import defaults
 from ..mesh.surface import Surface
 from .global_stage import segments_clear
+from .verify import face_spheres
 
 
 def _silhouette(surface: Surface, eye: np.ndarray):
@@ -82,20 +81,10 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
     return found
 
 
-_FACES: "weakref.WeakKeyDictionary[Surface, tuple]" = weakref.WeakKeyDictionary()
-
-
 def _hits(surface: Surface, a: np.ndarray, b: np.ndarray) -> bool:
     """Whether segment a-b touches the surface (the global stage's compiled segment test, over the
     faces' bounding spheres; exact at any distance)."""
-    hit = _FACES.get(surface)
-    if hit is None:
-        V = np.ascontiguousarray(surface.vertices, dtype=np.float64)
-        F = np.ascontiguousarray(surface.faces, dtype=np.int64)
-        tri = V[F]
-        cen = tri.mean(axis=1)
-        hit = _FACES[surface] = (V, F, cen, np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1))
-    return not segments_clear(*hit, a[None], b[None])[0]
+    return not segments_clear(*face_spheres(surface), a[None], b[None])[0]
 
 
 def _on_face(surface: Surface, i: int, j: int, t: float):
