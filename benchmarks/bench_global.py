@@ -6,7 +6,7 @@ All times are CPU times (time.process_time) of one thread: the machine these fig
 shared.  Prints, per surface: the visibility-graph precompute time; per cold query (muscle-like
 endpoints 0.5-4 cm off the bone, and grazing cables) the median and IQR of the query time,
 the number of candidates and contacts, the excess of the best candidate over |O-I| for grazing
-cables; and for the strip geodesics the time per query and the agreement with potpourri3d's
+cables, before and after it is pulled taut along its edges (``polish``) and the polish time; and for the strip geodesics the time per query and the agreement with potpourri3d's
 EdgeFlipGeodesicSolver (both timed in the same loop).
 """
 
@@ -20,7 +20,7 @@ import numpy as np
 
 import wrapsim
 from wrapsim.geometry.strip_geodesic import StripGeodesicSolver
-from wrapsim.wrap.global_stage import cable_candidates, visibility_graph
+from wrapsim.wrap.global_stage import cable_candidates, polish, visibility_graph
 
 MESHES = Path(__file__).resolve().parents[1] / "tests" / "data" / "meshes"
 BONES = ["femur_r", "pelvis_rv", "humerus_rv", "tibia_r"]
@@ -89,7 +89,7 @@ def main():
             times.append(time.process_time() - t0)
             ncand.append(len(cands))
             ncont.append(len(cands[0].contacts) if cands else -1)
-        gtimes, excess, glen = [], [], []
+        gtimes, excess, glen, ptimes, pexcess = [], [], [], [], []
         for _ in range(args.cases // 2):
             O, I = grazing_endpoints(s, rng, 0.1 * s.mean_edge_length)
             t0 = time.process_time()
@@ -97,11 +97,18 @@ def main():
             gtimes.append(time.process_time() - t0)
             excess.append(cands[0].length / np.linalg.norm(O - I) - 1)
             glen.append(contact_length(cands[0]))
+            t0 = time.process_time()
+            taut = polish(g, O, I, cands[0])
+            ptimes.append(time.process_time() - t0)
+            pexcess.append(taut.length / np.linalg.norm(O - I) - 1)
         print(f"{name}: {g.n_nodes} nodes, {len(g.rows)} moves, {len(g.bridges)} bridges, precompute {pre * 1e3:.0f} ms")
         print(f"  muscle-like cold queries: {stats(np.array(times) * 1e3)} ms; candidates {np.bincount(ncand).tolist()}; "
               f"contacts of the best {np.bincount(np.array(ncont) + 1).tolist()} (index = count + 1)")
         print(f"  grazing (dip 0.1 h): {stats(np.array(gtimes) * 1e3)} ms; excess over |O-I| {stats(np.array(excess) * 100)} %; "
               f"contact run {stats(np.array(glen) * 1e3)} mm, max {max(glen) * 1e3:.1f} mm")
+        print(f"  polished (pulled taut along its edges): {stats(np.array(ptimes) * 1e3)} ms; excess over |O-I| "
+              f"{stats(np.array(pexcess) * 100)} %, max {max(pexcess) * 100:.3f} % (graph path: max "
+              f"{max(excess) * 100:.3f} %)")
         if name == "ellipsoid" or args.no_geodesic:
             continue
         sol = StripGeodesicSolver(s.vertices, s.faces, s.face_adjacency)
