@@ -25,6 +25,7 @@ LAYERS: dict[str, int] = {
     "analytic": 5,
     "wrap": 6,
     "api": 7,
+    "batch": 8,  # wrap_many calls api.wrap, so it sits above api (beside logs; neither imports the other)
     "logs": 8,
     "envs": 9,
     "analysis": 10,

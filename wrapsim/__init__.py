@@ -8,6 +8,7 @@ Public API::
     result.length, result.rate(v_origin, v_insertion)
     shape = wrapsim.Ellipsoid((1.0, 0.75, 0.5))         # smooth shapes: Scholz et al. (2016)
     wrapsim.wrap(shape, origin, insertion)
+    batch = wrapsim.wrap_many(surface, origins, insertions)  # (N, 3) each; batch.lengths
     env = gymnasium.make("wrapsim:wrapsim/Wrap-v0")     # registered on import (string entry point)
 
 Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
@@ -52,14 +53,15 @@ from .analytic import Cylinder, Ellipsoid, Shape, Sphere, Torus, sphere_wrap
 from .errors import ConvergenceError, InputError, LogError, MemoryLimitError, MeshError, WrapsimError
 from .mesh import ELLIPSOID_RADII, RepairReport, Surface, SurfacePoint, load_surface, repair_mesh
 from .api import wrap
+from .batch import BatchResult, wrap_many
 from .result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .envs import register as _register_envs
 
 _register_envs()  # by a string entry point: the env module is imported only by gymnasium.make
 
 __all__ = [
-    "ConvergenceError", "ContactPoint", "ContactSegment", "Event", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",
+    "BatchResult", "ConvergenceError", "ContactPoint", "ContactSegment", "Event", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",
     "MemoryLimitError", "MeshError", "RepairReport", "Shape", "Sphere", "Status", "Surface", "SurfacePoint",
     "Torus", "WrapResult", "WrapsimError", "__version__", "analytic", "load_surface", "logs", "repair_mesh",
-    "sphere_wrap", "wrap",
+    "sphere_wrap", "wrap", "wrap_many",
 ]
