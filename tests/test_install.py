@@ -2,7 +2,6 @@
 another distribution that owns a top-level ``envs`` package."""
 
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -11,29 +10,20 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: What a build reads: the project file, the README (its long description) and the two package folders.
-SOURCES = ("pyproject.toml", "README.md", "wrapsim", "envs")
-BUILD_LEFTOVERS = ("build", "dist", "wrapsim.egg-info")
 
 
-def _leftovers() -> set[str]:
-    return {name for name in BUILD_LEFTOVERS if (ROOT / name).exists()}
+def _top_level() -> set[str]:
+    return {p.name for p in ROOT.iterdir()}
 
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
-    """The wheel, built from a copy of the sources in tmp_path: the checkout is never written."""
-    before = _leftovers()
-    src = tmp_path_factory.mktemp("src")
-    for name in SOURCES:
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        else:
-            shutil.copy2(ROOT / name, src / name)
+    """The wheel, built straight from the checkout (as `pip install .` does) into tmp_path."""
+    before = _top_level()
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out),
-                    str(src)], check=True, timeout=600, cwd=src)
-    _built["before"], _built["after"] = before, _leftovers()
+                    str(ROOT)], check=True, timeout=600, cwd=out)
+    _built["before"], _built["after"] = before, _top_level()
     return next(out.glob("wrapsim-*.whl"))
 
 
