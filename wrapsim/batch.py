@@ -186,15 +186,13 @@ class BatchResult:
         InputError
             A velocity array of another shape than (N, 3), or with a non-finite row.
         """
-        n = len(self.results)
         vo = self._velocities("v_origins", v_origins)
         vi = self._velocities("v_insertions", v_insertions)
         e_o, e_i = self.directions
         out = -(e_o[:, 0] * vo[:, 0] + e_o[:, 1] * vo[:, 1] + e_o[:, 2] * vo[:, 2]) \
             + (e_i[:, 0] * vi[:, 0] + e_i[:, 1] * vi[:, 1] + e_i[:, 2] * vi[:, 2])
         # O = I without contact: the length can only grow (WrapResult.rate)
-        still = np.flatnonzero(self.ok & ~np.any(e_o, axis=1)) if n else ()
-        for k in still:
+        for k in np.flatnonzero(self.ok & ~np.any(e_o, axis=1)):
             out[k] = float(np.linalg.norm(vi[k] - vo[k]))
         return out
 
