@@ -15,6 +15,7 @@ from wrapsim.wrap.chain import Contact, newton_chain
 from wrapsim.wrap.cases import random_cases
 from wrapsim.wrap.motions import motion_direction
 from wrapsim.wrap.solver import wrap_mesh
+from invariants import violations
 
 O0 = np.array([-1.8, 0.4, 0.3])
 I0 = np.array([1.9, -0.2, 0.5])
@@ -321,3 +322,17 @@ def test_lift_off_and_touch_down_keep_the_length_continuous(sphere):
     assert Status.NO_CONTACT in statuses and statuses[0] is Status.CONVERGED and statuses[-1] is Status.CONVERGED
     # Steps of 0.02 m in height change the length by at most a few mm, with no jump at lift-off.
     assert np.abs(np.diff(lengths)).max() < 0.02
+
+
+@pytest.mark.parametrize("O, I", [
+    # Short contact arcs on the convex 2562-vertex ellipsoid, where the heat
+    # estimate of the geodesic undercut the chord by 1.0 % and 0.6 %.
+    ([0.8583, 0.1305, 0.687], [-0.4985, 0.9757, -0.6256]),
+    ([0.2854, 0.2595, -1.1664], [-0.9101, 0.4939, 0.5332])])
+def test_a_geodesic_is_never_shorter_than_its_chord(ellipsoid, O, I):
+    r = wrap_mesh(ellipsoid, O, I)
+    assert r.status.ok, r.failure
+    assert len(r.segments) == 1
+    s = r.segments[0]
+    assert s.geodesic_length >= np.linalg.norm(s.exit.xyz - s.entry.xyz)
+    assert not violations(r, [ellipsoid])

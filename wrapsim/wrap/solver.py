@@ -609,6 +609,13 @@ def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[Cont
     heat field of a coarse bone misses it by up to 12 % (measured on the
     humerus as shipped) and can undercut the chord.  ``linear``: the paper's
     barycentric interpolation.
+
+    A geodesic is never shorter than its chord, but the heat estimate on a
+    convex mesh can be (by up to ~1 % on the 2562-vertex ellipsoid, where short
+    contact arcs exceed their chord by less than that).  The reported length is
+    therefore ``max(estimate, chord)``: continuous in the contact points, and
+    never further from the true geodesic than the estimate was (the chord is a
+    lower bound of it).
     """
     out = []
     for c, ev in zip(chain.contacts, chain.evaluations):
@@ -620,6 +627,7 @@ def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[Cont
         else:
             g = strip_solver(surface).shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length
         P, Q = ev.P, ev.Q
+        g = max(g, float(np.linalg.norm(Q.x - P.x)))
         out.append(ContactSegment(c.obstacle, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
                                   ContactPoint(Q.x, Q.N, Q.T, Q.face, Q.bary), g))
     return tuple(out)
