@@ -226,7 +226,9 @@ def _funnel_kernel(V, F, strip, pb, qb, eps_rel):  # pragma: no cover - compiled
     i = 1
     guard = 0
     limit = 4 * (s + 1) * (s + 1) + 16
-    while i <= s and guard < limit:
+    # n_path < cap - 1: a degenerate strip can make the funnel cycle between apexes; the buffer
+    # (and the final point) must never be overrun (an overrun corrupts the heap).
+    while i <= s and guard < limit and n_path < cap - 1:
         guard += 1
         pLx, pLy, pRx, pRy = Lx[i], Ly[i], Rx[i], Ry[i]
         if _cross2(rx - apx, ry - apy, pRx - apx, pRy - apy) >= 0.0:
