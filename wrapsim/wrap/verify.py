@@ -200,8 +200,10 @@ def face_spheres(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     (what the compiled segment and distance tests take), built once per surface."""
     hit = _SPHERES.get(surface)
     if hit is None:
-        V = np.ascontiguousarray(surface.vertices, dtype=np.float64)
-        F = np.ascontiguousarray(surface.faces, dtype=np.int64)
+        # Writable copies: a read-only array is another numba type, i.e. another compile of the kernels
+        # the global stage already compiled for its own (writable) copies.
+        V = np.array(surface.vertices, dtype=np.float64, order="C")
+        F = np.array(surface.faces, dtype=np.int64, order="C")
         tri = V[F]
         cen = tri.mean(axis=1)
         hit = _SPHERES[surface] = (V, F, cen, np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1))
