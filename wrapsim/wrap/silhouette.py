@@ -20,8 +20,7 @@ import numpy as np
 
 from .. import defaults
 from ..mesh.surface import Surface
-from .global_stage import segments_clear
-from .verify import face_spheres
+from .verify import clip_to_bounds
 
 
 def _silhouette(surface: Surface, eye: np.ndarray):
@@ -82,9 +81,9 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
 
 
 def _hits(surface: Surface, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether segment a-b touches the surface (the global stage's compiled segment test, over the
-    faces' bounding spheres; exact at any distance)."""
-    return not segments_clear(*face_spheres(surface), a[None], b[None])[0]
+    """Whether segment a-b touches the surface, clipped to its bounding sphere first (prompt at any distance)."""
+    clipped = clip_to_bounds(surface, a, b)
+    return clipped is not None and surface.locator.segment_hits(*clipped)
 
 
 def _on_face(surface: Surface, i: int, j: int, t: float):
