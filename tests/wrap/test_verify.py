@@ -55,3 +55,17 @@ def test_ring_sagitta_is_the_smallest_around_each_face():
         assert ring[f] == own[around].min()
     assert np.all(ring <= own)
 
+
+def test_nearest_faces_match_the_locator():
+    """The compiled nearest-face distances against the point locator's exact closest points."""
+    from wrapsim.wrap.verify import nearest_faces
+
+    s = wrapsim.load_surface(bone_path("pelvis_rv"))
+    rng = np.random.default_rng(8)
+    c, R = s.vertices.mean(axis=0), np.linalg.norm(s.vertices - s.vertices.mean(axis=0), axis=1).max()
+    X = c + rng.uniform(-1.2 * R, 1.2 * R, (60, 3))
+    d, faces = nearest_faces(s, X)
+    for x, dk, fk in zip(X, d, faces):
+        p = s.closest_point(x)
+        assert dk == pytest.approx(np.linalg.norm(p.xyz - x), rel=1e-9, abs=1e-12)
+        assert 0 <= fk < s.n_faces

@@ -20,7 +20,8 @@ import numpy as np
 
 from .. import defaults
 from ..mesh.surface import Surface
-from .verify import clip_to_bounds
+from .global_stage import segments_clear
+from .verify import face_spheres
 
 
 def _silhouette(surface: Surface, eye: np.ndarray):
@@ -81,9 +82,9 @@ def silhouette_starts(surface: Surface, O: np.ndarray, I: np.ndarray, count: int
 
 
 def _hits(surface: Surface, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether segment a-b touches the surface, clipped to its bounding sphere first (prompt at any distance)."""
-    clipped = clip_to_bounds(surface, a, b)
-    return clipped is not None and surface.locator.segment_hits(*clipped)
+    """Whether segment a-b touches the surface (the global stage's compiled segment test, over the
+    faces' bounding spheres; exact at any distance)."""
+    return not segments_clear(*face_spheres(surface), a[None], b[None])[0]
 
 
 def _on_face(surface: Surface, i: int, j: int, t: float):

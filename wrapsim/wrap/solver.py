@@ -37,12 +37,13 @@ from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, strip_solver
-from .global_stage import cable_candidates, polish
+from .global_stage import cable_candidates, inside, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
 from .silhouette import silhouette_starts
-from .verify import clip_to_bounds, crossing_parameters, free_segment_depth, path_failure
+from .verify import (clip_to_bounds, crossing_parameters, face_spheres, free_segment_depth, nearest_faces,
+                     path_failure)
 
 #: Names of the geodesic length interpolation; "hermite" is the old name of "gradient".
 LENGTH_METHODS = {"gradient": "gradient", "hermite": "gradient", "linear": "linear"}
@@ -641,7 +642,8 @@ def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray
         return None
     if deepest or len(t) == 1:
         samples = a + np.linspace(0.0, 1.0, defaults.TOUCH_DOWN_SAMPLES)[1:-1, None] * (b - a)
-        depth = [-surface.signed_distance(x) for x in samples]
+        V, F = face_spheres(surface)[:2]
+        depth = np.where(inside(V, F, samples), nearest_faces(surface, samples)[0], 0.0)
         k = int(np.argmax(depth))
         if depth[k] <= 0.0:
             return None

@@ -38,7 +38,9 @@ import weakref
 import numpy as np
 
 from .. import defaults
+from ..compiled import kernel
 from ..mesh.surface import Surface
+from .global_stage import inside
 
 
 def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -130,6 +132,89 @@ def dip_allowance(surface: Surface, faces) -> float:
     return max(defaults.FREE_SEGMENT_DIP_FLOOR * surface.mean_edge_length, defaults.FREE_SEGMENT_DIP * s)
 
 
+@kernel
+def _nearest_face_kernel(V, F, centroids, radii, X):  # pragma: no cover - compiled
+    """Unsigned distance of each point X[k] to the closed mesh and the face where it is attained.
+
+    Faces whose bounding sphere is farther than the best distance so far are
+    skipped; the others get the exact point-triangle distance (Ericson,
+    Real-Time Collision Detection, 5.1.5).
+    """
+    out_d = np.empty(X.shape[0])
+    out_f = np.empty(X.shape[0], np.int64)
+    for k in range(X.shape[0]):
+        px, py, pz = X[k, 0], X[k, 1], X[k, 2]
+        best, best_f = np.inf, -1
+        for f in range(F.shape[0]):
+            cx, cy, cz = centroids[f, 0] - px, centroids[f, 1] - py, centroids[f, 2] - pz
+            lower = np.sqrt(cx * cx + cy * cy + cz * cz) - radii[f]
+            if lower >= best:
+                continue
+            a, b, c = F[f, 0], F[f, 1], F[f, 2]
+            abx, aby, abz = V[b, 0] - V[a, 0], V[b, 1] - V[a, 1], V[b, 2] - V[a, 2]
+            acx, acy, acz = V[c, 0] - V[a, 0], V[c, 1] - V[a, 1], V[c, 2] - V[a, 2]
+            apx, apy, apz = px - V[a, 0], py - V[a, 1], pz - V[a, 2]
+            d1 = abx * apx + aby * apy + abz * apz
+            d2 = acx * apx + acy * apy + acz * apz
+            bpx, bpy, bpz = px - V[b, 0], py - V[b, 1], pz - V[b, 2]
+            d3 = abx * bpx + aby * bpy + abz * bpz
+            d4 = acx * bpx + acy * bpy + acz * bpz
+            cpx, cpy, cpz = px - V[c, 0], py - V[c, 1], pz - V[c, 2]
+            d5 = abx * cpx + aby * cpy + abz * cpz
+            d6 = acx * cpx + acy * cpy + acz * cpz
+            va = d3 * d6 - d5 * d4
+            vb = d5 * d2 - d1 * d6
+            vc = d1 * d4 - d3 * d2
+            if d1 <= 0.0 and d2 <= 0.0:
+                u, v = 0.0, 0.0
+            elif d3 >= 0.0 and d4 <= d3:
+                u, v = 1.0, 0.0
+            elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+                u, v = d1 / (d1 - d3), 0.0
+            elif d6 >= 0.0 and d5 <= d6:
+                u, v = 0.0, 1.0
+            elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+                u, v = 0.0, d2 / (d2 - d6)
+            elif va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+                w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+                u, v = 1.0 - w, w
+            else:
+                denom = 1.0 / (va + vb + vc)
+                u, v = vb * denom, vc * denom
+            qx = V[a, 0] + u * abx + v * acx - px
+            qy = V[a, 1] + u * aby + v * acy - py
+            qz = V[a, 2] + u * abz + v * acz - pz
+            dist = np.sqrt(qx * qx + qy * qy + qz * qz)
+            if dist < best:
+                best, best_f = dist, f
+        out_d[k] = best
+        out_f[k] = best_f
+    return out_d, out_f
+
+
+_SPHERES: "weakref.WeakKeyDictionary[Surface, tuple]" = weakref.WeakKeyDictionary()
+
+
+def face_spheres(surface: Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(V, F, centroids, radii): the mesh as contiguous arrays and its faces' bounding spheres
+    (what the compiled segment and distance tests take), built once per surface."""
+    hit = _SPHERES.get(surface)
+    if hit is None:
+        # Writable copies: a read-only array is another numba type, i.e. another compile of the kernels
+        # the global stage already compiled for its own (writable) copies.
+        V = np.array(surface.vertices, dtype=np.float64, order="C")
+        F = np.array(surface.faces, dtype=np.int64, order="C")
+        tri = V[F]
+        cen = tri.mean(axis=1)
+        hit = _SPHERES[surface] = (V, F, cen, np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1))
+    return hit
+
+
+def nearest_faces(surface: Surface, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unsigned distances (k,) of points X (k, 3) to the surface and the nearest faces (k,)."""
+    return _nearest_face_kernel(*face_spheres(surface), np.ascontiguousarray(X, dtype=np.float64))
+
+
 def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outside: bool = False) -> tuple[float, float]:
     """(depth, allowance): how deep segment a-b goes inside the surface (m, 0 if it stays out)
     and the dip it may have there (the stretch with the largest depth over allowance wins).
@@ -168,20 +253,19 @@ def free_segment_depth(surface: Surface, a: np.ndarray, b: np.ndarray, *, a_outs
             if reach - floor > worst:
                 depth, allowance, worst = reach, floor, reach - floor
             continue
-        # One signed distance tells inside from outside (parity miscounts at edges and vertices).
-        mid = surface.locator.signed_distance(a + 0.5 * (lo + hi) * (b - a))
-        if mid[0] < 0.0:
+        # The stretch meets no face between its ends: it is all inside or all outside, and a ray from
+        # its middle in a generic direction tells which (counting the segment's own crossings would
+        # miscount where it passes an edge or a vertex).
+        V, F = face_spheres(surface)[:2]
+        if inside(V, F, (a + 0.5 * (lo + hi) * (b - a))[None])[0]:
             # The faces the stretch enters and leaves by bound its dip too: deep inside a thin ridge the
             # nearest face is ambiguous (either side), and its sagitta may be the ridge's large one.
             crossed = [int(faces[j]) for j in (k - 1, k) if 0 <= j < len(faces)]
-            for f in many:
-                x = a + (lo + f * (hi - lo)) * (b - a)
-                sd, nearest = mid if f == 0.5 else surface.locator.signed_distance(x)
-                if sd >= 0.0:
-                    continue
-                allowed = dip_allowance(surface, [nearest.face] + crossed)
-                if -sd - allowed > worst:
-                    depth, allowance, worst = -sd, allowed, -sd - allowed
+            dist, nearest = nearest_faces(surface, a + (lo + many[:, None] * (hi - lo)) * (b - a))
+            for d, face in zip(dist, nearest):
+                allowed = dip_allowance(surface, [int(face)] + crossed)
+                if d - allowed > worst:
+                    depth, allowance, worst = float(d), allowed, float(d) - allowed
     return depth, allowance
 
 
