@@ -9,6 +9,7 @@ from .analytic.solver import wrap_shape
 from .mesh.surface import Surface
 from .errors import InputError
 from .result import WrapResult
+from .wrap.multi import wrap_obstacles
 from .wrap.solver import wrap_mesh, wrap_meshes
 
 
@@ -18,21 +19,25 @@ def wrap(obstacle: Any, origin: Any, insertion: Any, *, warm_start: WrapResult |
 
     Parameters
     ----------
-    obstacle : Surface, wrapsim.analytic.Shape, or a list of Surfaces
+    obstacle : Surface, wrapsim.analytic.Shape, or a list of them
         A triangle mesh (solved with the paper's Newton method on heat-method
         distance fields, any number of contact segments), a smooth shape
-        (solved with the Scholz et al. 2016 method), or several meshes: the
-        cable may touch each, in the order it meets them, and
-        ``ContactSegment.obstacle`` indexes the list.
+        (solved with the Scholz et al. 2016 method), or a list: the cable may
+        touch or miss each, in list order (the OpenSim convention), and
+        ``ContactSegment.obstacle`` indexes the list.  A list of meshes only
+        is solved jointly (:func:`wrapsim.wrap.solver.wrap_meshes`); a list
+        with analytic shapes by :func:`wrapsim.wrap.multi.wrap_obstacles`.
     origin, insertion : (3,) array_like
         Endpoints O and I in metres, outside the obstacle.
     warm_start : WrapResult, optional
         The previous step's result; its contact points seed the solve.
     hint : (3,) array_like, optional
-        A point near the side of the obstacle to wrap on (analytic shapes).
+        A point near the side of the obstacle to wrap on (analytic shapes);
+        over a list with shapes, one entry (None or a point) per obstacle.
     **options
-        Solver options, see :func:`wrapsim.wrap.solver.wrap_mesh` and
-        :func:`wrapsim.analytic.solver.wrap_shape`.
+        Solver options, see :func:`wrapsim.wrap.solver.wrap_mesh`,
+        :func:`wrapsim.analytic.solver.wrap_shape` and
+        :func:`wrapsim.wrap.multi.wrap_obstacles`.
 
     Returns
     -------
@@ -45,8 +50,7 @@ def wrap(obstacle: Any, origin: Any, insertion: Any, *, warm_start: WrapResult |
             if hint is not None:
                 raise InputError(f"hint is only used by analytic shapes; got {hint!r}")
             return wrap_meshes(list(obstacle), origin, insertion, warm_start=warm_start, **options)
-        raise InputError("several obstacles must all be wrapsim.Surface meshes (analytic shapes wrap one at a "
-                         f"time); got {[type(o).__name__ for o in obstacle]}")
+        return wrap_obstacles(list(obstacle), origin, insertion, warm_start=warm_start, hint=hint, **options)
     if isinstance(obstacle, Surface):
         return wrap_mesh(obstacle, origin, insertion, warm_start=warm_start, hint=hint, **options)
     if isinstance(obstacle, Shape):

@@ -227,6 +227,21 @@ GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296
 #: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
 GLOBAL_FIRST_MOVES = 48
 
+# --- several obstacles, meshes and analytic shapes mixed (wrapsim/wrap/multi.py) -------------------
+#: Block Gauss-Seidel over the obstacle groups stops when no contact point moved more than this
+#: fraction of its obstacle's length scale in a whole sweep.  The length is stationary in the
+#: points (its error is second order) and the rate's directions first order: 1e-10 keeps both
+#: below the analytic solver's own accuracy (ANALYTIC_NEWTON_TOL).
+MULTI_POINT_RTOL = 1e-10
+#: ... at most this many (forward) sweeps.
+MULTI_MAX_SWEEPS = 200
+#: Anderson acceleration of the sweeps mixes this many recent sweeps (0: plain Gauss-Seidel).
+MULTI_ANDERSON_DEPTH = 4
+#: A free segment may reach this far below an analytic shape's surface (relative to its length
+#: scale, in the implicit value's unit): its tangent end sits on the surface to round-off and
+#: Newton's tolerance tilts it by ~1e-10 rad, which dips ~1e-20 of the scale.
+MULTI_SHAPE_CLEAR_RTOL = 1e-9
+
 # --- environment (wrapsim/Wrap-v0) -------------------------------------------
 #: The workspace is the ball of this many bounding radii around the obstacle; random starts
 #: lie within 3 radii (wrapsim.wrap.cases.OUTER), so an agent has one radius of room beyond them.

@@ -1,0 +1,524 @@
+"""Wrapping a cable over several obstacles, meshes and analytic shapes mixed, in list order.
+
+The cable runs O -> obstacle 1 -> obstacle 2 -> ... -> I and may touch or
+miss each obstacle; it meets them in the order of the list (the OpenSim
+convention).  The obstacles are cut into *groups*: each run of consecutive
+meshes is one group, solved jointly by :func:`wrapsim.wrap.solver.wrap_meshes`
+(any number of contacts, joint Newton), and each analytic shape is a group of
+its own, solved by :func:`wrapsim.analytic.solver.wrap_shape`.  The groups are
+coupled only through the free segments between them, so the chain is solved
+by block Gauss-Seidel:
+
+1. every group is solved in turn with its "endpoints" the last contact point
+   before it (the exit of the nearest earlier group in contact, or O) and the
+   first one after it (the entry of the nearest later group in contact, or
+   I), warm-started from its own previous solution;
+2. sweeps alternate forward and backward and stop when no contact point has
+   moved more than ``MULTI_POINT_RTOL`` of its obstacle's length scale in a
+   whole sweep (``MULTI_MAX_SWEEPS`` at most): then every group is tangent to
+   the free segments that really join it to its neighbours;
+3. the whole chain is verified: every part ok, every free segment clear of
+   every obstacle (analytic shapes: the exact deepest point of the segment;
+   meshes: the dip allowance of :mod:`wrapsim.wrap.verify`), every geodesic
+   at least its chord, the total at least |O - I|.
+
+A cold solve starts every group cold in the first sweep (the later groups
+see I as their far end until they have a contact).  A warm step starts every
+group from its part of the warm start's :class:`MultiWarmState`; a group
+whose warm solve fails is solved cold once more before the step fails.
+
+The result's ``ContactSegment.obstacle`` indexes the user's list; the rate
+``-e_O . v_O + e_I . v_I`` holds as for one obstacle (the inner contact points
+move along the path, which leaves the length stationary).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .. import defaults
+from ..analytic.path import inside_limit
+from ..analytic.shapes import Shape
+from ..analytic.solver import wrap_shape
+from ..checks import point, positive, positive_int
+from ..errors import ConvergenceError, InputError
+from ..mesh.surface import Surface
+from ..result import ContactSegment, Event, Status, WrapResult
+from .solver import MeshOptions, check_outside, wrap_meshes
+from .verify import free_segment_depth
+
+#: Options of :func:`wrap_obstacles` (beyond warm_start and hint).
+OPTION_NAMES = ("point_rtol", "max_sweeps", "raise_on_failure", "mesh_options", "shape_options")
+#: What ``shape_options`` may hold (passed to :func:`wrapsim.analytic.solver.wrap_shape`).
+SHAPE_OPTION_NAMES = ("tol_newton", "max_iterations", "geodesic_tol")
+
+
+@dataclass(frozen=True)
+class Group:
+    """Consecutive obstacles solved together: a run of meshes, or one analytic shape.
+
+    ``indices`` are the obstacles' positions in the user's list.
+    """
+
+    indices: tuple[int, ...]
+    obstacles: tuple
+    is_shape: bool
+
+    @property
+    def scale(self) -> float:
+        """The smallest length scale of the group's obstacles (m)."""
+        return min(float(o.length_scale) for o in self.obstacles)
+
+
+@dataclass(frozen=True)
+class MultiWarmState:
+    """What a several-obstacle solve hands to the next step (``WrapResult.warm``).
+
+    Attributes
+    ----------
+    obstacle_keys : tuple
+        Per obstacle of the list, ``("mesh", content hash)`` or ``("shape", shape.key)``;
+        a warm start from another list is refused.
+    parts : tuple of (WrapResult or None)
+        Per group (see :func:`groups_of`), its last solution, each carrying its
+        own solver's warm state (``MeshWarmState`` or ``ShapeWarmState``); None
+        where the group has no usable solution (it starts cold).
+    """
+
+    obstacle_keys: tuple
+    parts: tuple
+
+
+def obstacle_key(obstacle: Any) -> tuple:
+    """The identity of one obstacle as warm states record it."""
+    if isinstance(obstacle, Surface):
+        return ("mesh", obstacle.content_hash)
+    return ("shape", obstacle.key)
+
+
+def groups_of(obstacles: Sequence[Any]) -> list[Group]:
+    """The obstacles cut into groups: each run of consecutive Surfaces, each Shape alone."""
+    groups: list[Group] = []
+    run: list[int] = []
+    for k, o in enumerate(obstacles):
+        if isinstance(o, Surface):
+            run.append(k)
+            continue
+        if run:
+            groups.append(Group(tuple(run), tuple(obstacles[j] for j in run), False))
+            run = []
+        groups.append(Group((k,), (o,), True))
+    if run:
+        groups.append(Group(tuple(run), tuple(obstacles[j] for j in run), False))
+    return groups
+
+
+@dataclass(frozen=True)
+class MultiOptions:
+    """Validated options of :func:`wrap_obstacles`."""
+
+    point_rtol: float
+    max_sweeps: int
+    raise_on_failure: bool
+    mesh_options: dict
+    shape_options: dict
+
+    @classmethod
+    def from_options(cls, options: dict, has_meshes: bool) -> "MultiOptions":
+        """Check every option and fill in the defaults (read now from :mod:`wrapsim.defaults`)."""
+        unknown = sorted(set(options) - set(OPTION_NAMES))
+        if unknown:
+            raise InputError(f"unknown option(s) {unknown} for several obstacles; expected some of "
+                             f"{list(OPTION_NAMES)} (per-solver options go in mesh_options / shape_options)")
+        point_rtol = positive("point_rtol", options.get("point_rtol", defaults.MULTI_POINT_RTOL))
+        max_sweeps = positive_int("max_sweeps", options.get("max_sweeps", defaults.MULTI_MAX_SWEEPS))
+        raise_on_failure = options.get("raise_on_failure", False)
+        if raise_on_failure not in (True, False):
+            raise InputError(f"raise_on_failure must be True or False; got {raise_on_failure!r}")
+        mesh_options = _option_dict("mesh_options", options.get("mesh_options"))
+        shape_options = _option_dict("shape_options", options.get("shape_options"))
+        if "raise_on_failure" in mesh_options:
+            raise InputError("raise_on_failure goes to wrap() itself, not in mesh_options; got it in mesh_options")
+        if has_meshes:
+            MeshOptions.from_options(mesh_options)  # raises InputError on a bad mesh option
+        bad = sorted(set(shape_options) - set(SHAPE_OPTION_NAMES))
+        if bad:
+            raise InputError(f"unknown shape option(s) {bad}; expected some of {list(SHAPE_OPTION_NAMES)}")
+        return cls(point_rtol, max_sweeps, bool(raise_on_failure), mesh_options, shape_options)
+
+
+def _option_dict(name: str, value: Any) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise InputError(f"{name} must be a dict of solver options or None; got {type(value).__name__}")
+    return dict(value)
+
+
+def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
+                   warm_start: WrapResult | None = None, hint: Any = None, **options: Any) -> WrapResult:
+    """Wrap a cable from O to I over several obstacles (meshes and analytic shapes), in list order.
+
+    Parameters
+    ----------
+    obstacles : sequence of Surface and wrapsim.analytic.Shape
+        The obstacles in the order the cable meets them; it may miss any of them.
+    origin, insertion : (3,) array_like
+        Endpoints in metres, outside every obstacle.
+    warm_start : WrapResult, optional
+        The previous step's result over the same list.
+    hint : None or sequence
+        One entry per obstacle: a (3,) point near the side to wrap on for an
+        analytic shape (used by its cold starts), None for a mesh (or for a
+        shape without a preference).
+    point_rtol : float
+        The sweeps stop when no contact point moved more than this fraction of
+        its obstacle's length scale (default ``defaults.MULTI_POINT_RTOL``).
+    max_sweeps : int
+        Most Gauss-Seidel sweeps (default ``defaults.MULTI_MAX_SWEEPS``).
+    mesh_options, shape_options : dict, optional
+        Options of :func:`wrapsim.wrap.solver.wrap_mesh` and of
+        :func:`wrapsim.analytic.solver.wrap_shape` (``tol_newton``,
+        ``max_iterations``, ``geodesic_tol``) for the groups.
+    raise_on_failure : bool
+        Raise :class:`~wrapsim.ConvergenceError` instead of returning a failed result.
+
+    Returns
+    -------
+    WrapResult
+        ``ContactSegment.obstacle`` indexes ``obstacles``; ``warm`` is a
+        :class:`MultiWarmState`; ``diagnostics`` holds ``sweeps``,
+        ``moves`` (the largest relative contact-point move of each sweep),
+        ``inner_iterations``, ``cold_retries``, ``groups`` and ``seconds``.
+
+    Raises
+    ------
+    InputError
+        An empty list or an element that is no obstacle, bad endpoints (inside
+        or on an obstacle, equal), a bad hint or option, or a warm start made
+        over another list.
+    """
+    start = time.perf_counter()
+    obstacles = list(obstacles)
+    if not obstacles or not all(isinstance(o, (Surface, Shape)) for o in obstacles):
+        raise InputError("obstacles must be a non-empty list of wrapsim.Surface and wrapsim.analytic shapes; got "
+                         f"{[type(o).__name__ for o in obstacles]}")
+    groups = groups_of(obstacles)
+    opts = MultiOptions.from_options(options, any(not g.is_shape for g in groups))
+    O = point("origin", origin)
+    I = point("insertion", insertion)
+    if np.array_equal(O, I):
+        raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
+    for k, o in enumerate(obstacles):
+        for name, x in (("origin", O), ("insertion", I)):
+            _check_outside(o, k, name, x)
+    hints = _hints(hint, obstacles)
+    keys = tuple(obstacle_key(o) for o in obstacles)
+    parts = list(_warm_parts(warm_start, keys, len(groups)))
+    warm_parts = tuple(parts)
+    diagnostics: dict[str, Any] = {"groups": [list(g.indices) for g in groups], "moves": [],
+                                   "inner_iterations": 0, "cold_retries": 0}
+    sub_events: set[Event] = set()
+    points = [_ends_of(p) for p in parts]
+    accel = _Anderson(defaults.MULTI_ANDERSON_DEPTH)
+    failure = ""
+    converged = False
+    sweep = 0
+    for sweep in range(1, opts.max_sweeps + 1):
+        start_points = list(points)
+        move = 0.0
+        failure = ""
+        for g in range(len(groups)):
+            A = _before(points, g, O)
+            B = _after(points, g, I)
+            got, failure = _solve_group(groups[g], A, B, parts[g], hints, opts, diagnostics)
+            if got is None:
+                break
+            sub_events.update(got.events)
+            parts[g] = got
+            points[g] = _ends_of(got)
+            move = max(move, _moved(start_points[g], points[g], groups[g].scale))
+        if failure:
+            if accel.used:  # an extrapolated start failed: sweep again from the last plain sweep's points
+                diagnostics["accel_resets"] = diagnostics.get("accel_resets", 0) + 1
+                points = accel.reset()
+                continue
+            break
+        diagnostics["moves"].append(move)
+        if move <= opts.point_rtol:
+            converged = True
+            break
+        points = accel.next(start_points, points)
+    diagnostics["sweeps"] = sweep
+    status = Status.NEWTON_FAILED
+    if not failure and not converged:
+        failure = (f"the obstacles' contact points still moved by {diagnostics['moves'][-1]:.3g} of their length "
+                   f"scale after {opts.max_sweeps} sweeps (tolerance {opts.point_rtol:g})")
+    segments: tuple[ContactSegment, ...] = ()
+    length = math.nan
+    if not failure:
+        segments = _assemble(groups, parts)
+        length = _length(O, I, segments)
+        failure = chain_failure(obstacles, O, I, segments, length)
+        if failure:
+            status = Status.INVALID_PATH
+    diagnostics["seconds"] = time.perf_counter() - start
+    residual = np.concatenate([np.asarray(p.residual, float) for p in parts if p is not None and p.status.ok]
+                              or [np.zeros(0)])
+    iterations = diagnostics["inner_iterations"]
+    if failure:
+        warm = MultiWarmState(keys, tuple(p if p is not None and p.status.ok else None for p in warm_parts))
+        if opts.raise_on_failure:
+            raise ConvergenceError(f"wrapping over {len(obstacles)} obstacles failed: {failure}")
+        return WrapResult(O, I, status, (), math.nan, residual, iterations, False,
+                          failure=f"{status.value}: {failure}", diagnostics=diagnostics, warm=warm)
+    events = _events(warm_start, segments, len(obstacles)) if warm_start is not None else ()
+    if warm_start is not None and Event.SIDE_SWITCH in sub_events:
+        events = events + (Event.SIDE_SWITCH,)
+    warm = MultiWarmState(keys, tuple(parts))
+    status = Status.CONVERGED if segments else Status.NO_CONTACT
+    return WrapResult(O, I, status, segments, length, residual, iterations, True, events=events,
+                      diagnostics=diagnostics, warm=warm)
+
+
+# --- inputs ---------------------------------------------------------------------------------
+def _check_outside(obstacle: Any, index: int, name: str, x: np.ndarray) -> None:
+    if isinstance(obstacle, Surface):
+        check_outside(obstacle, f"{name} (obstacle {index})", x)
+        return
+    if float(obstacle._value_local(obstacle._to_local(x)[None])[0]) < inside_limit(obstacle):
+        raise InputError(f"{name} must be outside every obstacle; got {x.tolist()}, which is inside obstacle "
+                         f"{index} {obstacle!r}")
+
+
+def _hints(hint: Any, obstacles: list) -> list:
+    """One hint per obstacle (None or a (3,) point; meshes take None)."""
+    if hint is None:
+        return [None] * len(obstacles)
+    if not isinstance(hint, (list, tuple)) or len(hint) != len(obstacles):
+        raise InputError(f"hint over several obstacles must be a list with one entry (None or a point) per "
+                         f"obstacle, {len(obstacles)} here; got {hint!r}")
+    out = []
+    for k, (h, o) in enumerate(zip(hint, obstacles)):
+        if h is None:
+            out.append(None)
+        elif isinstance(o, Surface):
+            raise InputError(f"hint {k} is for a mesh, where the starts find the side; expected None, got {h!r}")
+        else:
+            out.append(point(f"hint {k}", h))
+    return out
+
+
+def _warm_parts(warm_start: Any, keys: tuple, n_groups: int) -> tuple:
+    if warm_start is None:
+        return (None,) * n_groups
+    if not isinstance(warm_start, WrapResult):
+        raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
+    warm = warm_start.warm
+    if not isinstance(warm, MultiWarmState) or warm.obstacle_keys != keys:
+        made = ("another list of obstacles" if isinstance(warm, MultiWarmState)
+                else f"a single-solver state {type(warm).__name__}")
+        raise InputError(f"warm_start must come from a solve over this list of {len(keys)} obstacles; got one "
+                         f"made with {made}")
+    return warm.parts
+
+
+# --- the sweeps ------------------------------------------------------------------------------
+def _ends_of(part: WrapResult | None):
+    """(first entry, last exit) of a group's solution, or None without contact (or without a solution)."""
+    if part is None or not part.status.ok or not part.segments:
+        return None
+    return (np.asarray(part.segments[0].entry.xyz, dtype=np.float64),
+            np.asarray(part.segments[-1].exit.xyz, dtype=np.float64))
+
+
+def _before(points: list, g: int, O: np.ndarray) -> np.ndarray:
+    """The last contact point before group g: the exit of the nearest earlier group in contact, or O."""
+    for p in reversed(points[:g]):
+        if p is not None:
+            return p[1]
+    return O
+
+
+def _after(points: list, g: int, I: np.ndarray) -> np.ndarray:
+    """The first contact point after group g: the entry of the nearest later group in contact, or I."""
+    for p in points[g + 1:]:
+        if p is not None:
+            return p[0]
+    return I
+
+
+def _moved(old, new, scale: float) -> float:
+    """How far a group's (entry, exit) moved in a sweep, relative to ``scale`` (inf when contact changed)."""
+    if old is None and new is None:
+        return 0.0
+    if old is None or new is None:
+        return math.inf
+    return max(float(np.linalg.norm(old[0] - new[0])), float(np.linalg.norm(old[1] - new[1]))) / scale
+
+
+class _Anderson:
+    """Anderson acceleration of the sweeps (type II, ``depth`` last steps) on the groups' end points.
+
+    A sweep maps the points x it starts from to G(x); the next sweep starts
+    from the least-squares combination of the recent G(x) that cancels the
+    recent residuals G(x) - x.  The history restarts when the contact
+    topology (which groups touch) changes.
+    """
+
+    def __init__(self, depth: int):
+        self.depth = depth
+        self.xs: list[np.ndarray] = []
+        self.gs: list[np.ndarray] = []
+        self.pattern = None
+        self.used = False
+        self.plain = None
+
+    def next(self, start: list, swept: list) -> list:
+        pattern = tuple(p is not None for p in swept)
+        self.plain, self.used = list(swept), False
+        if pattern != self.pattern:
+            self.xs, self.gs, self.pattern = [], [], pattern
+        if pattern != tuple(p is not None for p in start) or not any(pattern) or self.depth == 0:
+            self.xs, self.gs = [], []
+            return list(swept)
+        x, gx = _flat(start), _flat(swept)
+        self.xs.append(x)
+        self.gs.append(gx)
+        self.xs, self.gs = self.xs[-(self.depth + 1):], self.gs[-(self.depth + 1):]
+        if len(self.xs) < 2:
+            return list(swept)
+        F = np.stack([g - x for x, g in zip(self.xs, self.gs)], axis=1)
+        G = np.stack(self.gs, axis=1)
+        dF, dG = np.diff(F, axis=1), np.diff(G, axis=1)
+        gamma = np.linalg.lstsq(dF, F[:, -1], rcond=None)[0]
+        out = G[:, -1] - dG @ gamma
+        if not np.all(np.isfinite(out)):
+            return list(swept)
+        self.used = True
+        return _unflat(out, swept)
+
+    def reset(self) -> list:
+        self.xs, self.gs, self.used = [], [], False
+        return self.plain
+
+
+def _flat(points: list) -> np.ndarray:
+    return np.concatenate([np.concatenate(p) for p in points if p is not None])
+
+
+def _unflat(x: np.ndarray, like: list) -> list:
+    out, k = [], 0
+    for p in like:
+        if p is None:
+            out.append(None)
+        else:
+            out.append((x[k:k + 3].copy(), x[k + 3:k + 6].copy()))
+            k += 6
+    return out
+
+
+def _solve_group(group: Group, A: np.ndarray, B: np.ndarray, previous: WrapResult | None, hints: list,
+                 opts: MultiOptions, diagnostics: dict) -> tuple[WrapResult | None, str]:
+    """One group between A and B, warm from ``previous`` (cold once more if that fails).
+
+    Returns (ok result, "") or (None, what failed).
+    """
+    where = f"obstacle(s) {list(group.indices)}"
+    if np.array_equal(A, B):
+        return None, f"{where}: the neighbouring contact points coincide at {np.round(A, 9).tolist()}"
+    text = ""
+    for attempt in ((previous,) if previous is None else (previous, None)):
+        if attempt is None and previous is not None:
+            diagnostics["cold_retries"] += 1
+        try:
+            if group.is_shape:
+                r = wrap_shape(group.obstacles[0], A, B, warm_start=attempt, hint=hints[group.indices[0]],
+                               **opts.shape_options)
+            else:
+                r = wrap_meshes(list(group.obstacles), A, B, warm_start=attempt, **opts.mesh_options)
+        except InputError as e:  # a neighbour's contact point inside this obstacle: the obstacles overlap
+            return None, f"{where}: {e}"
+        diagnostics["inner_iterations"] += r.iterations
+        if r.status.ok:
+            return r, ""
+        text = f"{where}: {r.failure}"
+    return None, text
+
+
+def _assemble(groups: list[Group], parts: list) -> tuple[ContactSegment, ...]:
+    """The groups' contact segments in order, re-indexed to the user's list."""
+    out = []
+    for g, p in zip(groups, parts):
+        for s in p.segments:
+            out.append(ContactSegment(g.indices[s.obstacle], s.entry, s.exit, s.geodesic_length))
+    return tuple(out)
+
+
+def _length(O: np.ndarray, I: np.ndarray, segments) -> float:
+    ends = [O] + [x for s in segments for x in (np.asarray(s.entry.xyz), np.asarray(s.exit.xyz))] + [I]
+    free = sum(float(np.linalg.norm(ends[k + 1] - ends[k])) for k in range(0, len(ends), 2))
+    return free + sum(float(s.geodesic_length) for s in segments)
+
+
+# --- verification ---------------------------------------------------------------------------
+def chain_failure(obstacles: list, O: np.ndarray, I: np.ndarray, segments, length: float) -> str:
+    """What is wrong with the assembled chain, or "" (module docstring, step 3).
+
+    Every free segment is tested against every obstacle: an analytic shape by
+    the exact deepest point of the segment (the segment may touch the surface
+    within ``MULTI_SHAPE_CLEAR_RTOL`` of its length scale: its tangent end),
+    a mesh by :func:`wrapsim.wrap.verify.free_segment_depth` and its dip
+    allowance (a segment tangent at one end to a convex mesh is not tested
+    against it, as in :func:`wrapsim.wrap.verify.path_failure`).
+    """
+    rtol = defaults.VERIFY_RTOL
+    if not math.isfinite(length):
+        return f"length {length} is not finite"
+    for j, s in enumerate(segments):
+        chord = float(np.linalg.norm(np.asarray(s.exit.xyz) - s.entry.xyz))
+        if not s.geodesic_length >= chord * (1.0 - rtol):
+            return f"contact {j}: geodesic {s.geodesic_length:.6g} m is shorter than its chord {chord:.6g} m"
+    ends = [(O, None)] + [x for s in segments for x in ((np.asarray(s.entry.xyz), s.obstacle),
+                                                        (np.asarray(s.exit.xyz), s.obstacle))] + [(I, None)]
+    for k in range(0, len(ends), 2):
+        (a, on_a), (b, on_b) = ends[k], ends[k + 1]
+        for index, o in enumerate(obstacles):
+            if isinstance(o, Surface):
+                if o.is_convex and index in (on_a, on_b):
+                    continue
+                depth, allowed = free_segment_depth(o, a, b, a_outside=k == 0)
+                if depth > allowed:
+                    return (f"free segment {k // 2} ({np.round(a, 6).tolist()} to {np.round(b, 6).tolist()}) is "
+                            f"{depth:.3g} m inside obstacle {index} (allowed dip {allowed:.3g} m)")
+            else:
+                _, v = o._deepest_local(o._to_local(a), o._to_local(b))
+                limit = defaults.MULTI_SHAPE_CLEAR_RTOL * (o.length_scale if o._value_is_distance else 1.0)
+                if v < -limit:
+                    return (f"free segment {k // 2} ({np.round(a, 6).tolist()} to {np.round(b, 6).tolist()}) enters "
+                            f"obstacle {index} {o!r} (implicit value {v:.3g} at its deepest point)")
+    chord = float(np.linalg.norm(I - O))
+    if length < chord * (1.0 - rtol):
+        return f"length {length:.9g} m is shorter than |O - I| = {chord:.9g} m"
+    return ""
+
+
+def _events(warm_start: WrapResult, segments, n: int) -> tuple[Event, ...]:
+    """Topology changes per obstacle between the warm start and this result."""
+    before = np.bincount([s.obstacle for s in warm_start.segments], minlength=n)
+    after = np.bincount([s.obstacle for s in segments], minlength=n)
+    if before.sum() == 0:
+        return (Event.TOUCH_DOWN,) if after.sum() else ()
+    if after.sum() == 0:
+        return (Event.LIFT_OFF,)
+    out = []
+    if np.any(after > before):
+        out.append(Event.CONTACT_ADDED)
+    if np.any(after < before):
+        out.append(Event.CONTACT_REMOVED)
+    return tuple(out)
