@@ -79,6 +79,8 @@ class OpenSimTwo:
             joint.upd_coordinates(3 + k).setDefaultValue(float(case.origin[k]))
         geoms = []
         for n, (shape, euler) in enumerate(zip(case.shapes, case.eulers)):
+            if not isinstance(shape, (Sphere, Ellipsoid, Torus, Cylinder)):
+                raise TypeError(f"no OpenSim ContactGeometry for {type(shape).__name__}")
             c = osim.Vec3(*map(float, shape.centre))
             e = osim.Vec3(*map(float, euler))
             name = f"obstacle{n}"
@@ -88,10 +90,8 @@ class OpenSimTwo:
                 geom = osim.ContactEllipsoid(osim.Vec3(*map(float, shape.radii)), c, e, ground, name)
             elif isinstance(shape, Torus):
                 geom = osim.ContactTorus(shape.major, shape.minor, c, e, ground, name)
-            elif isinstance(shape, Cylinder):
-                geom = osim.ContactCylinder(shape.radius, c, e, ground, name)
             else:
-                raise TypeError(type(shape))
+                geom = osim.ContactCylinder(shape.radius, c, e, ground, name)
             model.addContactGeometry(geom)
             geoms.append(geom)
         path = osim.Scholz2015GeometryPath()
