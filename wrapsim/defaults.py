@@ -228,15 +228,36 @@ GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296
 GLOBAL_FIRST_MOVES = 48
 
 # --- several obstacles, meshes and analytic shapes mixed (wrapsim/wrap/multi.py) -------------------
-#: Block Gauss-Seidel over the obstacle groups stops when no contact point moved more than this
-#: fraction of its obstacle's length scale in a whole sweep.  The length is stationary in the
-#: points (its error is second order) and the rate's directions first order: 1e-10 keeps both
-#: below the analytic solver's own accuracy (ANALYTIC_NEWTON_TOL).
-MULTI_POINT_RTOL = 1e-10
+#: Block Gauss-Seidel over the obstacle groups stops when, at every group's first entry and last exit,
+#: the unit direction to the neighbouring contact point changed by less than this in a sweep (with the
+#: same groups in contact).  Those directions are what the groups' residuals (paper eq. 2, sines)
+#: see: 1e-10 matches ANALYTIC_NEWTON_TOL, which keeps length errors (second order) and rate errors
+#: (first order) far below 1e-7.
+MULTI_TOL = 1e-10
 #: ... at most this many (forward) sweeps.
 MULTI_MAX_SWEEPS = 200
 #: Anderson acceleration of the sweeps mixes this many recent sweeps (0: plain Gauss-Seidel).
+#: Measured on the two-obstacle OpenSim scenes: 11 sweeps median plain, 6-7 with depth 2-6.
 MULTI_ANDERSON_DEPTH = 4
+#: A start whose contact pattern (which groups touch) changes more often than this is given up:
+#: the sweeps toggle a contact that lifts off onto a straight piece entering its obstacle, where a
+#: warm branch ends (measured: the toggle goes on for all MULTI_MAX_SWEEPS otherwise).
+MULTI_MAX_PATTERN_CHANGES = 8
+#: A cold start on another side replaces the first one when shorter by more than this fraction.
+MULTI_SHORTER_RTOL = 1e-9
+#: A shape's other side gets a whole cold start only when, over the span the first start's solve saw,
+#: the shape alone wrapped on that side is at most this fraction longer than the first start's part ...
+MULTI_SIDE_SCREEN_RTOL = 0.05
+#: ... and that start stops after this many sweeps (a side that does not exist for the chain makes the
+#: sweeps wander; measured: the two-sphere scene's long ways ran all MULTI_MAX_SWEEPS without settling).
+MULTI_SIDE_MAX_SWEEPS = 40
+#: A warm step whose length changed by more than the endpoints moved (plus this fraction of that and
+#: of the length: the analytic parts are exact to ~1e-10, mesh parts carry the heat method's error,
+#: under 1 % of a geodesic's change) has left its branch ...
+MULTI_JUMP_RTOL = 1e-6
+#: ... and is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps
+#: before the jump is reported (side_switch).
+MULTI_WARM_MAX_SUBSTEPS = 8
 #: A free segment may reach this far below an analytic shape's surface (relative to its length
 #: scale, in the implicit value's unit): its tangent end sits on the surface to round-off and
 #: Newton's tolerance tilts it by ~1e-10 rad, which dips ~1e-20 of the scale.

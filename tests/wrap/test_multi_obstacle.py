@@ -216,7 +216,7 @@ def test_result_exposes_the_chain(two_spheres):
     lines = r.geodesic_points([A, B], 16)
     assert len(lines) == 2 and r.path_points([A, B], 16).shape[1] == 3
     d = r.diagnostics
-    assert d["groups"] == [[0], [1]] and d["sweeps"] >= 2 and d["moves"][-1] <= 1e-10 and d["seconds"] > 0
+    assert d["groups"] == [[0], [1]] and d["sweeps"] >= 2 and d["residuals"][-1] <= 1e-10 and d["seconds"] > 0
 
 
 def test_meshes_only_keep_the_mesh_solver(meshes):
@@ -359,8 +359,8 @@ def test_chain_failure_branches(meshes):
 
 # --- validation -----------------------------------------------------------------------------------
 @pytest.mark.parametrize("options, match", [
-    ({"tol": 1e-8}, "unknown option"),
-    ({"point_rtol": -1.0}, "point_rtol"),
+    ({"marching_step": 0.1}, "unknown option"),
+    ({"tol": -1.0}, "tol must be positive"),
     ({"max_sweeps": 0}, "max_sweeps"),
     ({"raise_on_failure": "yes"}, "raise_on_failure must be True or False"),
     ({"mesh_options": [1]}, "mesh_options must be a dict"),
@@ -376,7 +376,7 @@ def test_bad_options(meshes, options, match):
 
 def test_good_sub_solver_options_pass_through(meshes):
     r = wrapsim.wrap([A, meshes["B"]], O0, I0, shape_options={"tol_newton": 1e-12},
-                     mesh_options={"max_contacts": 2}, point_rtol=1e-9, max_sweeps=50)
+                     mesh_options={"max_contacts": 2}, tol=1e-9, max_sweeps=50)
     assert r.status is Status.CONVERGED
 
 

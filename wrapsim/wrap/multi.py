@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -59,7 +59,7 @@ from .solver import MeshOptions, check_outside, wrap_meshes
 from .verify import free_segment_depth
 
 #: Options of :func:`wrap_obstacles` (beyond warm_start and hint).
-OPTION_NAMES = ("point_rtol", "max_sweeps", "raise_on_failure", "mesh_options", "shape_options")
+OPTION_NAMES = ("tol", "max_sweeps", "raise_on_failure", "mesh_options", "shape_options")
 #: What ``shape_options`` may hold (passed to :func:`wrapsim.analytic.solver.wrap_shape`).
 SHAPE_OPTION_NAMES = ("tol_newton", "max_iterations", "geodesic_tol")
 
@@ -128,7 +128,7 @@ def groups_of(obstacles: Sequence[Any]) -> list[Group]:
 class MultiOptions:
     """Validated options of :func:`wrap_obstacles`."""
 
-    point_rtol: float
+    tol: float
     max_sweeps: int
     raise_on_failure: bool
     mesh_options: dict
@@ -141,7 +141,7 @@ class MultiOptions:
         if unknown:
             raise InputError(f"unknown option(s) {unknown} for several obstacles; expected some of "
                              f"{list(OPTION_NAMES)} (per-solver options go in mesh_options / shape_options)")
-        point_rtol = positive("point_rtol", options.get("point_rtol", defaults.MULTI_POINT_RTOL))
+        tol = positive("tol", options.get("tol", defaults.MULTI_TOL))
         max_sweeps = positive_int("max_sweeps", options.get("max_sweeps", defaults.MULTI_MAX_SWEEPS))
         raise_on_failure = options.get("raise_on_failure", False)
         if raise_on_failure not in (True, False):
@@ -155,7 +155,7 @@ class MultiOptions:
         bad = sorted(set(shape_options) - set(SHAPE_OPTION_NAMES))
         if bad:
             raise InputError(f"unknown shape option(s) {bad}; expected some of {list(SHAPE_OPTION_NAMES)}")
-        return cls(point_rtol, max_sweeps, bool(raise_on_failure), mesh_options, shape_options)
+        return cls(tol, max_sweeps, bool(raise_on_failure), mesh_options, shape_options)
 
 
 def _option_dict(name: str, value: Any) -> dict:
@@ -182,9 +182,11 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
         One entry per obstacle: a (3,) point near the side to wrap on for an
         analytic shape (used by its cold starts), None for a mesh (or for a
         shape without a preference).
-    point_rtol : float
-        The sweeps stop when no contact point moved more than this fraction of
-        its obstacle's length scale (default ``defaults.MULTI_POINT_RTOL``).
+    tol : float
+        The sweeps stop when, at every group's first entry and last exit, the
+        unit direction to the neighbouring contact point changed by less than
+        this in the last sweep, with the same groups in contact (default
+        ``defaults.MULTI_TOL``).
     max_sweeps : int
         Most Gauss-Seidel sweeps (default ``defaults.MULTI_MAX_SWEEPS``).
     mesh_options, shape_options : dict, optional
@@ -199,7 +201,8 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     WrapResult
         ``ContactSegment.obstacle`` indexes ``obstacles``; ``warm`` is a
         :class:`MultiWarmState`; ``diagnostics`` holds ``sweeps``,
-        ``moves`` (the largest relative contact-point move of each sweep),
+        ``residuals`` (each sweep's junction mismatch, inf when the contact
+        pattern changed),
         ``inner_iterations``, ``cold_retries``, ``groups`` and ``seconds``.
 
     Raises
@@ -225,71 +228,236 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
             _check_outside(o, k, name, x)
     hints = _hints(hint, obstacles)
     keys = tuple(obstacle_key(o) for o in obstacles)
-    parts = list(_warm_parts(warm_start, keys, len(groups)))
-    warm_parts = tuple(parts)
-    diagnostics: dict[str, Any] = {"groups": [list(g.indices) for g in groups], "moves": [],
-                                   "inner_iterations": 0, "cold_retries": 0}
-    sub_events: set[Event] = set()
-    points = [_ends_of(p) for p in parts]
-    accel = _Anderson(defaults.MULTI_ANDERSON_DEPTH)
-    failure = ""
-    converged = False
-    sweep = 0
-    for sweep in range(1, opts.max_sweeps + 1):
-        start_points = list(points)
-        move = 0.0
-        failure = ""
-        for g in range(len(groups)):
-            A = _before(points, g, O)
-            B = _after(points, g, I)
-            got, failure = _solve_group(groups[g], A, B, parts[g], hints, opts, diagnostics)
-            if got is None:
-                break
-            sub_events.update(got.events)
-            parts[g] = got
-            points[g] = _ends_of(got)
-            move = max(move, _moved(start_points[g], points[g], groups[g].scale))
-        if failure:
-            if accel.used:  # an extrapolated start failed: sweep again from the last plain sweep's points
-                diagnostics["accel_resets"] = diagnostics.get("accel_resets", 0) + 1
-                points = accel.reset()
-                continue
-            break
-        diagnostics["moves"].append(move)
-        if move <= opts.point_rtol:
-            converged = True
-            break
-        points = accel.next(start_points, points, move)
-    diagnostics["sweeps"] = sweep
-    status = Status.NEWTON_FAILED
-    if not failure and not converged:
-        failure = (f"the obstacles' contact points still moved by {diagnostics['moves'][-1]:.3g} of their length "
-                   f"scale after {opts.max_sweeps} sweeps (tolerance {opts.point_rtol:g})")
-    segments: tuple[ContactSegment, ...] = ()
-    length = math.nan
-    if not failure:
-        segments = _assemble(groups, parts)
-        length = _length(O, I, segments)
-        failure = chain_failure(obstacles, O, I, segments, length)
-        if failure:
-            status = Status.INVALID_PATH
+    warm_parts = _warm_parts(warm_start, keys, len(groups))
+    diagnostics: dict[str, Any] = {"groups": [list(g.indices) for g in groups], "residuals": [], "sweeps": 0,
+                                   "inner_iterations": 0, "cold_retries": 0, "starts": [], "fallbacks": []}
+    run = _Run(obstacles, groups, O, I, opts, diagnostics)
+    best = None
+    side_switch = False
+    if any(p is not None for p in warm_parts):
+        best = run.attempt("warm", warm_parts, hints)
+        if best.failure or _jumped(warm_start, best, O, I):
+            stepped = run.substeps(warm_start, warm_parts, hints)
+            if stepped is not None:
+                best = stepped
+            elif best.failure:
+                diagnostics["fallbacks"].append("cold")
+                side_switch = True
+            else:  # the branch ends within the step: the sweeps found another one
+                side_switch = True
+    if best is None or best.failure:
+        best = run.cold(hints, best)
     diagnostics["seconds"] = time.perf_counter() - start
-    residual = np.concatenate([np.asarray(p.residual, float) for p in parts if p is not None and p.status.ok]
-                              or [np.zeros(0)])
     iterations = diagnostics["inner_iterations"]
-    if failure:
+    if best.failure:
         warm = MultiWarmState(keys, tuple(p if p is not None and p.status.ok else None for p in warm_parts))
         if opts.raise_on_failure:
-            raise ConvergenceError(f"wrapping over {len(obstacles)} obstacles failed: {failure}")
-        return WrapResult(O, I, status, (), math.nan, residual, iterations, False,
-                          failure=f"{status.value}: {failure}", diagnostics=diagnostics, warm=warm)
-    events = _events(warm_start, segments, len(obstacles)) if warm_start is not None else ()
-    if warm_start is not None and Event.SIDE_SWITCH in sub_events:
-        events = events + (Event.SIDE_SWITCH,)
-    warm = MultiWarmState(keys, tuple(parts))
-    status = Status.CONVERGED if segments else Status.NO_CONTACT
-    return WrapResult(O, I, status, segments, length, residual, iterations, True, events=events,
+            raise ConvergenceError(f"wrapping over {len(obstacles)} obstacles failed: {best.failure}")
+        return WrapResult(O, I, best.status, (), math.nan, best.residual, iterations, False,
+                          failure=f"{best.status.value}: {best.failure}", diagnostics=diagnostics, warm=warm)
+    events: tuple[Event, ...] = ()
+    if warm_start is not None:
+        events = _events(warm_start, best.segments, len(obstacles))
+        if side_switch or Event.SIDE_SWITCH in best.sub_events:
+            events = events + (Event.SIDE_SWITCH,)
+    warm = MultiWarmState(keys, tuple(best.parts))
+    status = Status.CONVERGED if best.segments else Status.NO_CONTACT
+    return WrapResult(O, I, status, best.segments, best.length, best.residual, iterations, True, events=events,
                       diagnostics=diagnostics, warm=warm)
+
+
+@dataclass
+class _Attempt:
+    """One run of the sweeps from one start: its parts and, when it converged, the verified chain."""
+
+    parts: list
+    used: list
+    failure: str
+    status: Status
+    segments: tuple = ()
+    length: float = math.nan
+    residual: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sub_events: frozenset = frozenset()
+
+
+class _Run:
+    """The sweeps (:meth:`attempt`) and the cold starts (:meth:`cold`) of one call."""
+
+    def __init__(self, obstacles, groups, O, I, opts: MultiOptions, diagnostics: dict):
+        self.obstacles, self.groups, self.O, self.I = obstacles, groups, O, I
+        self.opts, self.diagnostics = opts, diagnostics
+
+    def attempt(self, label: str, parts, hints: list, max_sweeps: int | None = None) -> _Attempt:
+        """Block Gauss-Seidel sweeps from ``parts`` (module docstring, steps 1-3)."""
+        groups, O, I, opts, diagnostics = self.groups, self.O, self.I, self.opts, self.diagnostics
+        parts = list(parts)
+        points = [_ends_of(p) for p in parts]
+        used: list = [None] * len(groups)
+        accel = _Anderson(defaults.MULTI_ANDERSON_DEPTH)
+        sub_events: set[Event] = set()
+        failure = ""
+        converged = False
+        changes = 0
+        max_sweeps = opts.max_sweeps if max_sweeps is None else max_sweeps
+        for _ in range(max_sweeps):
+            diagnostics["sweeps"] += 1
+            start_points = list(points)
+            failure = ""
+            for g in range(len(groups)):
+                A = _before(points, g, O)
+                B = _after(points, g, I)
+                got, failure = _solve_group(groups[g], A, B, parts[g], hints, opts, diagnostics)
+                if got is None:
+                    break
+                sub_events.update(got.events)
+                parts[g] = got
+                points[g] = _ends_of(got)
+                used[g] = (A, B)
+            if failure:
+                if accel.used:  # an extrapolated start failed: sweep again from the last plain sweep's points
+                    diagnostics["accel_resets"] = diagnostics.get("accel_resets", 0) + 1
+                    points = accel.reset()
+                    continue
+                break
+            residual = _junction_residual(points, used, O, I)
+            stable = _pattern(points) == _pattern(start_points)
+            diagnostics["residuals"].append(residual if stable else math.inf)
+            if stable and residual <= opts.tol:
+                converged = True
+                break
+            if not stable and None not in used:
+                changes += 1
+                if changes > defaults.MULTI_MAX_PATTERN_CHANGES:
+                    failure = (f"the contact pattern changed {changes} times (the branch ends here: a contact "
+                               "lifts off onto a path that enters its obstacle)")
+                    break
+            points = accel.next(start_points, points, residual if stable else math.inf)
+        status = Status.NEWTON_FAILED
+        if not failure and not converged:
+            last = diagnostics["residuals"][-1]
+            failure = (f"the groups' junctions did not settle in {max_sweeps} sweeps: "
+                       + (f"tangent mismatch {last:.3g} (tolerance {opts.tol:g})" if math.isfinite(last)
+                          else "the contact pattern still changed in the last sweep"))
+        residual = np.concatenate([np.asarray(p.residual, float) for p in parts if p is not None and p.status.ok]
+                                  or [np.zeros(0)])
+        out = _Attempt(parts, used, failure, status, residual=residual, sub_events=frozenset(sub_events))
+        if not failure:
+            out.segments = _assemble(groups, parts)
+            out.length = _length(O, I, out.segments)
+            out.failure = chain_failure(self.obstacles, O, I, out.segments, out.length)
+            if out.failure:
+                out.status = Status.INVALID_PATH
+        diagnostics["starts"].append((label, out.status.value if out.failure else "ok", out.length))
+        return out
+
+    def substeps(self, warm_start: WrapResult, warm_parts, hints: list) -> _Attempt | None:
+        """Follow the warm start's branch from its endpoints in 2, 4, ... sub-steps (at most
+        ``MULTI_WARM_MAX_SUBSTEPS``); the last sub-step's attempt, or None when every division
+        fails or jumps somewhere (the branch ends within the step)."""
+        O1, I1 = self.O, self.I
+        O0, I0 = np.asarray(warm_start.origin), np.asarray(warm_start.insertion)
+        n = 2
+        try:
+            while n <= defaults.MULTI_WARM_MAX_SUBSTEPS:
+                self.diagnostics["substeps"] = n
+                parts, previous, got = warm_parts, warm_start, None
+                for k in range(1, n + 1):
+                    self.O, self.I = O0 + (k / n) * (O1 - O0), I0 + (k / n) * (I1 - I0)
+                    got = self.attempt(f"substep {k}/{n}", parts, hints)
+                    if got.failure or _jumped(previous, got, self.O, self.I):
+                        got = None
+                        break
+                    parts = got.parts
+                    previous = _Previous(self.O, self.I, got.length, got.segments)
+                if got is not None:
+                    return got
+                n *= 2
+            return None
+        finally:
+            self.O, self.I = O1, I1
+
+    def _worth_trying(self, group: Group, first: _Attempt, g: int, hint: np.ndarray) -> bool:
+        return _side_screen(group.obstacles[0], first.parts[g], first.used[g], hint, self.opts)
+
+    def cold(self, hints: list, previous: _Attempt | None) -> _Attempt:
+        """Cold starts: every group cold (the first sweep sees I as the far end of the groups not yet in
+        contact); then, for each analytic shape without a user hint, the same with that shape started on
+        the other side.  The shortest verified chain wins; else the first start's failure."""
+        first = self.attempt("cold", [None] * len(self.groups), hints)
+        best = None if first.failure else first
+        for g, group in enumerate(self.groups):
+            if not group.is_shape or hints[group.indices[0]] is not None:
+                continue
+            flipped = _other_side(group.obstacles[0], first, g, self.O, self.I)
+            if flipped is None or not self._worth_trying(group, first, g, flipped):
+                continue
+            trial_hints = list(hints)
+            trial_hints[group.indices[0]] = flipped
+            # the meshes keep the first start's solutions (their own cold starts already search widely)
+            parts = [None if h.is_shape or first.parts[k] is None or not first.parts[k].status.ok
+                     else first.parts[k] for k, h in enumerate(self.groups)]
+            got = self.attempt(f"other side of obstacle {group.indices[0]}", parts, trial_hints,
+                               max_sweeps=min(self.opts.max_sweeps, defaults.MULTI_SIDE_MAX_SWEEPS))
+            if not got.failure and (best is None or got.length < best.length - defaults.MULTI_SHORTER_RTOL
+                                    * best.length):
+                best = got
+        return best if best is not None else first
+
+
+@dataclass
+class _Previous:
+    """What :func:`_jumped` reads of the step before: endpoints, length, segments (a WrapResult has them too)."""
+
+    origin: np.ndarray
+    insertion: np.ndarray
+    length: float
+    segments: tuple
+
+
+def _jumped(previous: Any, got: _Attempt, O: np.ndarray, I: np.ndarray) -> bool:
+    """Whether the length changed faster than the endpoints moved: a shortest path's length is
+    1-Lipschitz in each endpoint, so a change beyond |dO| + |dI| (plus ``MULTI_JUMP_RTOL`` of it and
+    of the length) means the sweeps left the warm start's branch for another."""
+    if got.failure or previous is None or not math.isfinite(previous.length):
+        return False
+    step = float(np.linalg.norm(O - np.asarray(previous.origin)) + np.linalg.norm(I - np.asarray(previous.insertion)))
+    slack = defaults.MULTI_JUMP_RTOL * (step + max(got.length, previous.length))
+    return abs(got.length - previous.length) > step + slack
+
+
+def _side_screen(shape: Shape, part: WrapResult | None, span, hint: np.ndarray, opts: MultiOptions) -> bool:
+    """Whether the other side is worth a whole start: over the span the first start's solve saw, the shape
+    alone wrapped on the hinted side is at most ``MULTI_SIDE_SCREEN_RTOL`` longer than the first start's part
+    (a side much longer locally does not become the shorter one through its neighbours)."""
+    if part is None or not part.status.ok or not part.segments or span is None:
+        return True
+    try:
+        other = wrap_shape(shape, span[0], span[1], hint=hint, **opts.shape_options)
+    except InputError:
+        return False
+    return other.status.ok and other.length <= part.length * (1.0 + defaults.MULTI_SIDE_SCREEN_RTOL)
+
+
+def _other_side(shape: Shape, first: _Attempt, g: int, O: np.ndarray, I: np.ndarray):
+    """A hint on the far side of the shape from where the first start put the cable, or None.
+
+    With a contact: its midpoint mirrored across the line between the points the group's solve saw
+    as its ends.  Without: the surface point under the deepest point of O-I, mirrored through the
+    shape's centre (a shape the segment O-I misses is not tried).
+    """
+    part = first.parts[g]
+    if part is not None and part.status.ok and part.segments:
+        A, B = first.used[g]
+        s = part.segments[0]
+        M = 0.5 * (np.asarray(s.entry.xyz) + np.asarray(s.exit.xyz))
+        u = _unit(B - A)
+        w = (M - A) - ((M - A) @ u) * u
+        return M - 2.0 * w
+    o, i = shape._to_local(O), shape._to_local(I)
+    t, v = shape._deepest_local(o, i)
+    if v >= 0.0:
+        return None
+    return shape._to_world(-shape._project_local(o + t * (i - o)))
 
 
 # --- inputs ---------------------------------------------------------------------------------
@@ -359,13 +527,32 @@ def _after(points: list, g: int, I: np.ndarray) -> np.ndarray:
     return I
 
 
-def _moved(old, new, scale: float) -> float:
-    """How far a group's (entry, exit) moved in a sweep, relative to ``scale`` (inf when contact changed)."""
-    if old is None and new is None:
-        return 0.0
-    if old is None or new is None:
-        return math.inf
-    return max(float(np.linalg.norm(old[0] - new[0])), float(np.linalg.norm(old[1] - new[1]))) / scale
+def _pattern(points: list) -> tuple:
+    return tuple(p is not None for p in points)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / float(np.linalg.norm(v))
+
+
+def _junction_residual(points: list, used: list, O: np.ndarray, I: np.ndarray) -> float:
+    """How far the sweep is from a consistent chain: the largest change, at a group's first entry P
+    (last exit Q), of the unit direction from the end point its solve used to the end point it
+    has now, |D_used - D_now|.
+
+    The directions, not the points, decide a group's solution: moving its end point along the
+    free segment through P leaves P tangent, so a grazing neighbour whose contact slides far
+    along the cable counts only by how much it turns the cable.
+    """
+    worst = 0.0
+    for g, p in enumerate(points):
+        if p is None:
+            continue
+        A_now, B_now = _before(points, g, O), _after(points, g, I)
+        A_used, B_used = used[g]
+        worst = max(worst, float(np.linalg.norm(_unit(p[0] - A_used) - _unit(p[0] - A_now))),
+                    float(np.linalg.norm(_unit(p[1] - B_used) - _unit(p[1] - B_now))))
+    return worst
 
 
 class _Anderson:
