@@ -239,6 +239,9 @@ MULTI_MAX_SWEEPS = 200
 #: Anderson acceleration of the sweeps mixes this many recent sweeps (0: plain Gauss-Seidel).
 #: Measured on the two-obstacle OpenSim scenes: 11 sweeps median plain, 6-7 with depth 2-6.
 MULTI_ANDERSON_DEPTH = 4
+#: Its least-squares problem is solved by the normal equations with this fraction of their trace added
+#: to the diagonal (columns of recent residual changes become nearly parallel as the sweeps converge).
+MULTI_ANDERSON_REGULARIZATION = 1e-12
 #: A start whose contact pattern (which groups touch) changes more often than this is given up:
 #: the sweeps toggle a contact that lifts off onto a straight piece entering its obstacle, where a
 #: warm branch ends (measured: the toggle goes on for all MULTI_MAX_SWEEPS otherwise).

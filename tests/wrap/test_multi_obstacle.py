@@ -270,12 +270,23 @@ def test_events_per_obstacle():
     assert multi._events(result([]), result([]).segments, 2) == ()
 
 
-def test_acceleration_cuts_the_sweeps(monkeypatch, two_spheres):
+def sweeps_along(case, steps=12):
+    r, total, lengths = None, 0, []
+    for k in range(steps):
+        r = wrapsim.wrap(list(case.shapes), case.origin_at(k), case.insertion, warm_start=r, hint=list(case.hints))
+        total += r.diagnostics["sweeps"] if k else 0
+        lengths.append(r.length)
+    return total, lengths
+
+
+def test_acceleration_cuts_the_sweeps(monkeypatch):
+    case = two_cases()[0]
+    accelerated, lengths = sweeps_along(case)
     monkeypatch.setattr(wrapsim.defaults, "MULTI_ANDERSON_DEPTH", 0)
-    plain = wrapsim.wrap([A, B], O0, I0)
-    assert plain.length == pytest.approx(two_spheres.length, rel=1e-12)
-    # measured: 38 plain sweeps against 9 accelerated
-    assert plain.diagnostics["sweeps"] > 2 * two_spheres.diagnostics["sweeps"]
+    plain, plain_lengths = sweeps_along(case)
+    np.testing.assert_allclose(plain_lengths, lengths, rtol=1e-12)
+    # measured on this motion: 18 plain sweeps per warm step (median) against 7 accelerated
+    assert plain > 1.8 * accelerated
 
 
 def test_hints_choose_the_side():
@@ -417,3 +428,82 @@ def test_bad_warm_starts(two_spheres):
         wrapsim.wrap([A, B, Sphere(0.1, (0, 5, 0))], O0, I0, warm_start=two_spheres)
     with pytest.raises(InputError, match="single-solver state ShapeWarmState"):
         wrapsim.wrap([A, B], O0, I0, warm_start=wrap_shape(A, O0, I0))
+
+
+# --- branches that end (found by random scenes: two shapes, sometimes a mesh between) ------------
+def scene(descriptions, mesh_index=None):
+    from wrapsim.analytic import shape_from_description
+    shapes = [shape_from_description(d) for d in descriptions]
+    if mesh_index is not None:
+        shapes[mesh_index] = shapes[mesh_index].to_mesh(2)
+    return shapes
+
+
+#: A twisted branch over two shapes that is followed for five steps and ends within the sixth.
+TWISTED = dict(
+    shapes=[{"kind": "ellipsoid", "radii": (0.39277155988773527, 0.41971833136945547, 0.41498501595286785),
+             "centre": (-0.9, 0.0154377813735036, 0.15509313148978865),
+             "rotation": ((-0.9441844791867777, 0.32899529798609917, 0.016666228302514713),
+                          (0.2099486291368963, 0.6399762701457732, -0.7391562397584442),
+                          (-0.2538449179840552, -0.694400797488988, -0.6733277731241494))},
+            {"kind": "sphere", "radius": 0.46047361724438707, "centre": (0.9, 0.14868095900741002, -0.14478553131498165)}],
+    O=[-2.2, 0.11763416159853646, -0.0013882854961809743], I=[2.2, -0.10356510880563913, 0.22417556713919495],
+    d=[0.5372008851935772, 0.799704654953646, -0.26811876807248525], steps=8, mesh=None)
+#: A contact on the first shape shrinks to nothing; the branch's lift-off path would enter it.
+LIFTING = dict(
+    shapes=[{"kind": "ellipsoid", "radii": (0.3321256756685812, 0.5473482743231929, 0.49910795623653725),
+             "centre": (-0.9, -0.1556716905814763, -0.025507233080236308),
+             "rotation": ((-0.791331751956362, 0.0900976158668555, -0.6047118966588826),
+                          (0.10029553251035808, -0.9565523852586243, -0.273766945438086),
+                          (-0.603104356230444, -0.27729037825201364, 0.7479138865034642))},
+            {"kind": "sphere", "radius": 0.25, "centre": (0.0, -0.12325115359911412, 0.0)},
+            {"kind": "ellipsoid", "radii": (0.5765046281423407, 0.30677516729380566, 0.537705317779539),
+             "centre": (0.9, -0.1196228717895826, 0.052700615655718264),
+             "rotation": ((-0.7579129394104593, -0.5817881292309859, -0.29511107901959077),
+                          (0.05074289567315876, 0.3984305926903322, -0.915793765728471),
+                          (0.6503792238478259, -0.7090667355717234, -0.2724540873115311))}],
+    O=[-2.2, 0.5485008387027027, -0.1655807304475727], I=[2.2, -0.25322867369946805, 0.2640133430456604],
+    d=[0.08233751597739931, -0.3362317567136777, -0.9381730859707637], steps=18, mesh=1)
+
+
+@pytest.mark.parametrize("case", [TWISTED, LIFTING], ids=["twisted", "lifting"])
+def test_a_branch_that_ends_is_left_with_side_switch(case):
+    obstacles = scene(case["shapes"], case["mesh"])
+    O, I, d = np.array(case["O"]), np.array(case["I"]), np.array(case["d"])
+    results = [wrapsim.wrap(obstacles, O, I)]
+    for k in range(1, case["steps"] + 1):
+        results.append(wrapsim.wrap(obstacles, O + 0.02 * k * d, I, warm_start=results[-1]))
+    assert all(r.status.ok for r in results), [r.failure for r in results if not r.status.ok]
+    for r in results[::4]:
+        assert not violations(r, obstacles)
+    switched = [k for k, r in enumerate(results) if Event.SIDE_SWITCH in r.events]
+    assert switched  # the branch ends once in each scene
+    # every jump beyond the Lipschitz bound is an announced branch change
+    assert {j.step + 1 for j in lipschitz_violations(results)} <= set(switched)
+    tried = [label for r in results for label, _, _ in r.diagnostics["starts"]]
+    assert any(label.startswith("substep") for label in tried)  # the step was followed in sub-steps first
+
+
+def test_other_side_hints():
+    first = multi._Attempt([None], [None], "", Status.NO_CONTACT)
+    # no contact yet: the surface point under O-I's deepest point, mirrored through the centre
+    h = multi._other_side(A, first, 0, np.array([-2.0, 0.2, 0.0]), np.array([2.0, 0.2, 0.0]))
+    np.testing.assert_allclose(h, [-0.8, -0.5, 0.0], atol=1e-12)
+    assert multi._other_side(A, first, 0, np.array([-2.0, 3.0, 0.0]), np.array([2.0, 3.0, 0.0])) is None
+    # with a contact: its midpoint mirrored across the span the group saw
+    r = wrap_shape(A, [-2.0, 0.2, 0.0], [2.0, 0.2, 0.0])
+    first = multi._Attempt([r], [(r.origin, r.insertion)], "", Status.CONVERGED)
+    h = multi._other_side(A, first, 0, r.origin, r.insertion)
+    assert h[1] < 0.2 - (r.segments[0].entry.xyz[1] - 0.2)  # below the span line, as far as the contact is above
+    opts = multi.MultiOptions.from_options({}, False)
+    assert not multi._side_screen(A, r, (r.origin, r.insertion), h, opts)  # the long way: not worth a start
+    assert multi._side_screen(A, None, None, h, opts)  # nothing to compare with: try it
+    assert not multi._side_screen(A, r, (r.origin, r.insertion), [-0.8, 0.2, 0.0], opts)  # hint on the line
+
+
+def test_jumped():
+    prev = multi._Previous(np.zeros(3), np.ones(3), 2.0, ())
+    got = multi._Attempt([], [], "", Status.CONVERGED, length=2.0 + 0.1)
+    assert multi._jumped(prev, got, np.array([0.05, 0, 0]), np.ones(3))       # 0.1 change for a 0.05 step
+    assert not multi._jumped(prev, got, np.array([0.1, 0, 0]), np.ones(3))    # within the step
+    assert not multi._jumped(None, got, np.zeros(3), np.ones(3))

@@ -532,7 +532,13 @@ def _pattern(points: list) -> tuple:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / float(np.linalg.norm(v))
+    return v / math.sqrt(float(v @ v))
+
+
+def _turn(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """|unit(p - a) - unit(p - b)|."""
+    d = _unit(p - a) - _unit(p - b)
+    return math.sqrt(float(d @ d))
 
 
 def _junction_residual(points: list, used: list, O: np.ndarray, I: np.ndarray) -> float:
@@ -550,8 +556,7 @@ def _junction_residual(points: list, used: list, O: np.ndarray, I: np.ndarray) -
             continue
         A_now, B_now = _before(points, g, O), _after(points, g, I)
         A_used, B_used = used[g]
-        worst = max(worst, float(np.linalg.norm(_unit(p[0] - A_used) - _unit(p[0] - A_now))),
-                    float(np.linalg.norm(_unit(p[1] - B_used) - _unit(p[1] - B_now))))
+        worst = max(worst, _turn(p[0], A_used, A_now), _turn(p[1], B_used, B_now))
     return worst
 
 
@@ -593,8 +598,14 @@ class _Anderson:
             return list(swept)
         F = np.stack([g - x for x, g in zip(self.xs, self.gs)], axis=1)
         G = np.stack(self.gs, axis=1)
-        dF, dG = np.diff(F, axis=1), np.diff(G, axis=1)
-        gamma = np.linalg.lstsq(dF, F[:, -1], rcond=None)[0]
+        dF, dG = F[:, 1:] - F[:, :-1], G[:, 1:] - G[:, :-1]
+        # least squares by the normal equations (a few columns), regularized for nearly parallel columns
+        M = dF.T @ dF
+        M.flat[::len(M) + 1] += defaults.MULTI_ANDERSON_REGULARIZATION * float(M.trace()) + 1e-300
+        try:
+            gamma = np.linalg.solve(M, dF.T @ F[:, -1])
+        except np.linalg.LinAlgError:
+            return list(swept)
         out = G[:, -1] - dG @ gamma
         if not np.all(np.isfinite(out)):
             return list(swept)
@@ -628,7 +639,7 @@ def _solve_group(group: Group, A: np.ndarray, B: np.ndarray, previous: WrapResul
     Returns (ok result, "") or (None, what failed).
     """
     where = f"obstacle(s) {list(group.indices)}"
-    if np.array_equal(A, B):
+    if (A == B).all():
         return None, f"{where}: the neighbouring contact points coincide at {np.round(A, 9).tolist()}"
     text = ""
     for attempt in ((previous,) if previous is None else (previous, None)):

@@ -1,0 +1,261 @@
+"""A cable over several obstacles, analytic shapes and meshes mixed (wrapsim/wrap/multi.py).
+
+1. Two analytic shapes against OpenSim 4.6's Scholz2015GeometryPath over the
+   same two obstacles (tests/wrap/opensim_multi.py: four 50-step, 0.02 s
+   motions of the origin).  Per scene: the largest relative length gap and
+   rate gap (in units of the origin's speed) over the motion; the time per
+   warm step of both, interleaved motion by motion ``REPEATS`` times (median
+   [IQR] of the per-step times, and of the per-repeat ratio wrapsim /
+   OpenSim); wrapsim's cold solve at every fifth step of the motion; the
+   Gauss-Seidel sweeps per warm step with Anderson acceleration and without.
+2. Shape + mesh: an analytic sphere and the 642-vertex twin of another, and a
+   row shape - mesh - shape; cold and warm times (a 40-step motion), sweeps,
+   and the length against the all-analytic chain and against the mesh-only
+   chain over the twins.
+3. Random scenes: two shapes (spheres, rotated ellipsoids) with a mesh
+   between them in about a third, endpoints drawn around them; a cold solve
+   and 20 warm steps of 0.02 m each, judged by tests/invariants (validity of
+   every result, the 1-Lipschitz bound along the motion; a jump that comes
+   with a ``side_switch`` event is a branch that ended, counted apart).
+
+Run: ``python benchmarks/bench_multi.py [--quick] [--no-record]`` (BLAS pinned to one thread).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "wrap"))
+
+from _record import library_commit, record  # noqa: E402
+from invariants import lipschitz_violations, violations  # noqa: E402
+from opensim_multi import OpenSimTwo, rotation_xyz, two_cases  # noqa: E402
+
+import wrapsim  # noqa: E402
+from wrapsim import defaults  # noqa: E402
+from wrapsim.analytic import Ellipsoid, Sphere  # noqa: E402
+from wrapsim.result import Event  # noqa: E402
+from wrapsim.wrap.solver import wrap_meshes  # noqa: E402
+
+REPEATS = 5
+
+
+def med_iqr(x, scale=1.0, digits=1) -> str:
+    x = np.asarray(x, float) * scale
+    q1, m, q3 = np.percentile(x, [25, 50, 75])
+    return f"{m:.{digits}f} [{q1:.{digits}f}, {q3:.{digits}f}]"
+
+
+def timed(fn, *a, **k):
+    t0 = time.perf_counter()
+    r = fn(*a, **k)
+    return r, time.perf_counter() - t0
+
+
+# --- 1. OpenSim ------------------------------------------------------------------------------------
+def opensim_section(repeats: int) -> str:
+    rows = []
+    for case in two_cases():
+        scene = OpenSimTwo(case)
+        shapes, hints = list(case.shapes), list(case.hints)
+        speed = float(np.linalg.norm(case.velocity))
+        t_w, t_o, ratios, sweeps, len_gap, rate_gap = [], [], [], [], 0.0, 0.0
+        for rep in range(repeats):
+            w_rep, o_rep, r = [], [], None
+            for k in range(case.steps):
+                O = case.origin_at(k)
+                (L, v), dt_o = timed(scene.evaluate, O, case.velocity)
+                t0 = time.perf_counter()
+                r = wrapsim.wrap(shapes, O, case.insertion, warm_start=r, hint=hints)
+                rate = r.rate(case.velocity)
+                dt_w = time.perf_counter() - t0
+                if k > 0:  # the first step is cold
+                    w_rep.append(dt_w)
+                    o_rep.append(dt_o)
+                    if rep == 0:
+                        sweeps.append(r.diagnostics["sweeps"])
+                len_gap = max(len_gap, abs(r.length - L) / L)
+                rate_gap = max(rate_gap, abs(rate - v) / speed)
+            t_w += w_rep
+            t_o += o_rep
+            ratios.append(np.median(w_rep) / np.median(o_rep))
+        cold = [timed(wrapsim.wrap, shapes, case.origin_at(k), case.insertion, hint=hints)[1]
+                for k in range(0, case.steps, 5)]
+        previous = defaults.MULTI_ANDERSON_DEPTH
+        defaults.MULTI_ANDERSON_DEPTH = 0
+        try:
+            plain, r = [], None
+            for k in range(case.steps):
+                r = wrapsim.wrap(shapes, case.origin_at(k), case.insertion, warm_start=r, hint=hints)
+                if k > 0:
+                    plain.append(r.diagnostics["sweeps"])
+        finally:
+            defaults.MULTI_ANDERSON_DEPTH = previous
+        rows.append(f"| {case.name} | {len_gap:.1e} | {rate_gap:.1e} | {med_iqr(t_o, 1e6)} | {med_iqr(t_w, 1e6)} | "
+                    f"{med_iqr(ratios, digits=2)} | {med_iqr(cold, 1e3, 2)} | {np.median(sweeps):.0f} / {max(sweeps)} | "
+                    f"{np.median(plain):.0f} / {max(plain)} |")
+    return "\n".join([
+        "### Two analytic shapes against OpenSim 4.6 (Scholz2015GeometryPath, two obstacles)",
+        f"50-step motions, {repeats} interleaved repeats; times per warm step (length and rate) in µs; cold in ms; "
+        "sweeps per warm step median / max (Anderson depth "
+        f"{defaults.MULTI_ANDERSON_DEPTH}; plain Gauss-Seidel for comparison).",
+        "",
+        "| scene | max rel. length gap | max rate gap / speed | OpenSim µs | wrapsim µs | ratio | wrapsim cold ms "
+        "| sweeps | plain sweeps |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        *rows,
+    ])
+
+
+# --- 2. shape + mesh ---------------------------------------------------------------------------------
+def mixed_section(steps: int) -> str:
+    A, B = Sphere(0.5, (-0.8, 0.0, 0.0)), Sphere(0.4, (0.7, 0.1, 0.05))
+    Am, Bm = A.to_mesh(3), B.to_mesh(3)
+    middle = Ellipsoid((0.4, 0.3, 0.3), (0.0, 0.05, 0.0))
+    right = Ellipsoid((0.5, 0.35, 0.3), (1.0, -0.05, 0.0), rotation_xyz((0.2, -0.3, 0.4)))
+    left = Sphere(0.45, (-1.0, 0.0, 0.0))
+    mm = middle.to_mesh(3)
+    scenes = [
+        ("sphere + sphere mesh", [A, Bm], [A, B], [Am, Bm], np.array([-2.0, 0.3, 0.1]), np.array([2.0, 0.35, -0.1])),
+        ("sphere mesh + sphere", [Am, B], [A, B], [Am, Bm], np.array([-2.0, 0.3, 0.1]), np.array([2.0, 0.35, -0.1])),
+        ("sphere + ellipsoid mesh + ellipsoid", [left, mm, right], [left, middle, right],
+         [left.to_mesh(3), mm, right.to_mesh(3)], np.array([-2.2, 0.25, 0.1]), np.array([2.2, 0.2, -0.1])),
+    ]
+    direction = np.array([0.2, 1.0, 0.3]) / np.linalg.norm([0.2, 1.0, 0.3])
+    rows = []
+    for name, obstacles, analytic, twins, O, I in scenes:
+        r, t_cold = timed(wrapsim.wrap, obstacles, O, I)
+        exact = wrapsim.wrap(analytic, O, I)
+        twin = wrap_meshes(twins, O, I)
+        warm_t, sweeps, results = [], [], [r]
+        for k in range(1, steps + 1):
+            x, dt = timed(wrapsim.wrap, obstacles, O + 0.01 * k * direction, I, warm_start=results[-1])
+            results.append(x)
+            warm_t.append(dt)
+            sweeps.append(x.diagnostics.get("sweeps", 0))
+        ok = sum(x.status.ok for x in results)
+        valid = sum(x.status.ok and not violations(x, obstacles if name != "sphere + ellipsoid mesh + ellipsoid"
+                                                      else obstacles) for x in results[::5])
+        jumps = len(lipschitz_violations(results))
+        rows.append(f"| {name} | {r.status.value} | {1e3 * t_cold:.0f} | {med_iqr(warm_t, 1e3, 2)} | "
+                    f"{np.median(sweeps):.0f} / {max(sweeps)} | {ok}/{len(results)} | {valid}/{len(results[::5])} | "
+                    f"{jumps} | {(r.length - exact.length) / exact.length:+.1e} | "
+                    f"{(r.length - twin.length) / twin.length:+.1e} | {(twin.length - exact.length) / exact.length:+.1e} |")
+    return "\n".join([
+        "### Shapes and meshes mixed",
+        f"Cold solve, then {steps} warm steps of 0.01 m of the origin; relative length differences of the mixed "
+        "chain from the all-analytic chain and from the mesh-only chain over the 642-vertex twins (the last "
+        "column: the twins' own heat-method error).",
+        "",
+        "| scene | cold status | cold ms | warm ms | sweeps | ok | valid (every 5th) | Lipschitz jumps "
+        "| vs analytic | vs twins | twins vs analytic |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        *rows,
+    ])
+
+
+# --- 3. random scenes ------------------------------------------------------------------------------
+def random_scene(rng: np.random.Generator):
+    shapes = []
+    for x in (-0.9, 0.9):
+        c = np.array([x, rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)])
+        if rng.random() < 0.5:
+            shapes.append(Sphere(rng.uniform(0.3, 0.6), c))
+        else:
+            R = Rotation.random(random_state=int(rng.integers(1 << 31))).as_matrix()
+            shapes.append(Ellipsoid(rng.uniform(0.25, 0.6, 3), c, R))
+    if rng.random() < 0.3:
+        shapes.insert(1, Sphere(0.25, (0.0, rng.uniform(-0.3, 0.3), 0.0)).to_mesh(2))
+    O = np.array([-2.2, *rng.uniform(-0.6, 0.6, 2)])
+    I = np.array([2.2, *rng.uniform(-0.6, 0.6, 2)])
+    d = rng.normal(size=3)
+    return shapes, O, I, d / np.linalg.norm(d)
+
+
+def random_section(n: int, steps: int) -> str:
+    rng = np.random.default_rng(1)
+    cold_t, warm_t, cold_sweeps, warm_sweeps = [], [], [], []
+    counts = dict(ok=0, valid=0, warm=0, warm_ok=0, warm_valid=0, jumps=0, announced=0, switches=0, meshes=0,
+                  wins=0)
+    for _ in range(n):
+        shapes, O, I, d = random_scene(rng)
+        counts["meshes"] += len(shapes) == 3
+        r, dt = timed(wrapsim.wrap, shapes, O, I)
+        cold_t.append(dt)
+        cold_sweeps.append(r.diagnostics["sweeps"])
+        starts = r.diagnostics["starts"]
+        counts["wins"] += any(label.startswith("other side") and s == "ok" and L < starts[0][2] * (1 - 1e-9)
+                              for label, s, L in starts[1:]) if starts and starts[0][1] == "ok" else 0
+        if not r.status.ok:
+            continue
+        counts["ok"] += 1
+        counts["valid"] += not violations(r, shapes)
+        results = [r]
+        for k in range(1, steps + 1):
+            x, dt = timed(wrapsim.wrap, shapes, O + 0.02 * k * d, I, warm_start=results[-1])
+            warm_t.append(dt)
+            counts["warm"] += 1
+            if not x.status.ok:
+                break
+            counts["warm_ok"] += 1
+            counts["warm_valid"] += not violations(x, shapes, check_polylines=False)
+            warm_sweeps.append(x.diagnostics["sweeps"])
+            counts["switches"] += Event.SIDE_SWITCH in x.events
+            results.append(x)
+        for j in lipschitz_violations(results):
+            counts["jumps"] += 1
+            counts["announced"] += Event.SIDE_SWITCH in results[j.step + 1].events
+    return "\n".join([
+        "### Random scenes (tests/invariants)",
+        f"{n} scenes (two shapes; a 162-vertex sphere mesh between them in {counts['meshes']}), a cold solve and "
+        f"{steps} warm steps of 0.02 m each.",
+        "",
+        "| cold ok | cold valid | cold shorter on another side | cold ms | cold sweeps | warm steps ok | warm valid "
+        "| warm ms | warm sweeps | side_switch events | Lipschitz jumps (announced by side_switch) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        f"| {counts['ok']}/{n} | {counts['valid']}/{counts['ok']} | {counts['wins']} | {med_iqr(cold_t, 1e3)} | "
+        f"{np.median(cold_sweeps):.0f} / {max(cold_sweeps)} | {counts['warm_ok']}/{counts['warm']} | "
+        f"{counts['warm_valid']}/{counts['warm_ok']} | {med_iqr(warm_t, 1e3, 2)} | "
+        f"{np.median(warm_sweeps):.0f} / {max(warm_sweeps)} | {counts['switches']} | "
+        f"{counts['jumps']} ({counts['announced']}) |",
+    ])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a short run (1 repeat, 10 scenes)")
+    parser.add_argument("--no-record", action="store_true", help="print only; leave docs/results.md alone")
+    args = parser.parse_args()
+    repeats, n_scenes, steps = (1, 10, 10) if args.quick else (REPEATS, 60, 20)
+    wrapsim.wrap([Sphere(1.0), Sphere(1.0, (3.0, 0.0, 0.0))], [-2.0, 0.5, 0.0], [5.0, 0.5, 0.0])  # compile / load kernels
+    t0 = time.perf_counter()
+    sections = [opensim_section(repeats), mixed_section(40), random_section(n_scenes, steps)]
+    body = "\n\n".join([
+        "## Several obstacles, analytic shapes and meshes mixed (issue 9 item 1)",
+        f"Measured at {library_commit()}: block Gauss-Seidel over the obstacle groups with Anderson acceleration "
+        f"(wrapsim/wrap/multi.py; tolerance {defaults.MULTI_TOL:g} on the junction directions); wall time "
+        f"{(time.perf_counter() - t0) / 60:.1f} min on a shared machine (times are noisy).",
+        *sections,
+    ])
+    if args.no_record:
+        print(body)
+    else:
+        record("bench_multi", body)
+
+
+if __name__ == "__main__":
+    main()
