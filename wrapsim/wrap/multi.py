@@ -94,10 +94,14 @@ class MultiWarmState:
         Per group (see :func:`groups_of`), its last solution, each carrying its
         own solver's warm state (``MeshWarmState`` or ``ShapeWarmState``); None
         where the group has no usable solution (it starts cold).
+    previous_ends : tuple or None
+        Per group, the (first entry, last exit) of this solve's own warm start (None where it had
+        no contact), for the next step's predictor.
     """
 
     obstacle_keys: tuple
     parts: tuple
+    previous_ends: tuple | None = None
 
 
 def obstacle_key(obstacle: Any) -> tuple:
@@ -235,7 +239,7 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     best = None
     side_switch = False
     if any(p is not None for p in warm_parts):
-        best = run.attempt("warm", warm_parts, hints)
+        best = run.attempt("warm", warm_parts, hints, points=_predicted(warm_start.warm, warm_parts))
         if best.failure or _jumped(warm_start, best, O, I):
             stepped = run.substeps(warm_start, warm_parts, hints)
             if stepped is not None:
@@ -260,7 +264,7 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
         events = _events(warm_start, best.segments, len(obstacles))
         if side_switch or Event.SIDE_SWITCH in best.sub_events:
             events = events + (Event.SIDE_SWITCH,)
-    warm = MultiWarmState(keys, tuple(best.parts))
+    warm = MultiWarmState(keys, tuple(best.parts), tuple(_ends_of(p) for p in warm_parts) if warm_parts else None)
     status = Status.CONVERGED if best.segments else Status.NO_CONTACT
     return WrapResult(O, I, status, best.segments, best.length, best.residual, iterations, True, events=events,
                       diagnostics=diagnostics, warm=warm)
@@ -287,11 +291,12 @@ class _Run:
         self.obstacles, self.groups, self.O, self.I = obstacles, groups, O, I
         self.opts, self.diagnostics = opts, diagnostics
 
-    def attempt(self, label: str, parts, hints: list, max_sweeps: int | None = None) -> _Attempt:
-        """Block Gauss-Seidel sweeps from ``parts`` (module docstring, steps 1-3)."""
+    def attempt(self, label: str, parts, hints: list, max_sweeps: int | None = None, points=None) -> _Attempt:
+        """Block Gauss-Seidel sweeps from ``parts`` (module docstring, steps 1-3); the first sweep's
+        end points are ``points`` when given (the predictor), else the parts' own."""
         groups, O, I, opts, diagnostics = self.groups, self.O, self.I, self.opts, self.diagnostics
         parts = list(parts)
-        points = [_ends_of(p) for p in parts]
+        points = [_ends_of(p) for p in parts] if points is None else list(points)
         used: list = [None] * len(groups)
         accel = _Anderson(defaults.MULTI_ANDERSON_DEPTH)
         sub_events: set[Event] = set()
@@ -402,6 +407,17 @@ class _Run:
                                     * best.length):
                 best = got
         return best if best is not None else first
+
+
+def _predicted(warm: MultiWarmState, parts) -> list | None:
+    """The groups' end points walked on by their last step's displacement (when the contact pattern held),
+    for the first sweep's neighbours: under a steady motion that leaves an O(dt**2) mismatch instead of
+    O(dt).  None when there is nothing to extrapolate from."""
+    before = warm.previous_ends
+    now = [_ends_of(p) for p in parts]
+    if before is None or len(before) != len(now) or _pattern(before) != _pattern(now):
+        return None
+    return [None if p is None else (2.0 * p[0] - q[0], 2.0 * p[1] - q[1]) for p, q in zip(now, before)]
 
 
 @dataclass
