@@ -3,7 +3,10 @@
 1. Two analytic shapes against OpenSim 4.6's Scholz2015GeometryPath over the
    same two obstacles (tests/wrap/opensim_multi.py: four 50-step, 0.02 s
    motions of the origin).  Per scene: the largest relative length gap and
-   rate gap (in units of the origin's speed) over the motion; the time per
+   rate gap (in units of the origin's speed) over the first run of the motion
+   (OpenSim warm-starts its path from its last state: in the later repeats
+   its first step jumps back from the motion's far end and lands 2e-6 of the
+   speed off on the cylinder scene, where wrapsim's cold step is unchanged); the time per
    warm step of both, interleaved motion by motion ``REPEATS`` times (median
    [IQR] of the per-step times, and of the per-repeat ratio wrapsim /
    OpenSim); wrapsim's cold solve at every fifth step of the motion; the
@@ -88,8 +91,9 @@ def opensim_section(repeats: int) -> str:
                     o_rep.append(dt_o)
                     if rep == 0:
                         sweeps.append(r.diagnostics["sweeps"])
-                len_gap = max(len_gap, abs(r.length - L) / L)
-                rate_gap = max(rate_gap, abs(rate - v) / speed)
+                if rep == 0:  # later repeats start OpenSim's warm-started path from the motion's far end
+                    len_gap = max(len_gap, abs(r.length - L) / L)
+                    rate_gap = max(rate_gap, abs(rate - v) / speed)
             t_w += w_rep
             t_o += o_rep
             ratios.append(np.median(w_rep) / np.median(o_rep))
