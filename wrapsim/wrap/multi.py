@@ -13,25 +13,34 @@ by block Gauss-Seidel:
    before it (the exit of the nearest earlier group in contact, or O) and the
    first one after it (the entry of the nearest later group in contact, or
    I), warm-started from its own previous solution;
-2. the sweeps (forward, from O to I) stop when no contact point has moved
-   more than ``MULTI_POINT_RTOL`` of its obstacle's length scale in a whole
-   sweep (``MULTI_MAX_SWEEPS`` at most): then every group is tangent to the
-   free segments that really join it to its neighbours.  Plain Gauss-Seidel
-   contracts slowly when the cable grazes (a small turn of a free segment
-   moves a grazing contact point far): on two grazed spheres it took 38-64
-   sweeps to 1e-10; Anderson acceleration of the sweep map on the groups'
-   end points (``MULTI_ANDERSON_DEPTH`` sweeps mixed; history restarted when
-   the contact pattern changes, dropped when an extrapolated start fails)
-   takes 9;
+2. the sweeps (forward, from O to I) stop when, at every group's first
+   entry and last exit, the unit direction to the neighbouring contact point
+   changed by less than ``MULTI_TOL`` in the sweep, with the same groups in
+   contact (``MULTI_MAX_SWEEPS`` at most): then every group is tangent to the
+   free segments that really join it to its neighbours.  Directions, not
+   points: a grazing contact slides far along the cable while hardly turning
+   it.  Plain Gauss-Seidel contracts slowly when the cable grazes (two grazed
+   spheres: 38-64 sweeps); Anderson acceleration of the sweep map on the
+   groups' end points (``MULTI_ANDERSON_DEPTH`` sweeps mixed; history
+   restarted when the contact pattern changes or the residual grows, dropped
+   when an extrapolated start fails) takes 9;
 3. the whole chain is verified: every part ok, every free segment clear of
    every obstacle (analytic shapes: the exact deepest point of the segment;
    meshes: the dip allowance of :mod:`wrapsim.wrap.verify`), every geodesic
    at least its chord, the total at least |O - I|.
 
-A cold solve starts every group cold in the first sweep (the later groups
-see I as their far end until they have a contact).  A warm step starts every
-group from its part of the warm start's :class:`MultiWarmState`; a group
-whose warm solve fails is solved cold once more before the step fails.
+Cold solves start every group cold in the first sweep (the later groups see
+I as their far end until they have a contact), then try each analytic shape
+without a user hint on its other side (when that side is not much longer
+locally); the shortest verified chain wins.  Warm steps start every group
+from its part of the warm start's :class:`MultiWarmState`, the first sweep's
+end points extrapolated from the last two steps.  A warm step that fails, or
+whose length changes faster than its endpoints move (a shortest path's
+length is 1-Lipschitz), is retried in sub-steps from the warm start's
+endpoints; a jump that remains is a branch that ended (``side_switch``), a
+failure falls back to a cold solve (``side_switch``).  A group whose warm
+solve fails is solved cold once more before the start fails; a start whose
+contact pattern keeps changing is given up.
 
 The result's ``ContactSegment.obstacle`` indexes the user's list; the rate
 ``-e_O . v_O + e_I . v_I`` holds as for one obstacle (the inner contact points
