@@ -51,81 +51,307 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .. import defaults
+from ..compiled import kernel
 from ..mesh.surface import Surface
-from .walker import SurfaceWalker
+from .walker import SurfaceWalker, frozen
+
+# Layout of the kernel's input vector: barycentric coordinates of P and Q, then the endpoints E_P, E_Q.
+IN_BARY, IN_ENDS, IN_SIZE = 0, 6, 12
+# Layout of its output vector: f (4,), J (4, 4) row-major, per side s (at OUT_SIDES + 21 s) the
+# 3-vectors x, N, T, B, D, Zu, Zv, then the two lengths and the heat weight.
+OUT_F, OUT_J, OUT_SIDES = 0, 4, 20
+OUT_LENGTH, OUT_LINEAR, OUT_WEIGHT, OUT_SIZE = 62, 63, 64, 65
 
 
-class TangentStencils:
-    """For each face, the vertex-gradient stencil of its three corners.
+@kernel
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
-    ``cols, W = stencils[f]`` gives the vertices ``cols`` (k,) whose values
-    enter the gradients at the corners of f, and weights W (3, 3, k) with
-    ``grad phi at corner i = W[i] @ phi[cols]``.  Built lazily per face.
+
+@kernel
+def _cross_into(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@kernel
+def _unit_derivative(v, dv, out):
+    """Derivatives out (k, 3) of v/|v| along the k derivatives dv (k, 3) of v (eq. 8)."""
+    n = np.sqrt(_dot(v, v))
+    u = v / n
+    for d in range(dv.shape[0]):
+        a = _dot(dv[d], u)
+        for c in range(3):
+            out[d, c] = (dv[d, c] - a * u[c]) / n
+
+
+@kernel
+def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows, weights, vertex, c):
+    """Component c of the vertex gradient at ``vertex`` of the field sum_j weights[j] dist[rows[j]]:
+    the vertex-gradient operator's row 3 vertex + c applied to the blended distance rows."""
+    r = 3 * vertex + c
+    acc = 0.0
+    for e in range(gv_ptr[r], gv_ptr[r + 1]):
+        col = gv_idx[e]
+        phi = (weights[0] * np.float64(dist[rows[0], col]) + weights[1] * np.float64(dist[rows[1], col])
+               + weights[2] * np.float64(dist[rows[2], col]))
+        acc += gv_val[e] * phi
+    return acc
+
+
+@kernel
+def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dist, by_vertex,
+                   face_P, face_Q, inputs, blend_lo, blend_width, want_jacobian, out):
+    """The residual of eq. (2) at (P, Q), the sides' frames and lengths, and, if ``want_jacobian``,
+    the exact Jacobian (module docstring); written into ``out`` (layout ``OUT_*``).
+
+    ``dist`` holds the distance rows: row v is vertex v's (``by_vertex``) or the six rows of
+    P's and then Q's corners in order.  ``inputs`` has the layout ``IN_*``.
     """
+    faces = (face_P, face_Q)
+    corners = np.empty((2, 3), np.int64)
+    rows = np.empty((2, 3), np.int64)
+    bary = np.empty((2, 3))
+    X = np.zeros((2, 3))
+    Nt = np.zeros((2, 3))
+    for s in range(2):
+        for k in range(3):
+            v = F[faces[s], k]
+            corners[s, k] = v
+            rows[s, k] = v if by_vertex else 3 * s + k
+            bary[s, k] = inputs[IN_BARY + 3 * s + k]
+        for k in range(3):
+            for c in range(3):
+                X[s, c] += bary[s, k] * V[corners[s, k], c]
+                Nt[s, c] += bary[s, k] * vertex_normals[corners[s, k], c]
+    # Heat distance between the points (symmetrized block S between the corners), the chord, their blend.
+    S = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            S[i, j] = 0.5 * (np.float64(dist[rows[0, i], corners[1, j]]) + np.float64(dist[rows[1, j], corners[0, i]]))
+    heat = 0.0
+    for j in range(3):
+        heat += (bary[0, 0] * S[0, j] + bary[0, 1] * S[1, j] + bary[0, 2] * S[2, j]) * bary[1, j]
+    chord_vec = X[1] - X[0]
+    chord = np.sqrt(_dot(chord_vec, chord_vec))
+    sb = min(max((heat - blend_lo) / blend_width, 0.0), 1.0)
+    w = sb * sb * (3.0 - 2.0 * sb)
+    dw_dheat = 6.0 * sb * (1.0 - sb) / blend_width
+    chord_dir = np.zeros((2, 3))
+    if chord > 0:
+        for c in range(3):
+            chord_dir[0, c] = chord_vec[c] / chord
+            chord_dir[1, c] = -chord_vec[c] / chord
+    # Normals (eq. 4).
+    N = np.empty((2, 3))
+    for s in range(2):
+        norm = np.sqrt(_dot(Nt[s], Nt[s]))
+        for c in range(3):
+            N[s, c] = Nt[s, c] / norm
+    # Tangent fields: at side s the field of the other side's point, from the vertex gradients g at s's corners.
+    g = np.zeros((2, 3, 3))
+    gn = np.zeros((2, 3))
+    tau = np.zeros((2, 3, 3))
+    field = np.zeros((2, 3))
+    correction = 0.0
+    if w > 0.0:
+        for s in range(2):
+            o = 1 - s
+            for i in range(3):
+                for c in range(3):
+                    g[s, i, c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows[o], bary[o], corners[s, i], c)
+                gn[s, i] = np.sqrt(_dot(g[s, i], g[s, i]))
+                if gn[s, i] > 0:
+                    for c in range(3):
+                        tau[s, i, c] = -g[s, i, c] / gn[s, i]
+            for i in range(3):
+                for c in range(3):
+                    field[s, c] += bary[s, i] * tau[s, i, c]
+            # Gradient-corrected interpolation at this end: sum_k beta_k (phi_k + g_k.(x - x_k)/2).
+            acc = 0.0
+            for i in range(3):
+                acc += bary[s, i] * _dot(g[s, i], X[s] - V[corners[s, i]])
+            correction += 0.5 * acc
+    Tt = w * field + (1.0 - w) * chord_dir
+    Tp = np.empty((2, 3))
+    T = np.empty((2, 3))
+    B = np.empty((2, 3))
+    D = np.empty((2, 3))
+    Zu = np.empty((2, 3))
+    Zv = np.empty((2, 3))
+    dist_end = np.empty(2)
+    for s in range(2):
+        a = _dot(Tt[s], N[s])
+        for c in range(3):
+            Tp[s, c] = Tt[s, c] - a * N[s, c]
+        Tn = np.sqrt(_dot(Tp[s], Tp[s]))
+        nf = face_normals[faces[s]]
+        if Tn == 0.0:  # P = Q: any tangent will do; keep it defined (the axis least along N, in plane)
+            k = 0
+            for c in range(1, 3):
+                if abs(N[s, c]) < abs(N[s, k]):
+                    k = c
+            for c in range(3):
+                Tp[s, c] = (1.0 if c == k else 0.0) - nf[k] * nf[c]
+            Tn = np.sqrt(_dot(Tp[s], Tp[s]))
+        for c in range(3):
+            T[s, c] = Tp[s, c] / Tn
+        _cross_into(T[s], N[s], B[s])
+        r = X[s] - inputs[IN_ENDS + 3 * s:IN_ENDS + 3 * s + 3]
+        dist_end[s] = np.sqrt(_dot(r, r))
+        tn, bn = _dot(T[s], nf), _dot(B[s], nf)
+        for c in range(3):
+            D[s, c] = r[c] / dist_end[s]
+            Zu[s, c] = T[s, c] - tn * nf[c]
+            Zv[s, c] = B[s, c] - bn * nf[c]
+    out[OUT_F + 0] = _dot(D[0], N[0])
+    out[OUT_F + 1] = _dot(D[0], B[0])
+    out[OUT_F + 2] = _dot(D[1], N[1])
+    out[OUT_F + 3] = _dot(D[1], B[1])
+    for s in range(2):
+        base = OUT_SIDES + 21 * s
+        for c in range(3):
+            out[base + c] = X[s, c]
+            out[base + 3 + c] = N[s, c]
+            out[base + 6 + c] = T[s, c]
+            out[base + 9 + c] = B[s, c]
+            out[base + 12 + c] = D[s, c]
+            out[base + 15 + c] = Zu[s, c]
+            out[base + 18 + c] = Zv[s, c]
+    out[OUT_LENGTH] = w * (heat + correction) + (1.0 - w) * chord
+    out[OUT_LINEAR] = w * heat + (1.0 - w) * chord
+    out[OUT_WEIGHT] = w
+    if not want_jacobian:
+        return
+    # --- the Jacobian: forward derivatives along (u_P, v_P, u_Q, v_Q) -------------------------
+    # Own barycentric and position rates: parameter d = 2 s + (0 for u, 1 for v) moves side s by Zu or Zv.
+    dbary = np.zeros((2, 4, 3))
+    dX = np.zeros((2, 4, 3))
+    for s in range(2):
+        for u in range(2):
+            Z = Zu[s] if u == 0 else Zv[s]
+            d = 2 * s + u
+            mu = _dot(Z, bary_inverse[faces[s], 0])
+            nu = _dot(Z, bary_inverse[faces[s], 1])
+            dbary[s, d, 0], dbary[s, d, 1], dbary[s, d, 2] = mu, nu, -(mu + nu)
+            for c in range(3):
+                dX[s, d, c] = Z[c]
+    dw = np.empty(4)
+    for d in range(4):
+        h0 = 0.0
+        h1 = 0.0
+        for j in range(3):
+            h0 += (dbary[0, d, 0] * S[0, j] + dbary[0, d, 1] * S[1, j] + dbary[0, d, 2] * S[2, j]) * bary[1, j]
+        for i in range(3):
+            h1 += (dbary[1, d, 0] * S[i, 0] + dbary[1, d, 1] * S[i, 1] + dbary[1, d, 2] * S[i, 2]) * bary[0, i]
+        dw[d] = dw_dheat * (h0 + h1)
+    dchord_dir = np.zeros((2, 4, 3))
+    if chord > 0:
+        dchord = np.empty((4, 3))
+        _unit_derivative(chord_vec, dX[1] - dX[0], dchord)
+        for d in range(4):
+            for c in range(3):
+                dchord_dir[0, d, c] = dchord[d, c]
+                dchord_dir[1, d, c] = -dchord[d, c]
+    dN = np.empty((2, 4, 3))
+    dTt = np.empty((2, 4, 3))
+    dNt = np.zeros((4, 3))
+    for s in range(2):
+        dNt[:] = 0.0
+        for d in range(4):
+            for k in range(3):
+                for c in range(3):
+                    dNt[d, c] += dbary[s, d, k] * vertex_normals[corners[s, k], c]
+        _unit_derivative(Nt[s], dNt, dN[s])
+        for d in range(4):
+            for c in range(3):
+                dTt[s, d, c] = dw[d] * (field[s, c] - chord_dir[s, c]) + (1.0 - w) * dchord_dir[s, d, c]
+    if w > 0.0:
+        dg = np.empty(3)
+        acc = np.empty(3)
+        for s in range(2):
+            o = 1 - s
+            for d in range(4):
+                acc[:] = 0.0
+                for k in range(3):
+                    for c in range(3):
+                        acc[c] += dbary[s, d, k] * tau[s, k, c]
+                if d // 2 == o:  # moving the other point changes the distance field, hence g and tau
+                    for i in range(3):
+                        for c in range(3):
+                            dg[c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows[o], dbary[o, d],
+                                                      corners[s, i], c)
+                        scale = gn[s, i] if gn[s, i] > 0 else 1.0
+                        a = 0.0
+                        for c in range(3):
+                            a += dg[c] * (g[s, i, c] / scale)
+                        div = gn[s, i] if gn[s, i] > 0 else np.inf
+                        for c in range(3):
+                            acc[c] += bary[s, i] * (-(dg[c] - a * (g[s, i, c] / scale)) / div)
+                for c in range(3):
+                    dTt[s, d, c] += w * acc[c]
+    dTp = np.empty((4, 3))
+    dT = np.empty((4, 3))
+    cross_a = np.empty(3)
+    cross_b = np.empty(3)
+    dD = np.empty(3)
+    dB = np.empty(3)
+    for s in range(2):
+        TtN = _dot(Tt[s], N[s])
+        for d in range(4):
+            a = _dot(dTt[s, d], N[s])
+            b = _dot(dN[s, d], Tt[s])
+            for c in range(3):
+                dTp[d, c] = dTt[s, d, c] - a * N[s, c] - b * N[s, c] - TtN * dN[s, d, c]
+        _unit_derivative(Tp[s], dTp, dT)
+        for d in range(4):
+            _cross_into(dT[d], N[s], cross_a)
+            _cross_into(T[s], dN[s, d], cross_b)
+            a = _dot(dX[s, d], D[s])
+            for c in range(3):
+                dB[c] = cross_a[c] + cross_b[c]
+                dD[c] = (dX[s, d, c] - a * D[s, c]) / dist_end[s]
+            out[OUT_J + 4 * (2 * s) + d] = _dot(dD, N[s]) + _dot(dN[s, d], D[s])
+            out[OUT_J + 4 * (2 * s + 1) + d] = _dot(dD, B[s]) + _dot(dB, D[s])
 
-    def __init__(self, surface: Surface):
-        self.Gv = surface.vertex_gradient
-        self.F = surface.faces
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
-    def __getitem__(self, face: int) -> tuple[np.ndarray, np.ndarray]:
-        hit = self._cache.get(face)
-        if hit is None:
-            rows = (3 * self.F[face][:, None] + np.arange(3)).ravel()
-            block = self.Gv[rows]
-            cols = np.unique(block.indices)
-            W = block[:, cols].toarray().reshape(3, 3, len(cols))
-            hit = self._cache[face] = (cols, W)
-        return hit
-
-
-@dataclass
-class Side:
-    """Everything known at one contact point after an evaluation."""
-
-    face: int
-    bary: np.ndarray     # (3,) barycentric coordinates in face
-    x: np.ndarray        # (3,) position
-    N: np.ndarray        # (3,) unit normal
-    T: np.ndarray        # (3,) unit geodesic tangent, towards the other point
-    B: np.ndarray        # (3,) T x N
-    D: np.ndarray        # (3,) unit direction from the endpoint to x
-    Zu: np.ndarray       # (3,) in-plane motion along T (the u direction)
-    Zv: np.ndarray       # (3,) in-plane motion along B (the v direction)
-
-
-@dataclass
-class JacobianState:
-    """Intermediate values of :meth:`ContactModel.evaluate` that :meth:`ContactModel.jacobian` reuses.
-
-    Stacked (2, ...) arrays, index 0 for P and 1 for Q.
-    """
+class JacobianState(NamedTuple):
+    """What :meth:`ContactModel.jacobian` re-runs the kernel from: the two faces and its input vector."""
 
     faces: tuple[int, int]
-    bary: np.ndarray        # (2, 3) barycentric coordinates
-    S: np.ndarray           # (3, 3) symmetrized distance block between the corners of P and Q
-    chord_vec: np.ndarray   # (3,) Q - P
-    chord: float            # |Q - P|
-    w: float                # weight of the distance fields against the chord
-    dw_dheat: float         # its derivative with respect to the heat distance
-    chord_dir: np.ndarray   # (2, 3) unit chord directions from each side towards the other
-    n_k: np.ndarray         # (2, 3, 3) vertex normals at the corners
-    Nt: np.ndarray          # (2, 3) interpolated normals before normalization
-    N: np.ndarray           # (2, 3) unit normals
-    field: np.ndarray       # (2, 3) interpolated tangent field of the other side's distance
-    stencil: list           # per side (W, Phi, g, gn, ok, tau) or None
-    Tt: np.ndarray          # (2, 3) blended tangents before projection
-    Tp: np.ndarray          # (2, 3) projected on the tangent plane
-    T: np.ndarray           # (2, 3) unit tangents
-    B: np.ndarray           # (2, 3) T x N
-    D: np.ndarray           # (2, 3) unit directions from the ends
-    dist: np.ndarray        # (2,) distances from the ends
-    Zu: np.ndarray          # (2, 3) in-plane motions along T
-    Zv: np.ndarray          # (2, 3) in-plane motions along B
+    inputs: np.ndarray  # (IN_SIZE,) barycentric coordinates of P and Q, the endpoints
+
+
+class Side:
+    """Everything known at one contact point after an evaluation.
+
+    ``face`` and ``bary`` (3,) locate it; the 3-vectors are read-only views of the kernel's output:
+    ``x`` position, ``N`` unit normal, ``T`` unit geodesic tangent towards the other point, ``B`` = T x N,
+    ``D`` unit direction from the endpoint to x, ``Zu`` and ``Zv`` the in-plane motions along T and B
+    (the u and v directions).
+    """
+
+    __slots__ = ("face", "bary", "_vectors")
+
+    def __init__(self, face: int, bary: np.ndarray, vectors: np.ndarray):
+        self.face, self.bary, self._vectors = face, bary, vectors  # vectors (7, 3): x, N, T, B, D, Zu, Zv
+
+    x = property(lambda self: self._vectors[0], doc="(3,) position")
+    N = property(lambda self: self._vectors[1], doc="(3,) unit normal")
+    T = property(lambda self: self._vectors[2], doc="(3,) unit geodesic tangent, towards the other point")
+    B = property(lambda self: self._vectors[3], doc="(3,) T x N")
+    D = property(lambda self: self._vectors[4], doc="(3,) unit direction from the endpoint to x")
+    Zu = property(lambda self: self._vectors[5], doc="(3,) in-plane motion along T (the u direction)")
+    Zv = property(lambda self: self._vectors[6], doc="(3,) in-plane motion along B (the v direction)")
+
+    def __repr__(self) -> str:
+        return f"Side(face={self.face}, bary={self.bary}, x={self.x})"
 
 
 @dataclass
@@ -139,50 +365,37 @@ class Evaluation:
     geodesic_length: float  # gradient-corrected interpolation (see ContactModel.evaluate)
     linear_length: float    # plain barycentric interpolation of the distance rows (the paper's eq. 4)
     heat_weight: float  # 1: tangents from the distance fields; 0: from the chord
-    state: JacobianState | None = None  # intermediate values for ContactModel.jacobian
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product over the last axis (np.cross costs 15 us on 3-vectors)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...c,...c->...", a, b)
-
-
-def _unit_derivative(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
-    """Derivatives (..., k, 3) of v/|v| (v: (..., 3)) along the k derivatives dv (eq. 8)."""
-    n = np.sqrt(_dot(v, v))[..., None]
-    u = v / n
-    return (dv - _dot(dv, u[..., None, :])[..., None] * u[..., None, :]) / n[..., None]
+    state: JacobianState | None = None  # what ContactModel.jacobian needs
 
 
 class ContactModel:
     """The discrete model of a contact segment on one surface: residual, Jacobian, lengths.
 
-    Shared by every cable on the surface (it only caches per-surface data;
+    Shared by every cable on the surface (it only holds per-surface arrays;
     get it from :func:`wrapsim.wrap.cache.solver_cache`).  Both contact points
-    are processed together as stacked (2, ...) arrays, index 0 for P and 1
-    for Q; the four parameters are (u_P, v_P, u_Q, v_Q).  "Endpoints" E are
-    whatever the free segments at P and Q lead to: O and I for a single
-    contact, the neighbouring contact points in a chain.
+    are processed together, index 0 for P and 1 for Q; the four parameters are
+    (u_P, v_P, u_Q, v_Q).  "Endpoints" E are whatever the free segments at P
+    and Q lead to: O and I for a single contact, the neighbouring contact
+    points in a chain.  The work is :func:`contact_kernel`'s; this class
+    prepares its arrays once and builds the :class:`Evaluation`.
     """
 
     def __init__(self, surface: Surface, walker: SurfaceWalker):
         # A weak reference: the model lives in a cache keyed weakly by the surface.
         self._surface = weakref.ref(surface)
         self.walker = walker
-        self.stencils = TangentStencils(surface)
-        self.V = surface.vertices
-        self.F = surface.faces
-        self.vertex_normals = surface.vertex_normals
-        self.face_normals = surface.face_normals
+        self.V, self.F, self.face_normals = walker.V, walker.F, walker.normals
+        self.vertex_normals = frozen(surface.vertex_normals, np.float64)
+        # The tangent stencils: row 3 v + c of the vertex-gradient operator gives component c of
+        # the gradient at vertex v of any per-vertex field (here a blend of distance rows).
+        Gv = surface.vertex_gradient.tocsr()
+        self.gv_ptr = frozen(Gv.indptr, np.int64)
+        self.gv_idx = frozen(Gv.indices, np.int64)
+        self.gv_val = frozen(Gv.data, np.float64)
         h = surface.mean_edge_length
         self._blend_lo = defaults.SHORT_GEODESIC[0] * h
         self._blend_width = (defaults.SHORT_GEODESIC[1] - defaults.SHORT_GEODESIC[0]) * h
+        self._matrix: tuple = (None, None)  # (table, its matrix as the kernel takes it)
 
     @property
     def surface(self) -> Surface:
@@ -196,115 +409,40 @@ class ContactModel:
         """The surface's distance rows (a cached property of the surface)."""
         return self.surface.distance_table
 
-    def _blend(self, heat: float) -> tuple[float, float]:
-        """Smoothstep weight of the distance fields against the chord, and its derivative."""
-        s = min(max((heat - self._blend_lo) / self._blend_width, 0.0), 1.0)
-        return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / self._blend_width
+    def _distances(self, faces: tuple[int, int]) -> tuple[np.ndarray, bool]:
+        """The distance rows the kernel reads, and whether they are indexed by vertex (the matrix)."""
+        table = self.table
+        if table.matrix is not None:
+            if self._matrix[0] is not table:
+                self._matrix = (table, frozen(table.matrix, np.float32))
+            return self._matrix[1], True
+        return frozen(table.rows(self.F[list(faces)].ravel()), np.float32), False
+
+    def _run(self, faces: tuple[int, int], inputs: np.ndarray, jacobian: bool) -> np.ndarray:
+        out = np.empty(OUT_SIZE)
+        dist, by_vertex = self._distances(faces)
+        contact_kernel(self.V, self.F, self.vertex_normals, self.face_normals, self.walker.bary_inverse,
+                       self.gv_ptr, self.gv_idx, self.gv_val, dist, by_vertex, faces[0], faces[1], inputs,
+                       self._blend_lo, self._blend_width, jacobian, out)
+        return out
 
     def evaluate(self, P: tuple[int, np.ndarray], Q: tuple[int, np.ndarray], O: np.ndarray, I: np.ndarray,
                  jacobian: bool = True) -> Evaluation:
         """Residual of eq. (2) at (P, Q) and, if asked, its exact Jacobian in the
         (u_P, v_P, u_Q, v_Q) parametrization of eq. (3)."""
         faces = (int(P[0]), int(Q[0]))
-        bary = np.stack([P[1], Q[1]])                    # (2, 3)
-        corners = self.F[list(faces)]                    # (2, 3)
-        X = np.einsum("sk,skc->sc", bary, self.V[corners])
-        # Heat distance between the points, the chord and their blend.
-        table = self.table
-        block = table.block(corners.ravel(), corners.ravel())  # (6, 6)
-        S = 0.5 * (block[:3, 3:] + block[3:, :3].T)
-        heat = float(bary[0] @ S @ bary[1])
-        chord_vec = X[1] - X[0]
-        chord = float(np.sqrt(chord_vec @ chord_vec))
-        w, dw_dheat = self._blend(heat)
-        chord_dir = np.stack([chord_vec, -chord_vec]) / chord if chord > 0 else np.zeros((2, 3))
-        # Normals (eq. 4).
-        n_k = self.vertex_normals[corners]               # (2, 3 corners, 3)
-        Nt = np.einsum("sk,skc->sc", bary, n_k)
-        N = Nt / np.sqrt(_dot(Nt, Nt))[:, None]
-        # Tangent fields: at side s the field of the other side's point.
-        field = np.zeros((2, 3))
-        stencil = [None, None]
-        correction = 0.0
-        if w > 0.0:
-            for s in (0, 1):
-                cols, W = self.stencils[faces[s]]
-                Phi = table.block(corners[1 - s], cols)             # (3, k)
-                g = W @ (bary[1 - s] @ Phi)                          # (3 corners, 3)
-                gn = np.sqrt(_dot(g, g))
-                ok = gn > 0
-                tau = -g / np.where(ok, gn, 1.0)[:, None] * ok[:, None]
-                field[s] = bary[s] @ tau
-                stencil[s] = (W, Phi, g, gn, ok, tau)
-                # Gradient-corrected interpolation at this end: sum_k beta_k (phi_k + g_k.(x - x_k)/2).
-                correction += 0.5 * float(bary[s] @ _dot(g, X[s] - self.V[corners[s]]))
-        Tt = w * field + (1.0 - w) * chord_dir
-        Tp = Tt - _dot(Tt, N)[:, None] * N
-        Tn = np.sqrt(_dot(Tp, Tp))
-        for s in np.flatnonzero(Tn == 0.0):  # P = Q: any tangent will do; keep it defined
-            Tp[s] = self.walker.in_plane(faces[s], np.eye(3)[int(np.argmin(np.abs(N[s])))])
-            Tn[s] = np.sqrt(Tp[s] @ Tp[s])
-        T = Tp / Tn[:, None]
-        B = _cross(T, N)
-        ends = np.stack([O, I])
-        r = X - ends
-        dist = np.sqrt(_dot(r, r))
-        D = r / dist[:, None]
-        nf = self.face_normals[list(faces)]
-        Zu = T - _dot(T, nf)[:, None] * nf
-        Zv = B - _dot(B, nf)[:, None] * nf
-        f = np.array([D[0] @ N[0], D[0] @ B[0], D[1] @ N[1], D[1] @ B[1]])
-        sides = [Side(faces[s], bary[s], X[s], N[s], T[s], B[s], D[s], Zu[s], Zv[s]) for s in (0, 1)]
-        length = w * (heat + correction) + (1.0 - w) * chord
-        linear = w * heat + (1.0 - w) * chord
-        state = JacobianState(faces, bary, S, chord_vec, chord, w, dw_dheat, chord_dir, n_k, Nt, N, field,
-                              stencil, Tt, Tp, T, B, D, dist, Zu, Zv)
-        ev = Evaluation(f, None, sides[0], sides[1], length, linear, w, state)
-        if jacobian:
-            ev.J = self.jacobian(ev)
-        return ev
+        inputs = np.concatenate((P[1], Q[1], O, I), dtype=np.float64)
+        jacobian = bool(jacobian)
+        out = self._run(faces, inputs, jacobian)
+        out.setflags(write=False)
+        sides = out[OUT_SIDES:OUT_SIDES + 42].reshape(2, 7, 3)
+        length, linear, weight = out[OUT_LENGTH:OUT_SIZE].tolist()
+        return Evaluation(out[OUT_F:OUT_F + 4], out[OUT_J:OUT_J + 16].reshape(4, 4) if jacobian else None,
+                          Side(faces[0], inputs[0:3], sides[0]), Side(faces[1], inputs[3:6], sides[1]),
+                          length, linear, weight, JacobianState(faces, inputs))
 
     def jacobian(self, ev: Evaluation) -> np.ndarray:
         """The exact Jacobian (4, 4) of the residual at an evaluation, by forward
         differentiation along (u_P, v_P, u_Q, v_Q)."""
-        st = ev.state
-        faces, bary, S, chord_vec, chord, w = st.faces, st.bary, st.S, st.chord_vec, st.chord, st.w
-        dw_dheat, chord_dir, n_k, Nt, N, field, stencil = st.dw_dheat, st.chord_dir, st.n_k, st.Nt, st.N, \
-            st.field, st.stencil
-        Tt, Tp, T, B, D, dist, Zu, Zv = st.Tt, st.Tp, st.T, st.B, st.D, st.dist, st.Zu, st.Zv
-        inv = self.walker.bary_inverse[list(faces)]      # (2, 2, 3)
-        Z = np.stack([Zu, Zv], axis=1)                   # (2 sides, 2, 3)
-        mu_nu = np.einsum("suc,sjc->suj", Z, inv)        # (2, 2, 2)
-        rates = np.concatenate([mu_nu, -mu_nu.sum(axis=2, keepdims=True)], axis=2)  # (2, 2, 3)
-        dbary = np.zeros((2, 4, 3))                      # own barycentric rates per side
-        dbary[0, :2] = rates[0]
-        dbary[1, 2:] = rates[1]
-        dX = np.zeros((2, 4, 3))
-        dX[0, :2] = Z[0]
-        dX[1, 2:] = Z[1]
-        dheat = dbary[0] @ S @ bary[1] + dbary[1] @ S.T @ bary[0]   # (4,)
-        dw = dw_dheat * dheat
-        if chord > 0:
-            dchord = _unit_derivative(chord_vec, dX[1] - dX[0])     # (4, 3)
-            dchord_dir = np.stack([dchord, -dchord])
-        else:
-            dchord_dir = np.zeros((2, 4, 3))
-        dN = _unit_derivative(Nt, np.einsum("sdk,skc->sdc", dbary, n_k))
-        dTt = dw[None, :, None] * (field - chord_dir)[:, None, :] + (1.0 - w) * dchord_dir
-        if w > 0.0:
-            for s in (0, 1):
-                W, Phi, g, gn, ok, tau = stencil[s]
-                dphi = dbary[1 - s] @ Phi                            # (4, k)
-                dg = np.einsum("icq,dq->dic", W, dphi)               # (4, 3 corners, 3)
-                ghat = g / np.where(ok, gn, 1.0)[:, None]
-                dtau = -(dg - _dot(dg, ghat)[:, :, None] * ghat) / np.where(ok, gn, np.inf)[:, None]
-                dTt[s] += w * (dbary[s] @ tau + np.einsum("i,dic->dc", bary[s], dtau))
-        TtN = _dot(Tt, N)
-        dTp = (dTt - _dot(dTt, N[:, None, :])[..., None] * N[:, None, :]
-               - _dot(dN, Tt[:, None, :])[..., None] * N[:, None, :] - TtN[:, None, None] * dN)
-        dT = _unit_derivative(Tp, dTp)
-        dB = _cross(dT, N[:, None, :]) + _cross(T[:, None, :], dN)
-        dD = (dX - _dot(dX, D[:, None, :])[..., None] * D[:, None, :]) / dist[:, None, None]
-        dfa = _dot(dD, N[:, None, :]) + _dot(dN, D[:, None, :])     # (2, 4)
-        dfb = _dot(dD, B[:, None, :]) + _dot(dB, D[:, None, :])
-        return np.stack([dfa[0], dfb[0], dfa[1], dfb[1]])
+        out = self._run(ev.state.faces, ev.state.inputs, True)
+        return out[OUT_J:OUT_J + 16].reshape(4, 4)

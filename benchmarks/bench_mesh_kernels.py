@@ -1,0 +1,331 @@
+"""Speed of the mesh solver's compiled inner loops against OpenSim 4.6's warm ellipsoid evaluation.
+
+The mesh is the built-in 2562-vertex ellipsoid, the triangle-mesh twin of the
+ellipsoid (1, 0.75, 0.5) of tests/analytic/opensim_scene.py; the cable follows
+that scene's 50-step, 0.02 s motion of the origin.  In one process, interleaved
+``REPEATS`` times (the machine is shared and noisy), we time per call:
+
+- OpenSim: one warm evaluation of the scene (set the origin's coordinates and
+  speeds, realize velocity, read length and lengthening speed);
+- ``wrap``: one warm step of ``wrapsim.wrap(surface, O, I, warm_start=previous)``
+  plus ``result.rate(v)``, the same quantities OpenSim returns;
+- ``evaluate+jacobian``: ``ContactModel.evaluate(P, Q, O, I, jacobian=True)`` at
+  the converged contact points of each step;
+- ``evaluate``: the same without the Jacobian;
+- ``walk``: ``SurfaceWalker.walk`` moving the step's entry point by its
+  displacement to the next step's (what the warm-start predictor does).
+
+Medians and interquartile ranges of the per-call times over all repeats; the
+ratio to OpenSim is per repeat (median over the 50 steps), median [IQR].
+
+Where a warm step's time goes: one more pass of the warm steps with
+``ContactModel.evaluate``, ``ContactModel.jacobian`` and ``SurfaceWalker.walk``
+wrapped in timers gives the calls per step and the share of the step spent in
+them (the kernels and their thin Python wrappers); a cProfile pass lists the
+functions with the largest own time outside them.
+
+Start-up: a fresh process on an empty numba cache folder loads the surface and
+runs one evaluate, jacobian and walk (compiling those kernels), then again on
+the filled cache.
+
+Run: ``python benchmarks/bench_mesh_kernels.py [--no-record] [--json out.json] [--before before.json]``
+(BLAS pinned to one thread).  ``--before`` adds the figures of an earlier run
+(``--json`` of the tree before the change) as a column.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import cProfile  # noqa: E402
+import json  # noqa: E402
+import pstats  # noqa: E402
+import resource  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT / "tests" / "analytic"))
+
+from _record import library_commit, record  # noqa: E402
+from opensim_scene import OpenSimScene, cases  # noqa: E402
+
+import wrapsim  # noqa: E402
+from wrapsim.wrap import contact_model, walker  # noqa: E402
+from wrapsim.wrap.cache import model_of  # noqa: E402
+
+REPEATS = 7
+
+FRESH = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+import wrapsim
+from wrapsim.wrap.cache import model_of
+s = wrapsim.load_surface("ellipsoid")
+model = model_of(s)
+t1 = time.perf_counter()
+P, Q = (10, np.array([0.2, 0.3, 0.5])), (2000, np.array([0.3, 0.3, 0.4]))
+ev = model.evaluate(P, Q, np.array([2.5, 0.5, 0.3]), np.array([-2.5, 0.2, -0.4]), jacobian=True)
+model.walker.walk(P[0], P[1], 0.05 * ev.P.Zu)
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
+def iqr(x) -> tuple[float, float]:
+    return float(np.percentile(x, 25)), float(np.percentile(x, 75))
+
+
+def motion(surface, case):
+    """The warm results along the motion (cold start untimed) and their contact points."""
+    r = wrapsim.wrap(surface, case.origin, case.insertion)
+    first = r
+    steps = []
+    for k in range(case.steps):
+        r = wrapsim.wrap(surface, case.origin_at(k), case.insertion, warm_start=r)
+        if not r.status.ok or not r.segments:
+            raise SystemExit(f"step {k}: {r.status.value} {r.failure}")
+        seg = r.segments[0]
+        steps.append(((seg.entry.face, seg.entry.bary), (seg.exit.face, seg.exit.bary), seg.entry.xyz))
+    return first, steps
+
+
+def time_opensim(scene, case) -> np.ndarray:
+    out = np.empty(case.steps)
+    for k in range(case.steps):
+        O = case.origin_at(k)
+        t0 = time.perf_counter()
+        scene.evaluate(O, case.velocity)
+        out[k] = time.perf_counter() - t0
+    return out
+
+
+def time_wrap(surface, case, first) -> np.ndarray:
+    out = np.empty(case.steps)
+    r = first
+    for k in range(case.steps):
+        O = case.origin_at(k)
+        t0 = time.perf_counter()
+        r = wrapsim.wrap(surface, O, case.insertion, warm_start=r)
+        r.rate(case.velocity)
+        out[k] = time.perf_counter() - t0
+    return out
+
+
+def time_evaluate(model, case, steps, jac: bool) -> np.ndarray:
+    out = np.empty(len(steps))
+    for k, (P, Q, _) in enumerate(steps):
+        O = case.origin_at(k)
+        t0 = time.perf_counter()
+        model.evaluate(P, Q, O, case.insertion, jacobian=jac)
+        out[k] = time.perf_counter() - t0
+    return out
+
+
+def time_walk(model, steps) -> np.ndarray:
+    out = np.empty(len(steps) - 1)
+    w = model.walker
+    for k in range(len(steps) - 1):
+        (face, bary), _, x = steps[k]
+        Z = steps[k + 1][2] - x
+        t0 = time.perf_counter()
+        w.walk(face, bary, Z)
+        out[k] = time.perf_counter() - t0
+    return out
+
+
+def split(surface, case, first) -> tuple[dict, float]:
+    """Calls per warm step and seconds spent in evaluate / jacobian / walk, and the total."""
+    spent = {"evaluate": [0, 0.0], "jacobian": [0, 0.0], "walk": [0, 0.0]}
+    originals = (contact_model.ContactModel.evaluate, contact_model.ContactModel.jacobian,
+                 walker.SurfaceWalker.walk)
+
+    depth = [0]
+
+    def timed(name, fn):
+        def wrapper(*args, **kwargs):
+            if depth[0]:  # a jacobian inside evaluate(jacobian=True): counted in evaluate's time
+                return fn(*args, **kwargs)
+            depth[0] += 1
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                depth[0] -= 1
+                spent[name][0] += 1
+                spent[name][1] += time.perf_counter() - t0
+        return wrapper
+
+    contact_model.ContactModel.evaluate = timed("evaluate", originals[0])
+    contact_model.ContactModel.jacobian = timed("jacobian", originals[1])
+    walker.SurfaceWalker.walk = timed("walk", originals[2])
+    try:
+        totals = []
+        for _ in range(3):
+            totals.append(time_wrap(surface, case, first).sum())
+    finally:
+        (contact_model.ContactModel.evaluate, contact_model.ContactModel.jacobian,
+         walker.SurfaceWalker.walk) = originals
+    return spent, float(np.sum(totals))
+
+
+def profile(surface, case, first, top: int = 12) -> list[tuple[str, float, float]]:
+    """(function, own µs per step, cumulative µs per step) of the largest own times in warm steps."""
+    prof = cProfile.Profile()
+    prof.enable()
+    time_wrap(surface, case, first)
+    prof.disable()
+    stats = pstats.Stats(prof).stats
+    rows = []
+    for (file, line, name), (_, _, tt, ct, _) in stats.items():
+        short = f"{os.path.relpath(file, ROOT) if file.startswith(str(ROOT)) else os.path.basename(file)}:{name}"
+        rows.append((short, tt * 1e6 / case.steps, ct * 1e6 / case.steps))
+    rows.sort(key=lambda r: -r[1])
+    return rows[:top]
+
+
+def fresh_process(cache: str) -> tuple[float, float, float, float]:
+    """Wall and CPU seconds of a fresh process, and its set-up / first-calls split (wall)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    run = subprocess.run([sys.executable, "-c", FRESH], env=env, cwd=ROOT, capture_output=True, text=True,
+                         check=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    t_setup, t_first = map(float, run.stdout.split())
+    return wall, cpu, t_setup, t_first
+
+
+def measure(repeats: int, fresh: bool) -> dict:
+    case = next(c for c in cases() if c.name == "ellipsoid")
+    surface = wrapsim.load_surface("ellipsoid")
+    assert surface.n_vertices == 2562 and surface.analytic["kind"] == "ellipsoid"
+    model = model_of(surface)
+    first, steps = motion(surface, case)
+    names = ("opensim", "wrap", "evaluate+jacobian", "evaluate", "walk")
+    times = {k: [] for k in names}
+    ratios = []
+    for _ in range(repeats):
+        scene = OpenSimScene(case)
+        scene.evaluate(case.origin, case.velocity)  # its cold solve, untimed
+        to = time_opensim(scene, case)
+        tw = time_wrap(surface, case, first)
+        times["opensim"].append(to)
+        times["wrap"].append(tw)
+        times["evaluate+jacobian"].append(time_evaluate(model, case, steps, True))
+        times["evaluate"].append(time_evaluate(model, case, steps, False))
+        times["walk"].append(time_walk(model, steps))
+        ratios.append(np.median(tw) / np.median(to))
+    out = {"commit": library_commit(), "repeats": repeats, "times": {}, "ratio": [float(np.median(ratios)), *iqr(ratios)]}
+    for k, v in times.items():
+        x = np.concatenate(v) * 1e6
+        out["times"][k] = [float(np.median(x)), *iqr(x)]
+    spent, total = split(surface, case, first)
+    n_steps = 3 * case.steps
+    out["split"] = {k: [c / n_steps, s * 1e6 / n_steps] for k, (c, s) in spent.items()}
+    out["split_total_us"] = total * 1e6 / n_steps
+    out["profile"] = profile(surface, case, first)
+    if fresh:
+        with tempfile.TemporaryDirectory() as cache:
+            out["fresh"] = {"first (compiles)": fresh_process(cache), "cached": fresh_process(cache)}
+    return out
+
+
+def fmt(t) -> str:
+    return f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
+
+
+def report(now: dict, before: dict | None) -> str:
+    o = now["times"]["opensim"][0]
+    head = "| call | µs now | / OpenSim |" + (f" µs before ({before['commit']}) | / OpenSim before |" if before else "")
+    lines = [
+        "## Mesh solver kernels: wrapsim vs OpenSim 4.6 (benchmarks/bench_mesh_kernels.py)",
+        "",
+        f"wrapsim at {now['commit']}.  Built-in 2562-vertex ellipsoid (the mesh twin of the ellipsoid (1, 0.75, "
+        f"0.5)), the 50-step 0.02 s origin motion of tests/analytic/opensim_scene.py's ellipsoid scene, "
+        f"{now['repeats']} interleaved repeats; µs per call, median [IQR] over all calls; the ratio of a warm step is "
+        "per repeat (median of 50 steps) / OpenSim's, median [IQR]; other rows / OpenSim's median.  "
+        "Issue 10's goal: a warm step (`wrap` + `rate`) ≤ 1.5 x OpenSim's warm ellipsoid evaluation.",
+        "",
+        head,
+        "| --- | --- | --- |" + (" --- | --- |" if before else ""),
+    ]
+    labels = {"opensim": "OpenSim warm evaluation (length + speed)", "wrap": "wrapsim warm step (`wrap` + `rate`)",
+              "evaluate+jacobian": "`ContactModel.evaluate(..., jacobian=True)`",
+              "evaluate": "`ContactModel.evaluate(..., jacobian=False)`", "walk": "`SurfaceWalker.walk` (predictor step)"}
+    for k, label in labels.items():
+        t = now["times"][k]
+        ratio = (f"{now['ratio'][0]:.2f} [{now['ratio'][1]:.2f}, {now['ratio'][2]:.2f}]" if k == "wrap"
+                 else f"{t[0] / o:.2f}")
+        row = f"| {label} | {fmt(t)} | {ratio} |"
+        if before:
+            b, bo = before["times"][k], before["times"]["opensim"][0]
+            bratio = (f"{before['ratio'][0]:.2f} [{before['ratio'][1]:.2f}, {before['ratio'][2]:.2f}]" if k == "wrap"
+                      else f"{b[0] / bo:.2f}")
+            row += f" {fmt(b)} | {bratio} |"
+        lines.append(row)
+    sp, total = now["split"], now["split_total_us"]
+    lines += [
+        "",
+        "Where a warm step goes (3 more passes of the motion, calls timed; evaluate includes the Jacobians it is "
+        "asked for; µs per step):",
+        "",
+        "| part | calls per step | µs per step | share of the step |",
+        "| --- | --- | --- | --- |",
+    ]
+    for k in ("evaluate", "jacobian", "walk"):
+        c, s = sp[k]
+        lines.append(f"| `{k}` | {c:.1f} | {s:.1f} | {100 * s / total:.0f} % |")
+    inside = sp["evaluate"][1] + sp["jacobian"][1] + sp["walk"][1]
+    lines.append(f"| everything else (solver.py, chain.py, verify, result) | | {total - inside:.1f} | "
+                 f"{100 * (total - inside) / total:.0f} % |")
+    lines.append(f"| whole warm step | | {total:.1f} | 100 % |")
+    lines += ["", "Largest own times in a warm step (cProfile, so slower than above; µs per step, own / cumulative):", ""]
+    lines.append("| function | own µs | cumulative µs |")
+    lines.append("| --- | --- | --- |")
+    for name, tt, ct in now["profile"]:
+        lines.append(f"| `{name}` | {tt:.1f} | {ct:.1f} |")
+    if "fresh" in now:
+        lines += ["", "Fresh process (import wrapsim, load the ellipsoid, one evaluate + Jacobian + walk) on an empty "
+                  "numba cache folder, then on the filled one (the first run also compiles the other kernels the "
+                  "calls reach):", "", "| run | wall s | CPU s | import + load s | first calls s |",
+                  "| --- | --- | --- | --- | --- |"]
+        for name, (wall, cpu, t_setup, t_first) in now["fresh"].items():
+            lines.append(f"| {name} | {wall:.2f} | {cpu:.2f} | {t_setup:.2f} | {t_first:.2f} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-record", action="store_true", help="print, do not write docs/results.md")
+    ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--before", help="figures of an earlier run (its --json) to show beside")
+    ap.add_argument("--repeats", type=int, default=REPEATS)
+    ap.add_argument("--no-fresh", action="store_true", help="skip the fresh-process start-up runs")
+    args = ap.parse_args()
+    now = measure(args.repeats, not args.no_fresh)
+    if args.json:
+        Path(args.json).write_text(json.dumps(now, indent=1))
+    before = json.loads(Path(args.before).read_text()) if args.before else None
+    body = report(now, before)
+    if args.no_record:
+        print(body)
+    else:
+        record("bench_mesh_kernels", body)
+
+
+if __name__ == "__main__":
+    main()
