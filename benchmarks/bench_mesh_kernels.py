@@ -145,12 +145,14 @@ def time_walk(model, steps) -> np.ndarray:
     return out
 
 
-def split(surface, case, first) -> tuple[dict, float]:
-    """Calls per warm step and seconds spent in evaluate / jacobian / walk, and the total."""
-    spent = {"evaluate": [0, 0.0], "jacobian": [0, 0.0], "walk": [0, 0.0]}
+def split(surface, case, first, passes: int = 3) -> dict:
+    """Per warm step: calls of evaluate / jacobian / walk and the µs spent in each, and the step's µs;
+    medians over the steps of ``passes`` runs of the motion (the steps are timed as in ``time_wrap``)."""
+    names = ("evaluate", "jacobian", "walk")
+    calls = dict.fromkeys(names, 0)
+    spent = dict.fromkeys(names, 0.0)
     originals = (contact_model.ContactModel.evaluate, contact_model.ContactModel.jacobian,
                  walker.SurfaceWalker.walk)
-
     depth = [0]
 
     def timed(name, fn):
@@ -163,21 +165,35 @@ def split(surface, case, first) -> tuple[dict, float]:
                 return fn(*args, **kwargs)
             finally:
                 depth[0] -= 1
-                spent[name][0] += 1
-                spent[name][1] += time.perf_counter() - t0
+                calls[name] += 1
+                spent[name] += time.perf_counter() - t0
         return wrapper
 
+    rows = []  # per step: calls and µs of each part, then the whole step's µs
     contact_model.ContactModel.evaluate = timed("evaluate", originals[0])
     contact_model.ContactModel.jacobian = timed("jacobian", originals[1])
     walker.SurfaceWalker.walk = timed("walk", originals[2])
     try:
-        totals = []
-        for _ in range(3):
-            totals.append(time_wrap(surface, case, first).sum())
+        for _ in range(passes):
+            r = first
+            for k in range(case.steps):
+                c0, s0 = dict(calls), dict(spent)
+                t0 = time.perf_counter()
+                r = wrapsim.wrap(surface, case.origin_at(k), case.insertion, warm_start=r)
+                r.rate(case.velocity)
+                total = time.perf_counter() - t0
+                rows.append([calls[n] - c0[n] for n in names] + [(spent[n] - s0[n]) * 1e6 for n in names]
+                            + [total * 1e6])
     finally:
         (contact_model.ContactModel.evaluate, contact_model.ContactModel.jacobian,
          walker.SurfaceWalker.walk) = originals
-    return spent, float(np.sum(totals))
+    rows = np.array(rows)
+    inside = rows[:, 3:6].sum(axis=1)
+    return {"calls": dict(zip(names, rows[:, :3].mean(axis=0).tolist())),
+            "us": dict(zip(names, np.median(rows[:, 3:6], axis=0).tolist())),
+            "inside_us": float(np.median(inside)), "step_us": float(np.median(rows[:, 6])),
+            "outside_us": float(np.median(rows[:, 6] - inside)),
+            "inside_share": float(np.median(inside / rows[:, 6]))}
 
 
 def profile(surface, case, first, top: int = 12) -> list[tuple[str, float, float]]:
@@ -233,10 +249,7 @@ def measure(repeats: int, fresh: bool) -> dict:
     for k, v in times.items():
         x = np.concatenate(v) * 1e6
         out["times"][k] = [float(np.median(x)), *iqr(x)]
-    spent, total = split(surface, case, first)
-    n_steps = 3 * case.steps
-    out["split"] = {k: [c / n_steps, s * 1e6 / n_steps] for k, (c, s) in spent.items()}
-    out["split_total_us"] = total * 1e6 / n_steps
+    out["split"] = split(surface, case, first)
     out["profile"] = profile(surface, case, first)
     if fresh:
         with tempfile.TemporaryDirectory() as cache:
@@ -277,22 +290,23 @@ def report(now: dict, before: dict | None) -> str:
                       else f"{b[0] / bo:.2f}")
             row += f" {fmt(b)} | {bratio} |"
         lines.append(row)
-    sp, total = now["split"], now["split_total_us"]
+    sp = now["split"]
     lines += [
         "",
-        "Where a warm step goes (3 more passes of the motion, calls timed; evaluate includes the Jacobians it is "
-        "asked for; µs per step):",
+        "Where a warm step goes (3 more passes of the motion with the calls timed; medians over the 150 steps; "
+        "`evaluate` includes the Jacobians it is asked for, `jacobian` is the chain's separate calls):",
         "",
-        "| part | calls per step | µs per step | share of the step |",
-        "| --- | --- | --- | --- |",
+        "| part | calls per step (mean) | µs per step (median) |",
+        "| --- | --- | --- |",
     ]
     for k in ("evaluate", "jacobian", "walk"):
-        c, s = sp[k]
-        lines.append(f"| `{k}` | {c:.1f} | {s:.1f} | {100 * s / total:.0f} % |")
-    inside = sp["evaluate"][1] + sp["jacobian"][1] + sp["walk"][1]
-    lines.append(f"| everything else (solver.py, chain.py, verify, result) | | {total - inside:.1f} | "
-                 f"{100 * (total - inside) / total:.0f} % |")
-    lines.append(f"| whole warm step | | {total:.1f} | 100 % |")
+        lines.append(f"| `{k}` | {sp['calls'][k]:.1f} | {sp['us'][k]:.1f} |")
+    lines += [
+        f"| the three together (kernels and their Python wrappers) | | {sp['inside_us']:.1f} "
+        f"({100 * sp['inside_share']:.0f} % of a step, median of the per-step shares) |",
+        f"| everything else (solver.py, chain.py, verify, locate, result) | | {sp['outside_us']:.1f} |",
+        f"| whole warm step | | {sp['step_us']:.1f} |",
+    ]
     lines += ["", "Largest own times in a warm step (cProfile, so slower than above; µs per step, own / cumulative):", ""]
     lines.append("| function | own µs | cumulative µs |")
     lines.append("| --- | --- | --- |")

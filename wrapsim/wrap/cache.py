@@ -1,4 +1,5 @@
-"""Per-surface solver data (walker, contact model, tangent stencils), owned by the solver layer.
+"""Per-surface solver data (walker, contact model and the arrays their compiled kernels read),
+owned by the solver layer.
 
 The data are built once per :class:`~wrapsim.Surface` on first use and kept in
 a weak-keyed dictionary: they live as long as the surface does and are never

@@ -45,6 +45,17 @@ barycentric weights of phi_P, hence the tangent field at Q, and that
 derivative is linear algebra on the distance rows.  So the Jacobian is the
 exact derivative of the discrete residual, which is what gives Newton its
 quadratic convergence; tests check it against full finite differences.
+
+Implementation.  :func:`contact_kernel` (numba, :mod:`wrapsim.compiled`) is the
+residual, the frames, the lengths and the Jacobian, over plain arrays that
+:class:`ContactModel` prepares once per surface: vertices, faces, vertex and
+face normals, the barycentric inverse maps, the vertex-gradient operator in
+CSR form (its rows 3 v + c are the tangent stencils: component c of the
+gradient at vertex v of any per-vertex field) and the distance table's float32
+matrix, or, in row-cache mode, the six rows of the two faces' corners.
+:meth:`ContactModel.jacobian` of an evaluation made without the Jacobian runs
+the kernel again on the same input (the residual part costs about as much as
+keeping its intermediates would).
 """
 
 from __future__ import annotations
@@ -66,6 +77,8 @@ IN_BARY, IN_ENDS, IN_SIZE = 0, 6, 12
 # 3-vectors x, N, T, B, D, Zu, Zv, then the two lengths and the heat weight.
 OUT_F, OUT_J, OUT_SIDES = 0, 4, 20
 OUT_LENGTH, OUT_LINEAR, OUT_WEIGHT, OUT_SIZE = 62, 63, 64, 65
+# Size of the kernel's work array: 137 values for the residual, 202 more for the Jacobian (checked at its end).
+_WORK_SIZE = 339
 
 
 @kernel
@@ -115,11 +128,31 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
     P's and then Q's corners in order.  ``inputs`` has the layout ``IN_*``.
     """
     faces = (face_P, face_Q)
-    corners = np.empty((2, 3), np.int64)
-    rows = np.empty((2, 3), np.int64)
-    bary = np.empty((2, 3))
-    X = np.zeros((2, 3))
-    Nt = np.zeros((2, 3))
+    index = np.empty(12, np.int64)
+    corners, rows = index[0:6].reshape((2, 3)), index[6:12].reshape((2, 3))
+    # Every intermediate is a view of one zeroed work array (one allocation per call).
+    work = np.zeros(_WORK_SIZE)
+    at = 0
+    bary, at = work[at:at + 6].reshape((2, 3)), at + 6
+    X, at = work[at:at + 6].reshape((2, 3)), at + 6
+    Nt, at = work[at:at + 6].reshape((2, 3)), at + 6
+    S, at = work[at:at + 9].reshape((3, 3)), at + 9
+    chord_vec, at = work[at:at + 3], at + 3
+    chord_dir, at = work[at:at + 6].reshape((2, 3)), at + 6
+    N, at = work[at:at + 6].reshape((2, 3)), at + 6
+    g, at = work[at:at + 18].reshape((2, 3, 3)), at + 18
+    gn, at = work[at:at + 6].reshape((2, 3)), at + 6
+    tau, at = work[at:at + 18].reshape((2, 3, 3)), at + 18
+    field, at = work[at:at + 6].reshape((2, 3)), at + 6
+    Tt, at = work[at:at + 6].reshape((2, 3)), at + 6
+    Tp, at = work[at:at + 6].reshape((2, 3)), at + 6
+    T, at = work[at:at + 6].reshape((2, 3)), at + 6
+    B, at = work[at:at + 6].reshape((2, 3)), at + 6
+    D, at = work[at:at + 6].reshape((2, 3)), at + 6
+    Zu, at = work[at:at + 6].reshape((2, 3)), at + 6
+    Zv, at = work[at:at + 6].reshape((2, 3)), at + 6
+    dist_end, at = work[at:at + 2], at + 2
+    r, at = work[at:at + 3], at + 3
     for s in range(2):
         for k in range(3):
             v = F[faces[s], k]
@@ -131,34 +164,28 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
                 X[s, c] += bary[s, k] * V[corners[s, k], c]
                 Nt[s, c] += bary[s, k] * vertex_normals[corners[s, k], c]
     # Heat distance between the points (symmetrized block S between the corners), the chord, their blend.
-    S = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             S[i, j] = 0.5 * (np.float64(dist[rows[0, i], corners[1, j]]) + np.float64(dist[rows[1, j], corners[0, i]]))
     heat = 0.0
     for j in range(3):
         heat += (bary[0, 0] * S[0, j] + bary[0, 1] * S[1, j] + bary[0, 2] * S[2, j]) * bary[1, j]
-    chord_vec = X[1] - X[0]
+    for c in range(3):
+        chord_vec[c] = X[1, c] - X[0, c]
     chord = np.sqrt(_dot(chord_vec, chord_vec))
     sb = min(max((heat - blend_lo) / blend_width, 0.0), 1.0)
     w = sb * sb * (3.0 - 2.0 * sb)
     dw_dheat = 6.0 * sb * (1.0 - sb) / blend_width
-    chord_dir = np.zeros((2, 3))
     if chord > 0:
         for c in range(3):
             chord_dir[0, c] = chord_vec[c] / chord
             chord_dir[1, c] = -chord_vec[c] / chord
     # Normals (eq. 4).
-    N = np.empty((2, 3))
     for s in range(2):
         norm = np.sqrt(_dot(Nt[s], Nt[s]))
         for c in range(3):
             N[s, c] = Nt[s, c] / norm
     # Tangent fields: at side s the field of the other side's point, from the vertex gradients g at s's corners.
-    g = np.zeros((2, 3, 3))
-    gn = np.zeros((2, 3))
-    tau = np.zeros((2, 3, 3))
-    field = np.zeros((2, 3))
     correction = 0.0
     if w > 0.0:
         for s in range(2):
@@ -176,17 +203,13 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
             # Gradient-corrected interpolation at this end: sum_k beta_k (phi_k + g_k.(x - x_k)/2).
             acc = 0.0
             for i in range(3):
-                acc += bary[s, i] * _dot(g[s, i], X[s] - V[corners[s, i]])
+                v = corners[s, i]
+                acc += bary[s, i] * (g[s, i, 0] * (X[s, 0] - V[v, 0]) + g[s, i, 1] * (X[s, 1] - V[v, 1])
+                                     + g[s, i, 2] * (X[s, 2] - V[v, 2]))
             correction += 0.5 * acc
-    Tt = w * field + (1.0 - w) * chord_dir
-    Tp = np.empty((2, 3))
-    T = np.empty((2, 3))
-    B = np.empty((2, 3))
-    D = np.empty((2, 3))
-    Zu = np.empty((2, 3))
-    Zv = np.empty((2, 3))
-    dist_end = np.empty(2)
     for s in range(2):
+        for c in range(3):
+            Tt[s, c] = w * field[s, c] + (1.0 - w) * chord_dir[s, c]
         a = _dot(Tt[s], N[s])
         for c in range(3):
             Tp[s, c] = Tt[s, c] - a * N[s, c]
@@ -203,7 +226,8 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
         for c in range(3):
             T[s, c] = Tp[s, c] / Tn
         _cross_into(T[s], N[s], B[s])
-        r = X[s] - inputs[IN_ENDS + 3 * s:IN_ENDS + 3 * s + 3]
+        for c in range(3):
+            r[c] = X[s, c] - inputs[IN_ENDS + 3 * s + c]
         dist_end[s] = np.sqrt(_dot(r, r))
         tn, bn = _dot(T[s], nf), _dot(B[s], nf)
         for c in range(3):
@@ -231,8 +255,23 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
         return
     # --- the Jacobian: forward derivatives along (u_P, v_P, u_Q, v_Q) -------------------------
     # Own barycentric and position rates: parameter d = 2 s + (0 for u, 1 for v) moves side s by Zu or Zv.
-    dbary = np.zeros((2, 4, 3))
-    dX = np.zeros((2, 4, 3))
+    dbary, at = work[at:at + 24].reshape((2, 4, 3)), at + 24
+    dX, at = work[at:at + 24].reshape((2, 4, 3)), at + 24
+    dw, at = work[at:at + 4], at + 4
+    dchord_dir, at = work[at:at + 24].reshape((2, 4, 3)), at + 24
+    dchord, at = work[at:at + 12].reshape((4, 3)), at + 12
+    dv, at = work[at:at + 12].reshape((4, 3)), at + 12
+    dN, at = work[at:at + 24].reshape((2, 4, 3)), at + 24
+    dTt, at = work[at:at + 24].reshape((2, 4, 3)), at + 24
+    dNt, at = work[at:at + 12].reshape((4, 3)), at + 12
+    dg, at = work[at:at + 3], at + 3
+    acc, at = work[at:at + 3], at + 3
+    dTp, at = work[at:at + 12].reshape((4, 3)), at + 12
+    dT, at = work[at:at + 12].reshape((4, 3)), at + 12
+    cross_a, at = work[at:at + 3], at + 3
+    cross_b, at = work[at:at + 3], at + 3
+    dD, at = work[at:at + 3], at + 3
+    dB, at = work[at:at + 3], at + 3
     for s in range(2):
         for u in range(2):
             Z = Zu[s] if u == 0 else Zv[s]
@@ -242,7 +281,6 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
             dbary[s, d, 0], dbary[s, d, 1], dbary[s, d, 2] = mu, nu, -(mu + nu)
             for c in range(3):
                 dX[s, d, c] = Z[c]
-    dw = np.empty(4)
     for d in range(4):
         h0 = 0.0
         h1 = 0.0
@@ -251,17 +289,15 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
         for i in range(3):
             h1 += (dbary[1, d, 0] * S[i, 0] + dbary[1, d, 1] * S[i, 1] + dbary[1, d, 2] * S[i, 2]) * bary[0, i]
         dw[d] = dw_dheat * (h0 + h1)
-    dchord_dir = np.zeros((2, 4, 3))
     if chord > 0:
-        dchord = np.empty((4, 3))
-        _unit_derivative(chord_vec, dX[1] - dX[0], dchord)
+        for d in range(4):
+            for c in range(3):
+                dv[d, c] = dX[1, d, c] - dX[0, d, c]
+        _unit_derivative(chord_vec, dv, dchord)
         for d in range(4):
             for c in range(3):
                 dchord_dir[0, d, c] = dchord[d, c]
                 dchord_dir[1, d, c] = -dchord[d, c]
-    dN = np.empty((2, 4, 3))
-    dTt = np.empty((2, 4, 3))
-    dNt = np.zeros((4, 3))
     for s in range(2):
         dNt[:] = 0.0
         for d in range(4):
@@ -273,8 +309,6 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
             for c in range(3):
                 dTt[s, d, c] = dw[d] * (field[s, c] - chord_dir[s, c]) + (1.0 - w) * dchord_dir[s, d, c]
     if w > 0.0:
-        dg = np.empty(3)
-        acc = np.empty(3)
         for s in range(2):
             o = 1 - s
             for d in range(4):
@@ -296,12 +330,6 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
                             acc[c] += bary[s, i] * (-(dg[c] - a * (g[s, i, c] / scale)) / div)
                 for c in range(3):
                     dTt[s, d, c] += w * acc[c]
-    dTp = np.empty((4, 3))
-    dT = np.empty((4, 3))
-    cross_a = np.empty(3)
-    cross_b = np.empty(3)
-    dD = np.empty(3)
-    dB = np.empty(3)
     for s in range(2):
         TtN = _dot(Tt[s], N[s])
         for d in range(4):
@@ -319,6 +347,7 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
                 dD[c] = (dX[s, d, c] - a * D[s, c]) / dist_end[s]
             out[OUT_J + 4 * (2 * s) + d] = _dot(dD, N[s]) + _dot(dN[s, d], D[s])
             out[OUT_J + 4 * (2 * s + 1) + d] = _dot(dD, B[s]) + _dot(dB, D[s])
+    assert at == _WORK_SIZE, at
 
 
 class JacobianState(NamedTuple):
