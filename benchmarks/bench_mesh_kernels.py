@@ -196,19 +196,25 @@ def split(surface, case, first, passes: int = 3) -> dict:
             "inside_share": float(np.median(inside / rows[:, 6]))}
 
 
-def profile(surface, case, first, top: int = 12) -> list[tuple[str, float, float]]:
-    """(function, own µs per step, cumulative µs per step) of the largest own times in warm steps."""
+def profile(surface, case, first, top: int = 12) -> dict:
+    """(function, own µs per step, cumulative µs per step, calls per step) of warm steps: the largest
+    own times of any function, and the largest cumulative times of wrapsim's functions (the phases)."""
     prof = cProfile.Profile()
     prof.enable()
     time_wrap(surface, case, first)
     prof.disable()
     stats = pstats.Stats(prof).stats
-    rows = []
-    for (file, line, name), (_, _, tt, ct, _) in stats.items():
-        short = f"{os.path.relpath(file, ROOT) if file.startswith(str(ROOT)) else os.path.basename(file)}:{name}"
-        rows.append((short, tt * 1e6 / case.steps, ct * 1e6 / case.steps))
+    rows, ours = [], []
+    for (file, line, name), (_, calls, tt, ct, _) in stats.items():
+        inside = file.startswith(str(ROOT / "wrapsim"))
+        short = f"{os.path.relpath(file, ROOT) if inside else os.path.basename(file)}:{name}"
+        row = (short, tt * 1e6 / case.steps, ct * 1e6 / case.steps, calls / case.steps)
+        rows.append(row)
+        if inside:
+            ours.append(row)
     rows.sort(key=lambda r: -r[1])
-    return rows[:top]
+    ours.sort(key=lambda r: -r[2])
+    return {"own": rows[:top], "cumulative": ours[:2 * top]}
 
 
 def fresh_process(cache: str) -> tuple[float, float, float, float]:
@@ -307,11 +313,12 @@ def report(now: dict, before: dict | None) -> str:
         f"| everything else (solver.py, chain.py, verify, locate, result) | | {sp['outside_us']:.1f} |",
         f"| whole warm step | | {sp['step_us']:.1f} |",
     ]
-    lines += ["", "Largest own times in a warm step (cProfile, so slower than above; µs per step, own / cumulative):", ""]
-    lines.append("| function | own µs | cumulative µs |")
-    lines.append("| --- | --- | --- |")
-    for name, tt, ct in now["profile"]:
-        lines.append(f"| `{name}` | {tt:.1f} | {ct:.1f} |")
+    for key, title in (("cumulative", "wrapsim's functions by cumulative time (the phases of a step)"),
+                       ("own", "largest own times, any function")):
+        lines += ["", f"Warm steps under cProfile (slower than above), {title}; µs per step:", "",
+                  "| function | calls per step | own µs | cumulative µs |", "| --- | --- | --- | --- |"]
+        for name, tt, ct, calls in now["profile"][key]:
+            lines.append(f"| `{name}` | {calls:.1f} | {tt:.1f} | {ct:.1f} |")
     if "fresh" in now:
         lines += ["", "Fresh process (import wrapsim, load the ellipsoid, one evaluate + Jacobian + walk) on an empty "
                   "numba cache folder, then on the filled one (the first run also compiles the other kernels the "
