@@ -68,18 +68,19 @@ REPEATS = 7
 
 FRESH = """
 import time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 import numpy as np
 import wrapsim
 from wrapsim.wrap.cache import model_of
 s = wrapsim.load_surface("ellipsoid")
 model = model_of(s)
-t1 = time.perf_counter()
+s.distance_table
+t1, c1 = time.perf_counter(), time.process_time()
 P, Q = (10, np.array([0.2, 0.3, 0.5])), (2000, np.array([0.3, 0.3, 0.4]))
 ev = model.evaluate(P, Q, np.array([2.5, 0.5, 0.3]), np.array([-2.5, 0.2, -0.4]), jacobian=True)
 model.walker.walk(P[0], P[1], 0.05 * ev.P.Zu)
-t2 = time.perf_counter()
-print(t1 - t0, t2 - t1)
+t2, c2 = time.perf_counter(), time.process_time()
+print(t1 - t0, t2 - t1, c1 - c0, c2 - c1)
 """
 
 
@@ -217,8 +218,8 @@ def profile(surface, case, first, top: int = 12) -> dict:
     return {"own": rows[:top], "cumulative": ours[:2 * top]}
 
 
-def fresh_process(cache: str) -> tuple[float, float, float, float]:
-    """Wall and CPU seconds of a fresh process, and its set-up / first-calls split (wall)."""
+def fresh_process(cache: str) -> tuple[float, ...]:
+    """Wall and CPU seconds of a fresh process, and its set-up / first-calls split (wall, then CPU)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -227,8 +228,7 @@ def fresh_process(cache: str) -> tuple[float, float, float, float]:
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    t_setup, t_first = map(float, run.stdout.split())
-    return wall, cpu, t_setup, t_first
+    return (wall, cpu, *map(float, run.stdout.split()))
 
 
 def measure(repeats: int, fresh: bool) -> dict:
@@ -320,12 +320,14 @@ def report(now: dict, before: dict | None) -> str:
         for name, tt, ct, calls in now["profile"][key]:
             lines.append(f"| `{name}` | {calls:.1f} | {tt:.1f} | {ct:.1f} |")
     if "fresh" in now:
-        lines += ["", "Fresh process (import wrapsim, load the ellipsoid, one evaluate + Jacobian + walk) on an empty "
-                  "numba cache folder, then on the filled one (the first run also compiles the other kernels the "
-                  "calls reach):", "", "| run | wall s | CPU s | import + load s | first calls s |",
+        lines += ["", "Fresh process (import wrapsim, load the ellipsoid with its cached distance table, then one "
+                  "evaluate + Jacobian + walk: the first calls compile or load the mesh kernels) on an empty numba "
+                  "cache folder, then on the filled one; seconds, wall and CPU:", "",
+                  "| run | whole process wall | whole process CPU | import + load wall / CPU | first calls wall / CPU |",
                   "| --- | --- | --- | --- | --- |"]
-        for name, (wall, cpu, t_setup, t_first) in now["fresh"].items():
-            lines.append(f"| {name} | {wall:.2f} | {cpu:.2f} | {t_setup:.2f} | {t_first:.2f} |")
+        for name, (wall, cpu, t_setup, t_first, c_setup, c_first) in now["fresh"].items():
+            lines.append(f"| {name} | {wall:.2f} | {cpu:.2f} | {t_setup:.2f} / {c_setup:.2f} | "
+                         f"{t_first:.2f} / {c_first:.2f} |")
     return "\n".join(lines)
 
 
