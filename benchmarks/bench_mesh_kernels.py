@@ -251,7 +251,8 @@ def measure(repeats: int, fresh: bool) -> dict:
         times["evaluate"].append(time_evaluate(model, case, steps, False))
         times["walk"].append(time_walk(model, steps))
         ratios.append(np.median(tw) / np.median(to))
-    out = {"commit": library_commit(), "repeats": repeats, "times": {}, "ratio": [float(np.median(ratios)), *iqr(ratios)]}
+    out = {"commit": library_commit(), "repeats": repeats, "times": {},
+           "ratio": [float(np.median(ratios)), *iqr(ratios)]}
     for k, v in times.items():
         x = np.concatenate(v) * 1e6
         out["times"][k] = [float(np.median(x)), *iqr(x)]
@@ -269,7 +270,9 @@ def fmt(t) -> str:
 
 def report(now: dict, before: dict | None) -> str:
     o = now["times"]["opensim"][0]
-    head = "| call | µs now | / OpenSim |" + (f" µs before ({before['commit']}) | / OpenSim before |" if before else "")
+    head = "| call | µs now | / OpenSim |"
+    if before:
+        head += f" µs before ({before['commit']}) | / OpenSim before |"
     lines = [
         "## Mesh solver kernels: wrapsim vs OpenSim 4.6 (benchmarks/bench_mesh_kernels.py)",
         "",
@@ -284,7 +287,8 @@ def report(now: dict, before: dict | None) -> str:
     ]
     labels = {"opensim": "OpenSim warm evaluation (length + speed)", "wrap": "wrapsim warm step (`wrap` + `rate`)",
               "evaluate+jacobian": "`ContactModel.evaluate(..., jacobian=True)`",
-              "evaluate": "`ContactModel.evaluate(..., jacobian=False)`", "walk": "`SurfaceWalker.walk` (predictor step)"}
+              "evaluate": "`ContactModel.evaluate(..., jacobian=False)`",
+              "walk": "`SurfaceWalker.walk` (predictor step)"}
     for k, label in labels.items():
         t = now["times"][k]
         ratio = (f"{now['ratio'][0]:.2f} [{now['ratio'][1]:.2f}, {now['ratio'][2]:.2f}]" if k == "wrap"
@@ -323,7 +327,8 @@ def report(now: dict, before: dict | None) -> str:
         lines += ["", "Fresh process (import wrapsim, load the ellipsoid with its cached distance table, then one "
                   "evaluate + Jacobian + walk: the first calls compile or load the mesh kernels) on an empty numba "
                   "cache folder, then on the filled one; seconds, wall and CPU:", "",
-                  "| run | whole process wall | whole process CPU | import + load wall / CPU | first calls wall / CPU |",
+                  "| run | whole process wall | whole process CPU | import + load wall / CPU "
+                  "| first calls wall / CPU |",
                   "| --- | --- | --- | --- | --- |"]
         for name, (wall, cpu, t_setup, t_first, c_setup, c_first) in now["fresh"].items():
             lines.append(f"| {name} | {wall:.2f} | {cpu:.2f} | {t_setup:.2f} / {c_setup:.2f} | "

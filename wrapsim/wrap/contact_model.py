@@ -347,7 +347,7 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
                 dD[c] = (dX[s, d, c] - a * D[s, c]) / dist_end[s]
             out[OUT_J + 4 * (2 * s) + d] = _dot(dD, N[s]) + _dot(dN[s, d], D[s])
             out[OUT_J + 4 * (2 * s + 1) + d] = _dot(dD, B[s]) + _dot(dB, D[s])
-    assert at == _WORK_SIZE, at
+    assert at == _WORK_SIZE, at  # the work array's layout (an invariant of this code, not of its input)
 
 
 class JacobianState(NamedTuple):
