@@ -15,8 +15,11 @@ that scene's 50-step, 0.02 s motion of the origin.  In one process, interleaved
 - ``walk``: ``SurfaceWalker.walk`` moving the step's entry point by its
   displacement to the next step's (what the warm-start predictor does).
 
-Medians and interquartile ranges of the per-call times over all repeats; the
-ratio to OpenSim is per repeat (median over the 50 steps), median [IQR].
+Per-call times are CPU time of the calling thread (``time.thread_time``), for
+OpenSim and wrapsim alike: on a shared machine wall time mostly measures the
+other processes.  Medians and interquartile ranges of the per-call times over
+all repeats; the ratio to OpenSim is per repeat (median over the 50 steps),
+median [IQR].
 
 Where a warm step's time goes: one more pass of the warm steps with
 ``ContactModel.evaluate``, ``ContactModel.jacobian`` and ``SurfaceWalker.walk``
@@ -65,6 +68,9 @@ from wrapsim.wrap import contact_model, walker  # noqa: E402
 from wrapsim.wrap.cache import model_of  # noqa: E402
 
 REPEATS = 7
+#: Per-call times are this thread's CPU time: on the shared 2-core machine wall time mostly measures
+#: the other processes (a 40 µs call descheduled once costs milliseconds); both sides use the same clock.
+clock = time.thread_time
 
 FRESH = """
 import time
@@ -106,9 +112,9 @@ def time_opensim(scene, case) -> np.ndarray:
     out = np.empty(case.steps)
     for k in range(case.steps):
         O = case.origin_at(k)
-        t0 = time.perf_counter()
+        t0 = clock()
         scene.evaluate(O, case.velocity)
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out
 
 
@@ -117,10 +123,10 @@ def time_wrap(surface, case, first) -> np.ndarray:
     r = first
     for k in range(case.steps):
         O = case.origin_at(k)
-        t0 = time.perf_counter()
+        t0 = clock()
         r = wrapsim.wrap(surface, O, case.insertion, warm_start=r)
         r.rate(case.velocity)
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out
 
 
@@ -128,9 +134,9 @@ def time_evaluate(model, case, steps, jac: bool) -> np.ndarray:
     out = np.empty(len(steps))
     for k, (P, Q, _) in enumerate(steps):
         O = case.origin_at(k)
-        t0 = time.perf_counter()
+        t0 = clock()
         model.evaluate(P, Q, O, case.insertion, jacobian=jac)
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out
 
 
@@ -140,9 +146,9 @@ def time_walk(model, steps) -> np.ndarray:
     for k in range(len(steps) - 1):
         (face, bary), _, x = steps[k]
         Z = steps[k + 1][2] - x
-        t0 = time.perf_counter()
+        t0 = clock()
         w.walk(face, bary, Z)
-        out[k] = time.perf_counter() - t0
+        out[k] = clock() - t0
     return out
 
 
@@ -161,13 +167,13 @@ def split(surface, case, first, passes: int = 3) -> dict:
             if depth[0]:  # a jacobian inside evaluate(jacobian=True): counted in evaluate's time
                 return fn(*args, **kwargs)
             depth[0] += 1
-            t0 = time.perf_counter()
+            t0 = clock()
             try:
                 return fn(*args, **kwargs)
             finally:
                 depth[0] -= 1
                 calls[name] += 1
-                spent[name] += time.perf_counter() - t0
+                spent[name] += clock() - t0
         return wrapper
 
     rows = []  # per step: calls and µs of each part, then the whole step's µs
@@ -179,10 +185,10 @@ def split(surface, case, first, passes: int = 3) -> dict:
             r = first
             for k in range(case.steps):
                 c0, s0 = dict(calls), dict(spent)
-                t0 = time.perf_counter()
+                t0 = clock()
                 r = wrapsim.wrap(surface, case.origin_at(k), case.insertion, warm_start=r)
                 r.rate(case.velocity)
-                total = time.perf_counter() - t0
+                total = clock() - t0
                 rows.append([calls[n] - c0[n] for n in names] + [(spent[n] - s0[n]) * 1e6 for n in names]
                             + [total * 1e6])
     finally:
@@ -278,7 +284,7 @@ def report(now: dict, before: dict | None) -> str:
         "",
         f"wrapsim at {now['commit']}.  Built-in 2562-vertex ellipsoid (the mesh twin of the ellipsoid (1, 0.75, "
         f"0.5)), the 50-step 0.02 s origin motion of tests/analytic/opensim_scene.py's ellipsoid scene, "
-        f"{now['repeats']} interleaved repeats; µs per call, median [IQR] over all calls; the ratio of a warm step is "
+        f"{now['repeats']} interleaved repeats; CPU µs per call (thread time), median [IQR] over all calls; the ratio of a warm step is "
         "per repeat (median of 50 steps) / OpenSim's, median [IQR]; other rows / OpenSim's median.  "
         "Issue 10's goal: a warm step (`wrap` + `rate`) ≤ 1.5 x OpenSim's warm ellipsoid evaluation.",
         "",
