@@ -286,7 +286,9 @@ def report(now: dict, before: dict | None) -> str:
         f"0.5)), the 50-step 0.02 s origin motion of tests/analytic/opensim_scene.py's ellipsoid scene, "
         f"{now['repeats']} interleaved repeats; CPU µs per call (thread time), median [IQR] over all calls; the ratio of a warm step is "
         "per repeat (median of 50 steps) / OpenSim's, median [IQR]; other rows / OpenSim's median.  "
-        "Issue 10's goal: a warm step (`wrap` + `rate`) ≤ 1.5 x OpenSim's warm ellipsoid evaluation.",
+        "Issue 10's goal: a warm step (`wrap` + `rate`) ≤ 1.5 x OpenSim's warm ellipsoid evaluation."
+        + (f"  *Before*: the same script on the tree at {before['commit']} (numpy contact model and walk), "
+           "run just before, with its own OpenSim timings." if before else ""),
         "",
         head,
         "| --- | --- | --- |" + (" --- | --- |" if before else ""),
