@@ -168,8 +168,7 @@ def ellipsoid_motions(ellipsoids) -> dict:
     return out
 
 
-@pytest.mark.parametrize("shape", ["analytic", pytest.param("mesh", marks=pytest.mark.xfail(
-    strict=True, reason="issue 9 not reached: the 2562-vertex twin loses a normal motion's branch"))])
+@pytest.mark.parametrize("shape", ["analytic", "mesh"])
 def test_ellipsoid_warm_motions_keep_their_branch(ellipsoid_motions, shape):
     runs = ellipsoid_motions[shape]
     assert len(runs) >= 9
