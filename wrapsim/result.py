@@ -45,6 +45,9 @@ class Status(str, enum.Enum):
     NEWTON_FAILED = "newton_failed"
     #: Newton converged on a path that fails verification (folds back, or passes through an obstacle).
     INVALID_PATH = "invalid_path"
+    #: An endpoint is inside (or on) an obstacle, so no path exists.  The solvers refuse such
+    #: endpoints with InputError; the environment reports this status when a step moves one in.
+    ENDPOINT_INSIDE = "endpoint_inside"
 
     @property
     def ok(self) -> bool:
