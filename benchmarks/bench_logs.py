@@ -48,7 +48,8 @@ def _state(rng: np.random.Generator, k: int) -> dict:
     s = missing_state()
     s.update(t=DT * k, step=k, origin=rng.normal(size=3), insertion=rng.normal(size=3),
              v_origin=rng.normal(size=3), v_insertion=rng.normal(size=3), status="converged", converged=True,
-             events="touch_down" if k % 25 == 1 else "", contacts=1, entry=rng.normal(size=3),
+             events="touch_down" if k % 25 == 1 else "", contacts=1, has_contact=True, has_length=True,
+             entry=rng.normal(size=3),
              exit=rng.normal(size=3), length=float(rng.random()), geodesic_length=float(rng.random()),
              length_rate_fd=float(rng.normal()), has_length_rate_fd=True, length_rate_scholz=float(rng.normal()),
              length_ref=float(rng.random()), length_rate_ref=float(rng.normal()), reference_status="converged",

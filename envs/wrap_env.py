@@ -18,7 +18,7 @@ from wrapsim import checks, defaults
 from wrapsim.analytic import Shape, twin
 from wrapsim.api import wrap
 from wrapsim.errors import InputError, WrapsimError
-from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
+from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS, fill_value
 from wrapsim.mesh import Surface, load_surface
 from wrapsim.result import Status, WrapResult
 from wrapsim.wrap.cases import bounding_sphere, random_cases
@@ -52,16 +52,12 @@ OBSERVATION = (
 OBS_SIZE = 26
 
 
-def _missing(kind: str) -> Any:
-    return {"float": math.nan, "vec3": np.full(3, math.nan), "str": "", "str_list": ""}[kind]
-
-
 def _coerce(field, value: Any) -> Any:
     """One ``info`` value in the convention of :mod:`wrapsim.logs.state` for its kind."""
     if value is None:
-        if field.kind not in ("float", "vec3", "str", "str_list"):
+        if not (field.nullable or field.kind in ("str", "str_list")):
             raise InputError(f"state field {field.name} ({field.kind}) cannot be missing")
-        return _missing(field.kind)
+        return fill_value(field.kind)
     if field.kind == "float":
         return float(value)
     if field.kind == "int":
@@ -80,7 +76,8 @@ def _coerce(field, value: Any) -> Any:
 def state_info(values: dict) -> dict:
     """``info`` built from :data:`~wrapsim.logs.state.STATE_FIELDS`: exactly its keys, one type each.
 
-    ``values`` maps every field name to its value or None (missing: NaN, NaN x 3 or "").
+    ``values`` maps every field name to its value or None (missing: the fill 0.0, zeros or "", never NaN,
+    so that Gymnasium's ``==`` on infos holds; the ``has_*`` flags say what is missing).
     """
     if set(values) != set(STATE_FIELD_NAMES):
         extra, lost = sorted(set(values) - set(STATE_FIELD_NAMES)), sorted(set(STATE_FIELD_NAMES) - set(values))
@@ -178,7 +175,7 @@ class WrapEnv(gym.Env):
     | 21    | target rate dL*/dt / max_speed                              | 1    | (-inf, inf) |
     | 22    | sin(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 23    | cos(2 pi t / target_period)                                 | 1    | [-1, 1] |
-    | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path) | 1 | {0..4} |
+    | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path, 5 endpoint inside) | 1 | {0..5} |
     | 25    | stale flag: 1 when this step's solve failed and columns 6-21 show the last valid path | 1 | {0, 1} |
 
     Every value is finite and nothing is clipped: a failed solve (its length
@@ -209,15 +206,20 @@ class WrapEnv(gym.Env):
     ``max_episode_steps=50`` (1 s), ``gymnasium.make(..., max_episode_steps=N)``
     sets another limit; a ``WrapEnv`` made directly never truncates.
     Terminated when an endpoint enters the obstacle (``info["status"]``
-    ``"invalid_path"``, ``info["failure"]`` says which endpoint) or the solver
+    ``"endpoint_inside"``, :attr:`wrapsim.Status.ENDPOINT_INSIDE`;
+    ``info["failure"]`` says which endpoint) or the solver
     fails after its own fallbacks (``info["failure"]`` says how).  Stepping a
     terminated episode raises :class:`wrapsim.InputError` until ``reset()``.
 
     ## Info
     Exactly the fields of :data:`wrapsim.logs.state.STATE_FIELDS` on every
-    step, reset included, one type each (NaN and a ``has_*`` flag where a
-    value does not exist, ``""`` for missing strings, comma-separated strings
-    for ``events`` and ``fallbacks``), so vector envs can stack them.
+    step, reset included, one type each, so vector envs can stack them.
+    Where a value does not exist its ``has_*`` flag (``has_length``,
+    ``has_contact``, ``has_length_rate_fd``, ``has_reference``) is False and
+    the value is the fill 0.0 (zeros for a point), never NaN: Gymnasium
+    compares infos with ``==`` and NaN is unequal to itself.  Missing strings
+    are ``""``; ``events`` and ``fallbacks`` are comma-separated strings.  The
+    log writes ``null`` where a flag is False (``read_log`` gives NaN).
 
     ## Arguments
     - ``surface``: a :class:`wrapsim.Surface`, an analytic shape, a built-in
@@ -387,9 +389,8 @@ class WrapEnv(gym.Env):
         self._O, self._I = O, I
         try:
             result = wrap(self.obstacle, O, I, warm_start=self._result, **self.solver_options)
-        except InputError as err:  # the solver refuses endpoints inside (or on) the obstacle, or equal
-            reason = f"endpoint entered the obstacle: {err}" if " inside " in str(err) else str(err)
-            result = WrapResult(O, I, Status.INVALID_PATH, (), math.nan, np.zeros(0), 0, False, failure=reason)
+        except InputError as err:  # the solver refuses endpoints inside (or on) the obstacle, or equal ones
+            result = self._refused(O, I, err)
         terminated = not result.status.ok
         previous = self._shown
         if result.status.ok:
@@ -424,6 +425,22 @@ class WrapEnv(gym.Env):
         a = np.clip(a, -1.0, 1.0) * self.max_speed
         zero = np.zeros(3)
         return {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+
+    def _refused(self, O: np.ndarray, I: np.ndarray, err: InputError) -> WrapResult:
+        """The failed result of a step whose endpoints the solver refused: ENDPOINT_INSIDE, naming the
+        endpoint(s) inside, or INVALID_PATH when they coincide."""
+        if np.array_equal(O, I):
+            return WrapResult(O, I, Status.INVALID_PATH, (), math.nan, np.zeros(0), 0, False,
+                              failure=f"origin and insertion coincide at {O.tolist()}: {err}")
+        inside = [name for name, x in (("origin", O), ("insertion", I)) if self._inside(x)] or ["an endpoint"]
+        return WrapResult(O, I, Status.ENDPOINT_INSIDE, (), math.nan, np.zeros(0), 0, False,
+                          failure=f"{' and '.join(inside)} entered the obstacle: {err}")
+
+    def _inside(self, x: np.ndarray) -> bool:
+        """True when ``x`` is inside or on the obstacle (the solver's own test decides; this one names it)."""
+        if self.is_mesh:
+            return self.obstacle.signed_distance(x) <= defaults.ON_SURFACE_RTOL * self.obstacle.mean_edge_length
+        return float(self.obstacle.value(x)) <= 0.0
 
     def _scripted_velocities(self, result: WrapResult):
         if self.motion is None:
@@ -468,16 +485,18 @@ class WrapEnv(gym.Env):
         has_fd = fd is not None and math.isfinite(fd)
         target, target_rate = self._target(self._step, self._t, self._length0)
         d = result.diagnostics
+        ok = result.status.ok
         info = state_info({
             "t": self._t, "step": self._step, "origin": self._O, "insertion": self._I,
             "v_origin": v_o, "v_insertion": v_i,
             "status": result.status, "converged": result.converged, "failure": result.failure,
-            "events": events, "contacts": len(result.segments),
+            "has_length": ok, "events": events, "contacts": len(result.segments),
+            "has_contact": result.in_contact,
             "entry": result.entry.xyz if result.in_contact else None,
             "exit": result.exit.xyz if result.in_contact else None,
-            "length": result.length, "geodesic_length": result.geodesic_length,
+            "length": result.length if ok else None, "geodesic_length": result.geodesic_length if ok else None,
             "length_rate_fd": fd if has_fd else None, "has_length_rate_fd": has_fd,
-            "length_rate_scholz": result.rate(v_o, v_i),
+            "length_rate_scholz": result.rate(v_o, v_i) if ok else None,
             "length_ref": ref.length if has_ref else None,
             "length_rate_ref": ref.rate(v_o, v_i) if has_ref else None,
             "reference_status": "" if ref is None else ref.status,

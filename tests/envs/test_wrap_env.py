@@ -13,6 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import wrapsim
+from conftest import BONES, bone_path
 from wrapsim.envs.wrap_env import OBS_SIZE, STATUS_CODES, WrapEnv
 from wrapsim.logs import read_log, validate_log
 from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
@@ -78,6 +79,19 @@ def test_check_env_passes(sphere):
     check_env(WrapEnv(sphere), skip_render_check=True)
     check_env(WrapEnv(sphere, motion="normal"), skip_render_check=True)
     check_env(WrapEnv(sphere, moving="both"), skip_render_check=True)
+
+
+@pytest.mark.parametrize("bone", BONES)
+def test_check_env_passes_on_every_bone(bone):
+    """Bones have no analytic twin: the missing reference is 0.0 with has_reference False, never NaN
+    (check_env's determinism check compares infos with ==)."""
+    surface = wrapsim.load_surface(bone_path(bone), repair=bone == "scapula_rv")  # its file is non-manifold
+    env = WrapEnv(surface)
+    assert env.reference is None
+    check_env(env, skip_render_check=True)
+    _, info = env.reset(seed=0)
+    assert not info["has_reference"] and info["length_ref"] == 0.0
+    _check_info(info)
 
 
 def test_check_env_passes_without_matplotlib():
@@ -155,8 +169,9 @@ def test_info_has_exactly_the_state_fields_with_one_type(sphere):
     env = WrapEnv(sphere, motion="tangent", origin=O0, insertion=I0)
     _, info = env.reset()
     _check_info(info)
-    assert not info["has_length_rate_fd"] and math.isnan(info["length_rate_fd"])
+    assert not info["has_length_rate_fd"] and info["length_rate_fd"] == 0.0  # the fill, never NaN
     assert info["has_reference"] and info["reference_status"] == "converged"
+    assert info["has_length"] and info["has_contact"] and info["contacts"] == 1
     np.testing.assert_array_equal(info["v_origin"], 0.0)
     for _ in range(3):
         _, _, _, _, info = env.step(None)
@@ -165,7 +180,7 @@ def test_info_has_exactly_the_state_fields_with_one_type(sphere):
     no_ref = WrapEnv(sphere, origin=O0, insertion=I0, reference=None)
     _, info = no_ref.reset()
     _check_info(info)
-    assert not info["has_reference"] and info["reference_status"] == "" and math.isnan(info["length_ref"])
+    assert not info["has_reference"] and info["reference_status"] == "" and info["length_ref"] == 0.0
 
 
 def test_scripted_motion_matches_hand_computed_lengths(sphere):
@@ -308,12 +323,14 @@ def test_entering_the_obstacle_terminates_with_the_real_reason(sphere):
     _, info0 = env.reset()
     obs, reward, terminated, truncated, info = env.step(np.array([0.9, -0.2, -0.15], np.float32))
     assert terminated and not truncated
-    assert info["status"] == "invalid_path" and not info["converged"]
-    assert "endpoint entered the obstacle" in info["failure"] and "origin" in info["failure"]
-    assert math.isnan(info["length"]) and info["contacts"] == 0 and np.isnan(info["entry"]).all()
+    assert info["status"] == "endpoint_inside" and not info["converged"]
+    assert wrapsim.Status(info["status"]) is wrapsim.Status.ENDPOINT_INSIDE and not wrapsim.Status.ENDPOINT_INSIDE.ok
+    assert info["failure"].startswith("origin entered the obstacle")
+    assert not info["has_length"] and info["length"] == 0.0 and not info["has_length_rate_fd"]
+    assert info["contacts"] == 0 and not info["has_contact"] and not info["entry"].any()
     _check_info(info)
     # The observation shows the last valid path, flagged; nothing non-finite reaches it or the reward.
-    assert obs[24] == STATUS_CODES[wrapsim.Status.INVALID_PATH] and obs[25] == 1
+    assert obs[24] == STATUS_CODES[wrapsim.Status.ENDPOINT_INSIDE] == 5 and obs[25] == 1
     assert np.isfinite(obs).all() and np.isfinite(reward) and env.observation_space.contains(obs)
     assert obs[18] == pytest.approx(1.0)  # the last valid length is the reset's: L / L0 = 1
     np.testing.assert_allclose(obs[:3], [-0.9, 0.2, 0.15], atol=1e-6)  # the endpoint is where it went
@@ -329,7 +346,7 @@ def test_a_failed_solve_shows_the_last_valid_path(sphere):
     env.solver_options = {"max_iterations": 1, "marching_max_iterations": 1}
     obs, reward, terminated, _, info = env.step(np.array([0.0, 0.9, 0.9], np.float32))
     assert terminated and info["status"] not in ("converged", "no_contact") and info["failure"]
-    assert math.isnan(info["length"]) and math.isnan(info["length_rate_scholz"])
+    assert not info["has_length"] and info["length"] == 0.0 and info["length_rate_scholz"] == 0.0
     assert not info["has_length_rate_fd"]
     assert obs[24] == STATUS_CODES[wrapsim.Status(info["status"])] and obs[25] == 1
     assert obs[18] == pytest.approx(1.0) and np.isfinite(reward)
@@ -438,7 +455,8 @@ def test_a_terminated_episode_leaves_a_complete_log(sphere, tmp_path):
     (f,) = tmp_path.glob("*.mcap")
     log = read_log(f)
     assert validate_log(f).ok and log.complete and len(log) == 3
-    assert log.state["status"][-1] == "invalid_path"
+    assert log.state["status"][-1] == "endpoint_inside" and "origin entered the obstacle" in log.state["failure"][-1]
+    assert np.isnan(log.state["length"][-1]) and np.isnan(log.state["entry"][-1]).all()  # null in the log
 
 
 # --- rendering and analytic obstacles --------------------------------------------------------------

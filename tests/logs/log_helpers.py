@@ -33,20 +33,21 @@ METADATA = {
 
 
 def make_state(rng: np.random.Generator, k: int, *, contact: bool = True, reference: bool = True) -> dict:
-    """A valid state in ``info`` conventions at step k with random (awkward) floats, NaN where missing."""
-    nan3 = np.full(3, np.nan)
+    """A valid state in ``info`` conventions at step k with random (awkward) floats; where a value is missing,
+    the fill 0.0 (zeros) and its flag False."""
+    zero3 = np.zeros(3)
     return dict(
         t=0.02 * k, step=k, origin=rng.normal(size=3), insertion=rng.normal(size=3),
         v_origin=rng.normal(size=3) if k else np.zeros(3), v_insertion=rng.normal(size=3) if k else np.zeros(3),
-        status="converged" if contact else "no_contact", converged=bool(contact), failure="",
+        status="converged" if contact else "no_contact", converged=bool(contact), failure="", has_length=True,
         events="touch_down" if k == 1 else ("lift_off,contact_added" if k == 2 else ""),
-        contacts=1 if contact else 0,
-        entry=rng.normal(size=3) if contact else nan3, exit=rng.normal(size=3) if contact else nan3,
+        contacts=1 if contact else 0, has_contact=contact,
+        entry=rng.normal(size=3) if contact else zero3, exit=rng.normal(size=3) if contact else zero3,
         length=float(rng.random() * 0.3), geodesic_length=float(rng.random() * 0.1) if contact else 0.0,
-        length_rate_fd=np.nan if k == 0 else float(rng.normal() * 1e-3), has_length_rate_fd=k > 0,
+        length_rate_fd=0.0 if k == 0 else float(rng.normal() * 1e-3), has_length_rate_fd=k > 0,
         length_rate_scholz=float(rng.normal()),
-        length_ref=float(rng.random()) if reference else np.nan,
-        length_rate_ref=float(rng.normal()) if reference else np.nan,
+        length_ref=float(rng.random()) if reference else 0.0,
+        length_rate_ref=float(rng.normal()) if reference else 0.0,
         reference_status="converged" if reference else "", has_reference=reference,
         target_length=float(rng.random()), target_rate=float(rng.normal()),
         iterations=int(rng.integers(0, 20)), marching_iterations=int(rng.integers(0, 3)),

@@ -40,6 +40,16 @@ def test_missing_values_become_null_and_lists_become_arrays(state):
     assert b"NaN" not in dumps(message)
 
 
+def test_a_false_flag_writes_null_whatever_the_fill_value(state):
+    state.update(has_contact=False, has_length=False, has_length_rate_fd=False, has_reference=False)
+    message = state_message(state)  # make_state's values are finite: only the flags say "missing"
+    assert all(message[f.name] is None for f in STATE_FIELDS if f.nullable)
+    state.update(has_contact=True, has_length=True, has_length_rate_fd=True, has_reference=True)
+    message = state_message(state)
+    assert all(message[f.name] is not None for f in STATE_FIELDS if f.nullable)
+    assert message["length"] == state["length"] and message["entry"] == state["entry"].tolist()
+
+
 def test_none_is_accepted_for_a_nullable_value(state):
     state.update(entry=None, length_ref=None)
     message = state_message(state)

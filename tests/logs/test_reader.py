@@ -33,6 +33,8 @@ def test_every_state_field_round_trips_exactly(episode):
     assert list(log.state) == [f.name for f in STATE_FIELDS]
     for f in STATE_FIELDS:
         got, expected = log.state[f.name], [s[f.name] for s in states]
+        if f.nullable:  # missing (flag False: the fill value in info) reads as NaN
+            expected = [x if s[f.flag] else np.full(np.shape(x), np.nan) for x, s in zip(expected, states)]
         if f.kind == "vec3":
             assert got.shape == (31, 3) and got.dtype == np.float64
             # exact, bit for bit; NaN rows (missing) compare equal with array_equal's equal_nan

@@ -25,6 +25,19 @@ def test_fields_are_unique_and_of_known_kinds():
     assert all(f.nullable in (True, False) and (not f.nullable or f.kind in ("float", "vec3")) for f in STATE_FIELDS)
 
 
+def test_every_nullable_field_names_a_bool_flag_field():
+    kinds = {f.name: f.kind for f in STATE_FIELDS}
+    flagged = [f for f in STATE_FIELDS if f.nullable]
+    assert flagged and all(kinds.get(f.flag) == "bool" for f in flagged)
+    assert {f.flag for f in flagged} == {"has_contact", "has_length", "has_length_rate_fd", "has_reference"}
+
+
+def test_missing_values_in_info_are_never_nan():
+    # Gymnasium's check_env compares infos with ==; NaN != NaN would fail it
+    for value in missing_state().values():
+        assert np.all(np.asarray(value) == np.asarray(value))
+
+
 def test_schema_is_derived_from_the_field_list():
     schema = state_schema()
     assert schema == STATE_SCHEMA
@@ -85,8 +98,8 @@ def test_every_message_validates_with_jsonschema_and_fastjsonschema(state):
     jsonschema.validate(message, STATE_SCHEMA)  # the standard validator, independent of the writer
     assert validator("/wrap/state")(message) == ""
     for f in STATE_FIELDS:
-        if f.nullable and f.kind == "float":
-            assert (message[f.name] is None) == bool(np.isnan(state[f.name]))
+        if f.nullable and f.kind == "float":  # null where the flag says missing, or where NaN marks it
+            assert (message[f.name] is None) == (not state[f.flag] or bool(np.isnan(state[f.name])))
 
 
 def test_the_compiled_validator_reports_violations():

@@ -29,6 +29,11 @@ class ReplayReport:
         return f"{self.log}: replayed {self.steps} steps; lengths {verdict}"
 
 
+def _length(info: dict) -> float:
+    """The step's length, NaN where the solve failed (as the log's null reads)."""
+    return info["length"] if info["has_length"] else math.nan
+
+
 def replay(path: str | Path, surface=None) -> ReplayReport:
     """Re-run a log's recorded velocities in a fresh environment and compare the lengths.
 
@@ -70,10 +75,10 @@ def replay(path: str | Path, surface=None) -> ReplayReport:
     )
     _, info = env.reset(seed=meta.get("seed"),
                         options={"origin": log.state["origin"][0], "insertion": log.state["insertion"][0]})
-    lengths = [info["length"]]
+    lengths = [_length(info)]
     for velocity in velocities:
         _, _, terminated, _, info = env.step(velocity / max_speed)
-        lengths.append(info["length"])
+        lengths.append(_length(info))
         if terminated:
             break
     env.close()

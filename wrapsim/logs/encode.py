@@ -17,6 +17,8 @@ str_list   str, comma-separated ("" is empty), or a      array of strings
            list/tuple of str
 =========  ============================================  =========================
 
+A nullable field (one with a ``flag``, see :mod:`wrapsim.logs.state`) is
+written ``null`` whenever its flag is False, whatever its fill value.
 ``None`` is accepted for a nullable float or vec3 as well.  Infinity is never
 accepted, NaN only where the field is nullable (JSON has neither), and a vec3
 with some but not all components NaN is refused: the log must not hold a
@@ -151,7 +153,8 @@ def converters(fields: tuple[Field, ...]) -> tuple[tuple[str, Converter], ...]:
 
 _STATE = converters(STATE_FIELDS)
 _STATE_NAMES = frozenset(STATE_FIELD_NAMES)
-_STATE_WHERE = tuple((name, f"state.{name}", convert) for name, convert in _STATE)
+_FLAGS = {f.name: f.flag for f in STATE_FIELDS}
+_STATE_WHERE = tuple((name, f"state.{name}", convert, _FLAGS[name]) for name, convert in _STATE)
 
 
 def state_message(state: Any) -> dict:
@@ -169,7 +172,8 @@ def state_message(state: Any) -> dict:
         unknown = [k for k in state if k not in _STATE_NAMES]
         raise InputError(f"state must have exactly the fields of wrapsim.logs.state.STATE_FIELDS; "
                          f"missing {missing}, unknown {unknown}")
-    return {name: convert(state[name], where) for name, where, convert in _STATE_WHERE}
+    return {name: None if flag and not state[flag] else convert(state[name], where)
+            for name, where, convert, flag in _STATE_WHERE}
 
 
 def action_message(t: float, step: int, v_origin: Any, v_insertion: Any) -> dict:

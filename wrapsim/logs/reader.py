@@ -11,7 +11,9 @@ Usage::
     log.complete                           # False when the writer died before close()
 
 ``log.state`` has one array per field of :data:`wrapsim.logs.state.STATE_FIELDS`,
-by kind, in the ``info`` conventions: float (k,) float64 with NaN where null;
+by kind, in the ``info`` conventions except for missing values, which read
+as NaN (``info`` holds the fill 0.0 and a False ``has_*`` flag): float (k,)
+float64 with NaN where null;
 vec3 (k, 3) float64 with NaN rows where null; int (k,) int64; bool (k,) bool;
 str (k,) object array of str; str_list (k,) object array of str,
 comma-separated (as in ``info``).  ``log.actions`` has ``t`` (j,),

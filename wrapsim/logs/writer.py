@@ -15,8 +15,9 @@ Usage::
 
 ``state`` is a mapping with exactly the names of
 :data:`wrapsim.logs.state.STATE_FIELDS`, in the ``info`` conventions
-documented there (NaN for a missing float or vec3, ``""`` for a missing
-string, comma-separated strings for a str_list); the writer turns it into the
+documented there (a missing float or vec3 is the fill value with its
+``has_*`` flag False, or NaN; ``""`` for a missing string, comma-separated
+strings for a str_list); the writer turns it into the
 ``/wrap/state`` JSON message (``null`` for missing, arrays for lists; see
 :mod:`wrapsim.logs.encode`).
 
