@@ -25,7 +25,7 @@ from ..checks import choice, non_negative_int, positive, positive_int
 from ..checks import point as _point
 from ..geometry.distance_table import DistanceTable
 from ..geometry.heat import HeatSolver, HeatSource
-from ..geometry.strip_geodesic import polyhedral_geodesic
+from ..geometry.strip_geodesic import StripGeodesicSolver
 from . import tables
 from .locate import PointLocator, SurfacePoint
 from .measures import Measures
@@ -235,8 +235,8 @@ class Surface:
             returned, and more points are added on its straight pieces up to about ``n``.
         """
         n = max(positive_int("n", n), 2)
-        path = polyhedral_geodesic(self.vertices, self.faces, (segment.entry.face, segment.entry.bary),
-                                   (segment.exit.face, segment.exit.bary))
+        path = self._strip_geodesics.shortest((segment.entry.face, segment.entry.bary),
+                                              (segment.exit.face, segment.exit.bary))
         pts = path.points
         if len(pts) >= n:
             return pts
@@ -248,6 +248,13 @@ class Surface:
             t = np.linspace(0.0, 1.0, extra[k] + 2)[1:]
             out.extend(pts[k] + t[:, None] * (pts[k + 1] - pts[k]))
         return np.array(out)
+
+    @cached_property
+    def _strip_geodesics(self) -> StripGeodesicSolver:
+        """The exact polyhedral geodesic solver, built once: its set-up (dual graph, angle sums) costs
+        ~1000x one query on the 2562-vertex ellipsoid, so building it per polyline made drawing the
+        cable every step cost more than the step (benchmarks/bench_env.py)."""
+        return StripGeodesicSolver(self.vertices, self.faces, self.face_adjacency)
 
     @cached_property
     def locator(self) -> PointLocator:
