@@ -15,12 +15,14 @@ environment is made::
 from __future__ import annotations
 
 ENV_ID = "wrapsim/Wrap-v0"
+#: Several cables over one obstacle, stepped together (envs/many_env.py).
+MANY_ENV_ID = "wrapsim/WrapMany-v0"
 #: Episode length given to Gymnasium's TimeLimit wrapper (50 steps of 0.02 s, paper §2.4).
 MAX_EPISODE_STEPS = 50
 
 
 def register() -> None:
-    """Register ``wrapsim/Wrap-v0`` with Gymnasium (once per process).
+    """Register ``wrapsim/Wrap-v0`` and ``wrapsim/WrapMany-v0`` with Gymnasium (once per process).
 
     ``gymnasium.make`` wraps it in ``TimeLimit(max_episode_steps=50)``;
     ``gymnasium.make(..., max_episode_steps=N)`` sets another limit.
@@ -29,4 +31,7 @@ def register() -> None:
 
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="wrapsim.envs.wrap_env:WrapEnv",
+                           max_episode_steps=MAX_EPISODE_STEPS)
+    if MANY_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=MANY_ENV_ID, entry_point="wrapsim.envs.many_env:WrapManyEnv",
                            max_episode_steps=MAX_EPISODE_STEPS)

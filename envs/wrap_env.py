@@ -29,6 +29,7 @@ from .render import render_scene
 
 MOTIONS = ("tangent", "normal", "bitangent")
 MOVING = ("origin", "insertion", "both")
+ACTION_FRAMES = ("world", "cable")
 #: Index of each status in the observation's status flag.
 STATUS_CODES = {status: code for code, status in enumerate(Status)}
 
@@ -48,8 +49,9 @@ OBSERVATION = (
     (23, 1, "cos(2 pi t / target_period)", "1"),
     (24, 1, "status flag: index of this step's wrapsim.Status", "1"),
     (25, 1, "stale flag: 1 when this step's solve failed and the last valid path is shown", "1"),
+    (26, 1, "tracking error (L - L*) / L0", "1"),
 )
-OBS_SIZE = 26
+OBS_SIZE = 27
 
 
 def _coerce(field, value: Any) -> Any:
@@ -142,12 +144,26 @@ class WrapEnv(gym.Env):
 
     ## Action Space
     ``Box(-1, 1, (3,) or (6,), float32)``: the moving endpoint's velocity in
-    units of ``max_speed`` (m/s), or both (origin first) when ``moving="both"``.
+    units of ``max_speed`` (m/s), or both (origin first) when ``moving="both"``,
+    in the world frame (``action_frame="world"``, default) or in the cable's
+    frame at that endpoint (``action_frame="cable"``).
 
-    | index | meaning                                     | unit      | range   |
+    | index | meaning (world frame)                       | unit      | range   |
     |-------|---------------------------------------------|-----------|---------|
-    | 0-2   | velocity of the moving endpoint (O, or I)   | max_speed | [-1, 1] |
-    | 3-5   | velocity of I (only with ``moving="both"``) | max_speed | [-1, 1] |
+    | 0-2   | velocity of the moving endpoint (O, or I): x, y, z | max_speed | [-1, 1] |
+    | 3-5   | velocity of I (only with ``moving="both"``): x, y, z | max_speed | [-1, 1] |
+
+    | index | meaning (cable frame)                                         | unit      | range   |
+    |-------|---------------------------------------------------------------|-----------|---------|
+    | 0 (3) | along d, the direction that lengthens the cable: d = -e_O at O, +e_I at I, so dL/dt = max_speed a_0 | max_speed | [-1, 1] |
+    | 1 (4) | along n1, a unit vector normal to d (d x the world axis least aligned with d, normalised) | max_speed | [-1, 1] |
+    | 2 (5) | along n2 = d x n1                                             | max_speed | [-1, 1] |
+
+    The cable frame is taken from the path shown before the step.  In it the
+    rate of length change is one action component (to first order the
+    others only swing the cable), so a policy linear in the observation can
+    follow the target; in the world frame it must learn the product of e_O
+    and the wanted rate (benchmarks/bench_rl.py measures both).
 
     Finite values outside [-1, 1] are clipped; NaN and +-inf raise
     :class:`wrapsim.InputError`.  Under a scripted ``motion`` the action is
@@ -157,7 +173,7 @@ class WrapEnv(gym.Env):
     reported in ``info`` is the one actually applied.
 
     ## Observation Space
-    ``Box(float32, (26,))``; L0 is the length after reset; rates are in units of
+    ``Box(float32, (27,))``; L0 is the length after reset; rates are in units of
     ``max_speed``, as actions are, so following the target's rate along e_O is
     the action ``-e_O dL*/dt / max_speed``.
 
@@ -177,6 +193,7 @@ class WrapEnv(gym.Env):
     | 23    | cos(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path, 5 endpoint inside) | 1 | {0..5} |
     | 25    | stale flag: 1 when this step's solve failed and columns 6-21 show the last valid path | 1 | {0, 1} |
+    | 26    | tracking error (L - L*(t)) / L0, the reward's argument      | 1    | (-inf, inf) |
 
     Every value is finite and nothing is clipped: a failed solve (its length
     is NaN, see :class:`wrapsim.WrapResult`) never reaches the observation or
@@ -238,6 +255,7 @@ class WrapEnv(gym.Env):
       saves its cost (about 1.5 mesh steps on the 2562-vertex ellipsoid,
       docs/results.md) when only the mesh path matters.
     - ``solver_options``: passed to :func:`wrapsim.wrap`.
+    - ``action_frame``: ``"world"`` (default) or ``"cable"`` (see Action Space).
     - ``max_speed=2.0`` (m/s per action component), ``target_length``,
       ``target_period=1.0`` (s), ``scene_every=1`` (log the scene every k
       steps), ``render_mode`` (``"rgb_array"``: the obstacle, the cable on it,
@@ -254,7 +272,7 @@ class WrapEnv(gym.Env):
                  motion: str | None = None, speed: float = 0.5, moving: str = "origin",
                  log_dir: str | None = None, reference: Any = "auto", solver_options: dict | None = None,
                  max_speed: float = 2.0, target_length: Any = None, target_period: float | None = None,
-                 scene_every: int = 1, render_mode: str | None = None):
+                 scene_every: int = 1, render_mode: str | None = None, action_frame: str = "world"):
         self.source = str(surface) if not isinstance(surface, (Surface, Shape)) else getattr(surface, "source", None)
         self.obstacle = surface if isinstance(surface, (Surface, Shape)) else load_surface(surface)
         self.is_mesh = isinstance(self.obstacle, Surface)
@@ -267,6 +285,7 @@ class WrapEnv(gym.Env):
             checks.choice("motion", motion, (None, *MOTIONS))
         self.motion = motion
         self.moving = checks.choice("moving", moving, MOVING)
+        self.action_frame = checks.choice("action_frame", action_frame, ACTION_FRAMES)
         if render_mode is not None:
             checks.choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
         self.render_mode = render_mode
@@ -289,8 +308,8 @@ class WrapEnv(gym.Env):
                 self._check_in_workspace(name, x)
         lo, hi = centre - self.workspace_radius, centre + self.workspace_radius
         inf = np.inf
-        low = np.concatenate([np.tile(lo, 4), -np.ones(6), [0.0, 0.0, -inf, -inf, -1.0, -1.0, 0.0, 0.0]])
-        high = np.concatenate([np.tile(hi, 4), np.ones(6), [inf, inf, inf, inf, 1.0, 1.0, len(Status) - 1, 1.0]])
+        low = np.concatenate([np.tile(lo, 4), -np.ones(6), [0.0, 0.0, -inf, -inf, -1.0, -1.0, 0.0, 0.0, -inf]])
+        high = np.concatenate([np.tile(hi, 4), np.ones(6), [inf, inf, inf, inf, 1.0, 1.0, len(Status) - 1, 1.0, inf]])
         self.observation_space = spaces.Box(low=low.astype(np.float32), high=high.astype(np.float32),
                                             dtype=np.float32)
         n_moving = 6 if moving == "both" else 3
@@ -424,7 +443,11 @@ class WrapEnv(gym.Env):
             raise InputError(f"action must be finite (in [-1, 1], units of max_speed); got {a.tolist()}")
         a = np.clip(a, -1.0, 1.0) * self.max_speed
         zero = np.zeros(3)
-        return {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+        v_o, v_i = {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+        if self.action_frame == "cable":
+            e_o, e_i = self._shown.directions
+            v_o, v_i = cable_frame(-e_o) @ v_o, cable_frame(e_i) @ v_i
+        return v_o, v_i
 
     def _refused(self, O: np.ndarray, I: np.ndarray, err: InputError) -> WrapResult:
         """The failed result of a step whose endpoints the solver refused: ENDPOINT_INSIDE, naming the
@@ -531,7 +554,8 @@ class WrapEnv(gym.Env):
             self._O, self._I, P, Q, e_o, e_i,
             [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / self.max_speed,
              info["target_rate"] / self.max_speed,
-             math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale],
+             math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale,
+             (shown.length - info["target_length"]) / L0],
         ]).astype(np.float32)
         if not np.all(np.isfinite(obs)):  # never expected: every input above is finite
             raise WrapsimError(f"non-finite observation {obs.tolist()}")
@@ -598,6 +622,21 @@ class WrapEnv(gym.Env):
         state["_writer"] = None  # an open log belongs to this process; a copy starts without one
         state["_figure"] = None
         return state
+
+
+def cable_frame(d: np.ndarray) -> np.ndarray:
+    """(3, 3) matrix whose columns are d, n1, n2: the action's cable frame at an endpoint.
+
+    ``d`` is the unit direction that lengthens the cable; n1 = d x the world axis least aligned
+    with d (normalised), n2 = d x n1.  A zero ``d`` (coincident endpoints) gives the world frame.
+    """
+    if not np.any(d):
+        return np.eye(3)
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(d)))] = 1.0
+    n1 = np.cross(d, axis)
+    n1 /= np.linalg.norm(n1)
+    return np.column_stack([d, n1, np.cross(d, n1)])
 
 
 def _events(previous: WrapResult | None, result: WrapResult) -> tuple[str, ...]:

@@ -222,6 +222,36 @@ def test_observation_holds_what_the_reward_depends_on(sphere):
         assert (obs[22], obs[23]) == pytest.approx((np.sin(2 * np.pi * t), np.cos(2 * np.pi * t)), abs=1e-6)
         e_o = (info["entry"] - info["origin"]) / np.linalg.norm(info["entry"] - info["origin"])
         np.testing.assert_allclose(obs[12:15], e_o, atol=1e-6)
+        assert obs[26] == pytest.approx((info["length"] - target) / L0, abs=1e-7)  # the tracking error
+        assert reward == pytest.approx(-abs(obs[26]), abs=1e-6)
+
+
+@pytest.mark.parametrize("moving", ["origin", "insertion", "both"])
+def test_cable_frame_action_sets_the_rate(sphere, moving):
+    """Component 0 along d (-e_O at O, +e_I at I) lengthens the cable at max_speed times it (Scholz rate
+    -e_O.v_O + e_I.v_I, computed here from the applied velocities); 1 and 2 are normal to d."""
+    env = WrapEnv(sphere, origin=O0, insertion=I0, max_speed=0.5, moving=moving, action_frame="cable")
+    obs, info = env.reset()
+    e_o, e_i = obs[12:15].astype(float), obs[15:18].astype(float)
+    a = {"origin": [0.6, 0.3, -0.2], "insertion": [-0.4, 0.1, 0.5], "both": [0.6, 0.3, -0.2, -0.4, 0.1, 0.5]}[moving]
+    _, _, _, _, info = env.step(np.array(a, np.float32))
+    v_o, v_i = info["v_origin"], info["v_insertion"]
+    rate = -e_o @ v_o + e_i @ v_i
+    expected = 0.5 * ({"origin": 0.6, "insertion": -0.4, "both": 0.2}[moving])
+    assert rate == pytest.approx(expected, abs=1e-6)  # e_O, e_I from the float32 observation
+    for v, n in ((v_o, 3 if moving != "insertion" else 0), (v_i, 3 if moving != "origin" else 0)):
+        assert np.linalg.norm(v) == pytest.approx(0.5 * np.linalg.norm(a[:3] if v is v_o else a[-3:]) if n else 0.0)
+
+
+def test_cable_frame_is_orthonormal_with_d_first():
+    from wrapsim.envs.wrap_env import cable_frame
+    rng = np.random.default_rng(0)
+    for d in [*rng.normal(size=(20, 3)), [1.0, 0, 0], [0, 0, -1.0]]:
+        d = np.asarray(d) / np.linalg.norm(d)
+        R = cable_frame(d)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(R[:, 0], d, atol=1e-15)
+    np.testing.assert_array_equal(cable_frame(np.zeros(3)), np.eye(3))
 
 
 @pytest.mark.parametrize("target, expected", [
@@ -304,6 +334,7 @@ def test_reset_refuses_bad_starts(sphere, options, message):
     ({"insertion": I0}, "give both origin and insertion"),
     ({"origin": [100.0, 0, 0], "insertion": I0}, "origin must lie in the workspace"),
     ({"target_length": np.nan}, "target_length must be positive and finite"),
+    ({"action_frame": "body"}, "action_frame must be"),
     ({"target_length": "long"}, "target_length must be"),
 ])
 def test_bad_arguments(sphere, kwargs, message):
