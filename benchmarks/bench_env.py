@@ -1,17 +1,26 @@
-"""Environment throughput: warm ``env.step`` on the 2562-vertex ellipsoid, the reference's cost, logging.
+"""Environment throughput: warm ``env.step`` on the 2562-vertex ellipsoid, the reference's cost, logging, many cables.
 
 Each round runs one 50-step episode of each of the paper's motions for
-every setting, interleaved: the analytic reference solved at
-``defaults.ENV_REFERENCE_GEODESIC_TOL`` (the env's default), at the analytic
-solver's own default tolerance (``ANALYTIC_GEODESIC_TOL``, what the env used
-before), and no reference; each with logging off and on.  Every
-``env.step`` call is timed in CPU time of this process (``time.process_time``:
-the machine is shared, and wall time there measures the neighbours).  Reported: the per-episode median step time
-(median and IQR over episodes), the step time relative to the same episode
-without a reference, the logging cost, and how far the cheaper reference's
-length moves from the default-tolerance one.
+every setting, interleaved: with the analytic reference (the env's default
+on a mesh with an analytic twin, solved at ``defaults.ENV_REFERENCE_GEODESIC_TOL``)
+and without it; each with logging off, on, and on with the cable's
+geodesic polyline traced by a strip-geodesic solver built for every
+polyline (what ``Surface.geodesic_polyline`` did before it kept one solver
+per surface: emulated by dropping the cached solver before each step).
+Every ``env.step`` call is timed in CPU time of this process
+(``time.process_time``: the machine is shared, and wall time there measures
+the neighbours).  Reported: the per-episode median step time (median and IQR
+over episodes), the step time relative to the same episode without a
+reference, and the logging cost relative to the same setting's step without
+logging.
 
-    python benchmarks/bench_env.py [--rounds 3]
+Many cables: ``wrapsim/WrapMany-v0`` with N cables (agent control, a fixed
+random action) against N single-cable envs stepped one after the other, CPU
+time per cable-step.  ``WrapManyEnv._solve_all`` calls ``wrapsim.wrap`` per
+cable until ``wrapsim.wrap_many`` lands, so the ratio shows only the env's
+own overhead.
+
+    python benchmarks/bench_env.py [--rounds 3] [--cables 8] [--no-record]
 """
 
 from __future__ import annotations
@@ -26,86 +35,122 @@ import numpy as np
 from _record import record
 
 import wrapsim
-from wrapsim import defaults
 
 MOTIONS = ("tangent", "normal", "bitangent")
-SETTINGS = ("reference, env tolerance", "reference, solver default tolerance", "no reference")
+SETTINGS = ("reference", "no reference")
+LOGGING = ("off", "on", "on, polyline solver built per call (before)")
 
 
-def episode(env, seed: int) -> tuple[list[float], list[float]]:
-    """Step CPU times (s) and reference lengths (m) of one scripted episode."""
+def episode(env, seed: int, before_step=None) -> list[float]:
+    """Step CPU times (s) of one scripted episode."""
     env.reset(seed=seed)
-    times, lengths = [], []
+    times = []
     while True:
+        if before_step is not None:
+            before_step()
         start = time.process_time()
-        _, _, terminated, truncated, info = env.step(None)
+        _, _, terminated, truncated, _ = env.step(None)
         times.append(time.process_time() - start)
-        lengths.append(info["length_ref"])
         if terminated or truncated:
-            return times, lengths
+            return times
+
+
+def many_cables(surface, n: int, seed: int) -> tuple[float, float]:
+    """CPU time per cable-step: one WrapMany env of n cables, and n single-cable envs (same starts, actions)."""
+    many = gym.make("wrapsim:wrapsim/WrapMany-v0", surface=surface, n_cables=n, disable_env_checker=True)
+    many.reset(seed=seed)
+    base = many.unwrapped
+    singles = [gym.make("wrapsim:wrapsim/Wrap-v0", surface=surface, reference=None, action_frame="cable",
+                        origin=base._O[k], insertion=base._I[k], disable_env_checker=True) for k in range(n)]
+    for s in singles:
+        s.reset()
+    rng = np.random.default_rng(seed)
+    t_many = t_single = 0.0
+    steps = 0
+    for _ in range(20):
+        a = rng.uniform(-0.3, 0.3, (n, 3)).astype(np.float32)
+        start = time.process_time()
+        _, _, terminated, _, _ = many.step(a)
+        t_many += time.process_time() - start
+        start = time.process_time()
+        for k, s in enumerate(singles):
+            s.step(a[k])
+        t_single += time.process_time() - start
+        steps += 1
+        if terminated:
+            break
+    return t_many / (steps * n), t_single / (steps * n)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--cables", type=int, default=8)
+    parser.add_argument("--no-record", action="store_true", help="print only, do not write docs/results.md")
     args = parser.parse_args()
     surface = wrapsim.load_surface("ellipsoid")
     surface.distance_table  # precompute once, outside the timings
-    env_tol = defaults.ENV_REFERENCE_GEODESIC_TOL
+
+    def drop_polyline_solver():
+        surface.__dict__.pop("_strip_geodesics", None)
+
     logdir = tempfile.mkdtemp(prefix="wrapsim-bench-env-")
-    med = {(s, log): [] for s in SETTINGS for log in (False, True)}
-    length_moves = []
+    med = {(s, log): [] for s in SETTINGS for log in LOGGING}
+    many = []
     try:
         for r in range(args.rounds):
             for motion in MOTIONS:
-                refs = {}
                 for setting in SETTINGS:
-                    defaults.ENV_REFERENCE_GEODESIC_TOL = (defaults.ANALYTIC_GEODESIC_TOL
-                                                           if setting == SETTINGS[1] else env_tol)
-                    for logging in (False, True):
+                    for logging in LOGGING:
                         env = gym.make("wrapsim:wrapsim/Wrap-v0", surface=surface, motion=motion,
                                        reference=None if setting == "no reference" else "auto",
-                                       log_dir=logdir if logging else None, disable_env_checker=True)
-                        times, lengths = episode(env, seed=r)
+                                       log_dir=None if logging == "off" else logdir, disable_env_checker=True)
+                        hook = drop_polyline_solver if logging == LOGGING[2] else None
+                        med[setting, logging].append(float(np.median(episode(env, seed=r, before_step=hook))))
                         env.close()
-                        med[setting, logging].append(float(np.median(times)))
-                        refs[setting] = np.array(lengths)
-                length_moves.append(float(np.nanmax(np.abs(refs[SETTINGS[0]] - refs[SETTINGS[1]]))))
+            many.append(many_cables(surface, args.cables, seed=r))
     finally:
-        defaults.ENV_REFERENCE_GEODESIC_TOL = env_tol
         shutil.rmtree(logdir, ignore_errors=True)
 
     def q(a, scale=1e3, fmt="{:.3f}"):
         a = np.asarray(a) * scale
         return f"{fmt.format(np.median(a))} [{fmt.format(np.quantile(a, .25))}, {fmt.format(np.quantile(a, .75))}]"
 
-    base = np.array(med["no reference", False])
+    base = np.array(med["no reference", "off"])
     lines = [
-        "## Environment throughput and the reference's cost (issues 5, 10 item 4)",
+        "## Environment throughput, the reference's cost, logging, many cables (issues 5, 10 item 4, 11)",
         "",
         "Warm `env.step` on the 2562-vertex ellipsoid, 50-step episodes of the paper's three motions at 0.5 m/s,",
         f"every setting interleaved within each of {args.rounds} rounds; per-episode median step CPU time (process",
-        "time: the machine is shared), then median",
-        "[IQR] over episodes.  Relative: the step time over the same episode's without a reference.  Logging",
-        "writes `/wrap/state`, `/wrap/action` and `/wrap/scene` every step, flushing after every step.",
+        "time: the machine is shared), then median [IQR] over episodes.  Relative: the step time over the same",
+        "episode's without a reference.  Logging writes `/wrap/state`, `/wrap/action` and `/wrap/scene` (the",
+        "cable polyline with its exact strip geodesic) every step, flushing after every step; its cost is the",
+        "step time with logging over the same setting's without, minus one.",
         "",
-        "| setting | step CPU, logging off (ms) | steps/s | relative to no reference | step CPU, logging on (ms) | "
-        "logging cost |",
-        "|---|---|---|---|---|---|",
+        "| setting | step CPU, logging off (ms) | relative to no reference | logging on (ms) | logging cost | "
+        "logging on, polyline solver per call (before) (ms) | logging cost before |",
+        "|---|---|---|---|---|---|---|",
     ]
     for setting in SETTINGS:
-        off, on = np.array(med[setting, False]), np.array(med[setting, True])
-        label = {SETTINGS[0]: f"analytic twin, geodesic_tol {env_tol:g} (env default)",
-                 SETTINGS[1]: f"analytic twin, geodesic_tol {defaults.ANALYTIC_GEODESIC_TOL:g} (before)",
-                 SETTINGS[2]: "no reference (`reference=None`)"}[setting]
-        lines.append(f"| {label} | {q(off)} | {1 / np.median(off):.0f} | {q(off / base, 1, '{:.2f}')}x | {q(on)} | "
-                     f"{q((on - off) / off, 100, '{:.1f}')} % |")
-    lines += ["", f"The env's tolerance moves the reference length by at most {max(length_moves):.1e} m over these "
-              "episodes (the mesh's own length error against the reference is ~3e-3 m, docs/results.md).",
-              "Goal: the reference costs less than 2x the step without it (issue 10: it must not triple it); "
+        off, on, before = (np.array(med[setting, log]) for log in LOGGING)
+        label = {"reference": "analytic twin as reference (env default)",
+                 "no reference": "no reference (`reference=None`)"}[setting]
+        lines.append(f"| {label} | {q(off)} | {q(off / base, 1, '{:.2f}')}x | {q(on)} | "
+                     f"{q((on - off) / off, 100, '{:.1f}')} % | {q(before)} | {q((before - off) / off, 100, '{:.1f}')} % |")
+    m = np.array(many)
+    lines += ["",
+              f"Many cables: `wrapsim/WrapMany-v0` with {args.cables} cables vs {args.cables} single-cable envs "
+              f"(no reference, cable-frame actions, 20 steps per round), CPU time per cable-step: "
+              f"{q(m[:, 0])} ms vs {q(m[:, 1])} ms, ratio {q(m[:, 0] / m[:, 1], 1, '{:.2f}')}.  The cables are "
+              "solved one `wrapsim.wrap` call each in `WrapManyEnv._solve_all`, the one place to switch to "
+              "`wrapsim.wrap_many` (issue 10 item 2) when it lands.",
+              "",
+              "Goals: the reference costs less than 2x the step without it (issue 10: it must not triple it); "
               "logging costs under 20 % of a step."]
-    record("bench_env", "\n".join(lines))
-    print("\n".join(lines))
+    text = "\n".join(lines)
+    if not args.no_record:
+        record("bench_env", text)
+    print(text)
 
 
 if __name__ == "__main__":

@@ -518,3 +518,28 @@ def test_analytic_obstacle(tmp_path):
     assert info["status"] == "converged" and info["has_reference"] and info["length_ref"] == info["length"]
     assert validate_log(next(tmp_path.glob("*.mcap"))).ok
     check_env(WrapEnv(wrapsim.Sphere(1.0)), skip_render_check=True)
+
+
+@pytest.mark.parametrize("moving, action, named", [
+    ("origin", [0.9, -0.2, -0.15], "origin"),
+    ("insertion", [-0.95, 0.1, -0.25], "insertion"),
+])
+def test_entering_an_analytic_obstacle_is_endpoint_inside(moving, action, named):
+    env = WrapEnv(wrapsim.Sphere(1.0), origin=O0, insertion=I0, moving=moving, max_speed=50.0)
+    env.reset()
+    obs, reward, terminated, _, info = env.step(np.array(action, np.float32))  # 1 m moves: into the unit sphere
+    assert terminated and info["status"] == "endpoint_inside" and not info["has_length"]
+    assert info["failure"].startswith(f"{named} entered the obstacle")
+    assert obs[24] == STATUS_CODES[wrapsim.Status.ENDPOINT_INSIDE] and np.isfinite(reward)
+    assert not info["has_reference"]  # the reference is the failed solve itself: no reference fields
+
+
+def test_coincident_endpoints_after_a_step_are_an_invalid_path():
+    # Move the origin exactly onto the insertion: the analytic solver refuses equal endpoints, and no
+    # endpoint is inside (the mesh solver returns a zero-length no_contact path instead).
+    O, I = np.array([-2.0, 0.0, 0.0]), np.array([-2.0, 1.0, 0.0])  # the segment misses the sphere
+    env = WrapEnv(wrapsim.Sphere(1.0), origin=O, insertion=I, max_speed=50.0, action_frame="world")
+    env.reset()
+    _, _, terminated, _, info = env.step(np.array([0.0, 1.0 / (50.0 * 0.02), 0.0], np.float32))
+    assert terminated and info["status"] == "invalid_path"
+    assert info["failure"].startswith("origin and insertion coincide")

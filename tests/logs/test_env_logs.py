@@ -12,6 +12,7 @@ from mcap.reader import SeekingReader
 import wrapsim
 from wrapsim.envs.wrap_env import WrapEnv
 from wrapsim.logs import OBSTACLES_TOPIC, SCENE_TOPIC, SCENE_UPDATE_SCHEMA, read_log, validate_log
+from wrapsim.logs.scene import SCENE_QUANTUM
 
 OFFICIAL = jsonschema.Draft202012Validator(SCENE_UPDATE_SCHEMA)
 
@@ -51,3 +52,30 @@ def test_env_logs_validate_and_draw_the_obstacle(tmp_path, sphere_642, obstacle)
     log = read_log(path)
     assert report.counts[SCENE_TOPIC] == len(log) == len(lengths) + 1  # a scene at every step, reset included
     np.testing.assert_array_equal(log.state["length"][1:], np.array(lengths, dtype=float))
+
+
+def test_the_logged_cable_stays_on_the_surface_and_the_polyline_solver_is_built_once(tmp_path):
+    """The cable drawn every step is the exact strip geodesic (its corners on the faces, its length the
+    contact's geodesic length within the heat method's error) traced by one solver kept per surface."""
+    surface = wrapsim.load_surface("sphere-642")
+    env = WrapEnv(surface, motion="tangent", log_dir=tmp_path, reference=None)
+    env.reset(seed=3)
+    solver = None
+    for _ in range(5):
+        env.step(None)
+        solver = solver or surface.__dict__["_strip_geodesics"]
+        assert surface.__dict__["_strip_geodesics"] is solver  # not rebuilt per polyline
+    result = env._shown
+    path = env.log_path
+    env.close()
+    with open(path, "rb") as f:
+        *_, last = (json.loads(m.data) for _, _, m in SeekingReader(f).iter_messages(topics=[SCENE_TOPIC]))
+    points = np.array([[p["x"], p["y"], p["z"]] for p in last["entities"][0]["lines"][0]["points"]])
+    quantum = SCENE_QUANTUM * np.sqrt(3)  # the scene rounds each coordinate to SCENE_QUANTUM
+    np.testing.assert_allclose(points[0], result.origin, atol=quantum)
+    np.testing.assert_allclose(points[-1], result.insertion, atol=quantum)
+    inner = points[1:-1]
+    distances = np.abs([surface.signed_distance(p) for p in inner])
+    assert len(inner) >= 2 and distances.max() <= quantum
+    drawn = np.linalg.norm(np.diff(inner, axis=0), axis=1).sum()
+    assert drawn == pytest.approx(result.geodesic_length, rel=2e-2)  # heat-method length vs exact polyline
