@@ -252,7 +252,7 @@ class WrapEnv(gym.Env):
       ``surface.analytic``, when there is one; a smooth obstacle is its own
       reference, at no cost), None or a shape.  Solved every
       step, warm-started, at ``defaults.ENV_REFERENCE_GEODESIC_TOL``; None
-      saves its cost (about 1.5 mesh steps on the 2562-vertex ellipsoid,
+      saves its cost (about 5 % of a warm step on the 2562-vertex ellipsoid,
       docs/results.md) when only the mesh path matters.
     - ``solver_options``: passed to :func:`wrapsim.wrap`.
     - ``action_frame``: ``"world"`` (default) or ``"cable"`` (see Action Space).
