@@ -16,9 +16,9 @@ logging.
 
 Many cables: ``wrapsim/WrapMany-v0`` with N cables (agent control, a fixed
 random action) against N single-cable envs stepped one after the other, CPU
-time per cable-step.  ``WrapManyEnv._solve_all`` calls ``wrapsim.wrap`` per
-cable until ``wrapsim.wrap_many`` lands, so the ratio shows only the env's
-own overhead.
+time per cable-step.  ``WrapManyEnv._solve_all`` makes one ``wrapsim.wrap_many``
+call per step; its loop over the cables is Python today (wrapsim/batch.py),
+so the ratio shows the env's own overhead until that loop is compiled.
 
     python benchmarks/bench_env.py [--rounds 3] [--cables 8] [--no-record]
 """
@@ -142,8 +142,8 @@ def main() -> None:
               f"Many cables: `wrapsim/WrapMany-v0` with {args.cables} cables vs {args.cables} single-cable envs "
               f"(no reference, cable-frame actions, 20 steps per round), CPU time per cable-step: "
               f"{q(m[:, 0])} ms vs {q(m[:, 1])} ms, ratio {q(m[:, 0] / m[:, 1], 1, '{:.2f}')}.  The cables are "
-              "solved one `wrapsim.wrap` call each in `WrapManyEnv._solve_all`, the one place to switch to "
-              "`wrapsim.wrap_many` (issue 10 item 2) when it lands.",
+              "solved by one `wrapsim.wrap_many` call per step in `WrapManyEnv._solve_all` (its loop over the "
+              "cables is Python so far).",
               "",
               "Goals: the reference costs less than 2x the step without it (issue 10: it must not triple it); "
               "logging costs under 20 % of a step."]

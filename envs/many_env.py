@@ -6,10 +6,9 @@ cables over one bone per ``step``: every cable's origin moves, every cable is
 re-solved warm-started from its own previous path, and the observation,
 reward and ``info`` hold one row per cable.
 
-All cables are solved in one place, :meth:`WrapManyEnv._solve_all` (see the
-``BATCH`` comment there): it calls :func:`wrapsim.wrap` once per cable today
-and is the single place to switch to ``wrapsim.wrap_many`` (issue 10 item 2)
-once it lands.
+All cables are solved in one place, :meth:`WrapManyEnv._solve_all`: one
+:func:`wrapsim.wrap_many` batch call (issue 10 item 2), warm-started from the
+previous step's batch.
 """
 
 from __future__ import annotations
@@ -24,6 +23,7 @@ from gymnasium import spaces
 from wrapsim import checks, defaults
 from wrapsim.analytic import Shape
 from wrapsim.api import wrap
+from wrapsim.batch import BatchResult, obstacle_key, wrap_many
 from wrapsim.errors import InputError
 from wrapsim.mesh import Surface, load_surface
 from wrapsim.result import Status, WrapResult
@@ -50,8 +50,7 @@ class WrapManyEnv(gym.Env):
     ## Description
     Each step moves every cable's origin with a constant velocity for ``dt``
     seconds, then solves every cable warm-started from its own previous path
-    (one :func:`wrapsim.wrap` call per cable, in one place that will become
-    one ``wrapsim.wrap_many`` batch call).  The task per cable is the
+    (one :func:`wrapsim.wrap_many` batch call).  The task per cable is the
     single-cable env's tracking task: follow ``L0_i (1 + 0.05 sin 2 pi t)``.
 
     ## Action Space
@@ -142,11 +141,16 @@ class WrapManyEnv(gym.Env):
                    warm: list[WrapResult] | None) -> list[WrapResult]:
         """Every cable's path, warm-started from ``warm`` (one result per cable) when given.
 
-        BATCH: this is the single place to switch to ``wrapsim.wrap_many(self.obstacle, origins,
-        insertions, warm_start=...)`` (issue 10 item 2) once it lands; until then one
-        :func:`wrapsim.wrap` call per cable.  An origin the solver refuses (inside the obstacle)
-        gives a failed ENDPOINT_INSIDE result for that cable.
+        One :func:`wrapsim.wrap_many` call: cable k equals ``wrapsim.wrap`` warm-started from
+        ``warm[k]``.  The batch refuses an endpoint inside the obstacle for the whole batch; then
+        the cables are solved one by one so that only the refused ones get a failed
+        ENDPOINT_INSIDE result.
         """
+        batch = None if warm is None else BatchResult(tuple(warm), obstacle_key(self.obstacle))
+        try:
+            return list(wrap_many(self.obstacle, origins, insertions, warm_start=batch, **self.solver_options))
+        except InputError:
+            pass
         out = []
         for k in range(len(origins)):
             try:

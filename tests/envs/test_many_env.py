@@ -108,3 +108,23 @@ def test_bad_reset_options(sphere, options, message):
 def test_step_before_reset(sphere):
     with pytest.raises(wrapsim.InputError, match="call reset"):
         WrapManyEnv(sphere, n_cables=2).step(np.zeros((2, 3), np.float32))
+
+
+def test_a_step_is_one_wrap_many_call(sphere, monkeypatch):
+    import wrapsim.envs.many_env as many
+
+    calls = []
+    real = many.wrap_many
+
+    def counting(obstacle, origins, insertions, **kwargs):
+        calls.append((len(origins), kwargs.get("warm_start")))
+        return real(obstacle, origins, insertions, **kwargs)
+
+    monkeypatch.setattr(many, "wrap_many", counting)
+    env = WrapManyEnv(sphere, n_cables=4, motion="normal")
+    env.reset(seed=0)
+    calls.clear()
+    env.step(None)
+    env.step(None)
+    assert [n for n, _ in calls] == [4, 4]  # one batch per step, warm-started from the previous one
+    assert all(isinstance(w, wrapsim.BatchResult) and len(w) == 4 for _, w in calls)
