@@ -262,7 +262,9 @@ class WrapEnv(gym.Env):
       its contact points (blue) and endpoints (black), no plotting library needed).
 
     ## Version History
-    - v0: first version.
+    - v0: first version.  Since then (same id, no published release): observation 26 (the tracking
+      error), ``action_frame``, status 5 (``endpoint_inside``), missing ``info`` values 0.0 with a
+      False ``has_*`` flag instead of NaN.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -574,7 +576,7 @@ class WrapEnv(gym.Env):
             "solver": {"kind": "mesh" if self.is_mesh else "analytic", **self.solver_options},
             "dt": self.dt,
             "motion": {"kind": self.motion, "speed": self.speed, "moving": self.moving,
-                       "max_speed": self.max_speed},
+                       "max_speed": self.max_speed, "action_frame": self.action_frame},
             "seed": self._seed,
             "environment": {"id": ENV_ID, "origin": self._O.tolist(), "insertion": self._I.tolist(),
                             "reference": repr(self.reference), "scene_every": self.scene_every,
