@@ -18,7 +18,7 @@ from wrapsim import checks, defaults
 from wrapsim.analytic import Shape, twin
 from wrapsim.api import wrap
 from wrapsim.errors import InputError, WrapsimError
-from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
+from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS, fill_value
 from wrapsim.mesh import Surface, load_surface
 from wrapsim.result import Status, WrapResult
 from wrapsim.wrap.cases import bounding_sphere, random_cases
@@ -29,6 +29,7 @@ from .render import render_scene
 
 MOTIONS = ("tangent", "normal", "bitangent")
 MOVING = ("origin", "insertion", "both")
+ACTION_FRAMES = ("world", "cable")
 #: Index of each status in the observation's status flag.
 STATUS_CODES = {status: code for code, status in enumerate(Status)}
 
@@ -48,20 +49,17 @@ OBSERVATION = (
     (23, 1, "cos(2 pi t / target_period)", "1"),
     (24, 1, "status flag: index of this step's wrapsim.Status", "1"),
     (25, 1, "stale flag: 1 when this step's solve failed and the last valid path is shown", "1"),
+    (26, 1, "tracking error (L - L*) / L0", "1"),
 )
-OBS_SIZE = 26
-
-
-def _missing(kind: str) -> Any:
-    return {"float": math.nan, "vec3": np.full(3, math.nan), "str": "", "str_list": ""}[kind]
+OBS_SIZE = 27
 
 
 def _coerce(field, value: Any) -> Any:
     """One ``info`` value in the convention of :mod:`wrapsim.logs.state` for its kind."""
     if value is None:
-        if field.kind not in ("float", "vec3", "str", "str_list"):
+        if not (field.nullable or field.kind in ("str", "str_list")):
             raise InputError(f"state field {field.name} ({field.kind}) cannot be missing")
-        return _missing(field.kind)
+        return fill_value(field.kind)
     if field.kind == "float":
         return float(value)
     if field.kind == "int":
@@ -80,7 +78,8 @@ def _coerce(field, value: Any) -> Any:
 def state_info(values: dict) -> dict:
     """``info`` built from :data:`~wrapsim.logs.state.STATE_FIELDS`: exactly its keys, one type each.
 
-    ``values`` maps every field name to its value or None (missing: NaN, NaN x 3 or "").
+    ``values`` maps every field name to its value or None (missing: the fill 0.0, zeros or "", never NaN,
+    so that Gymnasium's ``==`` on infos holds; the ``has_*`` flags say what is missing).
     """
     if set(values) != set(STATE_FIELD_NAMES):
         extra, lost = sorted(set(values) - set(STATE_FIELD_NAMES)), sorted(set(STATE_FIELD_NAMES) - set(values))
@@ -145,12 +144,26 @@ class WrapEnv(gym.Env):
 
     ## Action Space
     ``Box(-1, 1, (3,) or (6,), float32)``: the moving endpoint's velocity in
-    units of ``max_speed`` (m/s), or both (origin first) when ``moving="both"``.
+    units of ``max_speed`` (m/s), or both (origin first) when ``moving="both"``,
+    in the world frame (``action_frame="world"``, default) or in the cable's
+    frame at that endpoint (``action_frame="cable"``).
 
-    | index | meaning                                     | unit      | range   |
+    | index | meaning (world frame)                       | unit      | range   |
     |-------|---------------------------------------------|-----------|---------|
-    | 0-2   | velocity of the moving endpoint (O, or I)   | max_speed | [-1, 1] |
-    | 3-5   | velocity of I (only with ``moving="both"``) | max_speed | [-1, 1] |
+    | 0-2   | velocity of the moving endpoint (O, or I): x, y, z | max_speed | [-1, 1] |
+    | 3-5   | velocity of I (only with ``moving="both"``): x, y, z | max_speed | [-1, 1] |
+
+    | index | meaning (cable frame)                                         | unit      | range   |
+    |-------|---------------------------------------------------------------|-----------|---------|
+    | 0 (3) | along d, the direction that lengthens the cable: d = -e_O at O, +e_I at I, so dL/dt = max_speed a_0 | max_speed | [-1, 1] |
+    | 1 (4) | along n1, a unit vector normal to d (d x the world axis least aligned with d, normalised) | max_speed | [-1, 1] |
+    | 2 (5) | along n2 = d x n1                                             | max_speed | [-1, 1] |
+
+    The cable frame is taken from the path shown before the step.  In it the
+    rate of length change is one action component (to first order the
+    others only swing the cable), so a policy linear in the observation can
+    follow the target; in the world frame it must learn the product of e_O
+    and the wanted rate (benchmarks/bench_rl.py measures both).
 
     Finite values outside [-1, 1] are clipped; NaN and +-inf raise
     :class:`wrapsim.InputError`.  Under a scripted ``motion`` the action is
@@ -160,7 +173,7 @@ class WrapEnv(gym.Env):
     reported in ``info`` is the one actually applied.
 
     ## Observation Space
-    ``Box(float32, (26,))``; L0 is the length after reset; rates are in units of
+    ``Box(float32, (27,))``; L0 is the length after reset; rates are in units of
     ``max_speed``, as actions are, so following the target's rate along e_O is
     the action ``-e_O dL*/dt / max_speed``.
 
@@ -178,8 +191,9 @@ class WrapEnv(gym.Env):
     | 21    | target rate dL*/dt / max_speed                              | 1    | (-inf, inf) |
     | 22    | sin(2 pi t / target_period)                                 | 1    | [-1, 1] |
     | 23    | cos(2 pi t / target_period)                                 | 1    | [-1, 1] |
-    | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path) | 1 | {0..4} |
+    | 24    | status flag: index of this step's :class:`wrapsim.Status` (0 converged, 1 no contact, 2 init failed, 3 Newton failed, 4 invalid path, 5 endpoint inside) | 1 | {0..5} |
     | 25    | stale flag: 1 when this step's solve failed and columns 6-21 show the last valid path | 1 | {0, 1} |
+    | 26    | tracking error (L - L*(t)) / L0, the reward's argument      | 1    | (-inf, inf) |
 
     Every value is finite and nothing is clipped: a failed solve (its length
     is NaN, see :class:`wrapsim.WrapResult`) never reaches the observation or
@@ -209,15 +223,20 @@ class WrapEnv(gym.Env):
     ``max_episode_steps=50`` (1 s), ``gymnasium.make(..., max_episode_steps=N)``
     sets another limit; a ``WrapEnv`` made directly never truncates.
     Terminated when an endpoint enters the obstacle (``info["status"]``
-    ``"invalid_path"``, ``info["failure"]`` says which endpoint) or the solver
+    ``"endpoint_inside"``, :attr:`wrapsim.Status.ENDPOINT_INSIDE`;
+    ``info["failure"]`` says which endpoint) or the solver
     fails after its own fallbacks (``info["failure"]`` says how).  Stepping a
     terminated episode raises :class:`wrapsim.InputError` until ``reset()``.
 
     ## Info
     Exactly the fields of :data:`wrapsim.logs.state.STATE_FIELDS` on every
-    step, reset included, one type each (NaN and a ``has_*`` flag where a
-    value does not exist, ``""`` for missing strings, comma-separated strings
-    for ``events`` and ``fallbacks``), so vector envs can stack them.
+    step, reset included, one type each, so vector envs can stack them.
+    Where a value does not exist its ``has_*`` flag (``has_length``,
+    ``has_contact``, ``has_length_rate_fd``, ``has_reference``) is False and
+    the value is the fill 0.0 (zeros for a point), never NaN: Gymnasium
+    compares infos with ``==`` and NaN is unequal to itself.  Missing strings
+    are ``""``; ``events`` and ``fallbacks`` are comma-separated strings.  The
+    log writes ``null`` where a flag is False (``read_log`` gives NaN).
 
     ## Arguments
     - ``surface``: a :class:`wrapsim.Surface`, an analytic shape, a built-in
@@ -233,16 +252,19 @@ class WrapEnv(gym.Env):
       ``surface.analytic``, when there is one; a smooth obstacle is its own
       reference, at no cost), None or a shape.  Solved every
       step, warm-started, at ``defaults.ENV_REFERENCE_GEODESIC_TOL``; None
-      saves its cost (about 1.5 mesh steps on the 2562-vertex ellipsoid,
+      saves its cost (about 5 % of a warm step on the 2562-vertex ellipsoid,
       docs/results.md) when only the mesh path matters.
     - ``solver_options``: passed to :func:`wrapsim.wrap`.
+    - ``action_frame``: ``"world"`` (default) or ``"cable"`` (see Action Space).
     - ``max_speed=2.0`` (m/s per action component), ``target_length``,
       ``target_period=1.0`` (s), ``scene_every=1`` (log the scene every k
       steps), ``render_mode`` (``"rgb_array"``: the obstacle, the cable on it,
       its contact points (blue) and endpoints (black), no plotting library needed).
 
     ## Version History
-    - v0: first version.
+    - v0: first version.  Since then (same id, no published release): observation 26 (the tracking
+      error), ``action_frame``, status 5 (``endpoint_inside``), missing ``info`` values 0.0 with a
+      False ``has_*`` flag instead of NaN.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -252,7 +274,7 @@ class WrapEnv(gym.Env):
                  motion: str | None = None, speed: float = 0.5, moving: str = "origin",
                  log_dir: str | None = None, reference: Any = "auto", solver_options: dict | None = None,
                  max_speed: float = 2.0, target_length: Any = None, target_period: float | None = None,
-                 scene_every: int = 1, render_mode: str | None = None):
+                 scene_every: int = 1, render_mode: str | None = None, action_frame: str = "world"):
         self.source = str(surface) if not isinstance(surface, (Surface, Shape)) else getattr(surface, "source", None)
         self.obstacle = surface if isinstance(surface, (Surface, Shape)) else load_surface(surface)
         self.is_mesh = isinstance(self.obstacle, Surface)
@@ -265,6 +287,7 @@ class WrapEnv(gym.Env):
             checks.choice("motion", motion, (None, *MOTIONS))
         self.motion = motion
         self.moving = checks.choice("moving", moving, MOVING)
+        self.action_frame = checks.choice("action_frame", action_frame, ACTION_FRAMES)
         if render_mode is not None:
             checks.choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
         self.render_mode = render_mode
@@ -287,8 +310,8 @@ class WrapEnv(gym.Env):
                 self._check_in_workspace(name, x)
         lo, hi = centre - self.workspace_radius, centre + self.workspace_radius
         inf = np.inf
-        low = np.concatenate([np.tile(lo, 4), -np.ones(6), [0.0, 0.0, -inf, -inf, -1.0, -1.0, 0.0, 0.0]])
-        high = np.concatenate([np.tile(hi, 4), np.ones(6), [inf, inf, inf, inf, 1.0, 1.0, len(Status) - 1, 1.0]])
+        low = np.concatenate([np.tile(lo, 4), -np.ones(6), [0.0, 0.0, -inf, -inf, -1.0, -1.0, 0.0, 0.0, -inf]])
+        high = np.concatenate([np.tile(hi, 4), np.ones(6), [inf, inf, inf, inf, 1.0, 1.0, len(Status) - 1, 1.0, inf]])
         self.observation_space = spaces.Box(low=low.astype(np.float32), high=high.astype(np.float32),
                                             dtype=np.float32)
         n_moving = 6 if moving == "both" else 3
@@ -387,9 +410,8 @@ class WrapEnv(gym.Env):
         self._O, self._I = O, I
         try:
             result = wrap(self.obstacle, O, I, warm_start=self._result, **self.solver_options)
-        except InputError as err:  # the solver refuses endpoints inside (or on) the obstacle, or equal
-            reason = f"endpoint entered the obstacle: {err}" if " inside " in str(err) else str(err)
-            result = WrapResult(O, I, Status.INVALID_PATH, (), math.nan, np.zeros(0), 0, False, failure=reason)
+        except InputError as err:  # the solver refuses endpoints inside (or on) the obstacle, or equal ones
+            result = self._refused(O, I, err)
         terminated = not result.status.ok
         previous = self._shown
         if result.status.ok:
@@ -423,7 +445,27 @@ class WrapEnv(gym.Env):
             raise InputError(f"action must be finite (in [-1, 1], units of max_speed); got {a.tolist()}")
         a = np.clip(a, -1.0, 1.0) * self.max_speed
         zero = np.zeros(3)
-        return {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+        v_o, v_i = {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
+        if self.action_frame == "cable":
+            e_o, e_i = self._shown.directions
+            v_o, v_i = cable_frame(-e_o) @ v_o, cable_frame(e_i) @ v_i
+        return v_o, v_i
+
+    def _refused(self, O: np.ndarray, I: np.ndarray, err: InputError) -> WrapResult:
+        """The failed result of a step whose endpoints the solver refused: ENDPOINT_INSIDE, naming the
+        endpoint(s) inside, or INVALID_PATH when they coincide."""
+        if np.array_equal(O, I):
+            return WrapResult(O, I, Status.INVALID_PATH, (), math.nan, np.zeros(0), 0, False,
+                              failure=f"origin and insertion coincide at {O.tolist()}: {err}")
+        inside = [name for name, x in (("origin", O), ("insertion", I)) if self._inside(x)] or ["an endpoint"]
+        return WrapResult(O, I, Status.ENDPOINT_INSIDE, (), math.nan, np.zeros(0), 0, False,
+                          failure=f"{' and '.join(inside)} entered the obstacle: {err}")
+
+    def _inside(self, x: np.ndarray) -> bool:
+        """True when ``x`` is inside or on the obstacle (the solver's own test decides; this one names it)."""
+        if self.is_mesh:
+            return self.obstacle.signed_distance(x) <= defaults.ON_SURFACE_RTOL * self.obstacle.mean_edge_length
+        return float(self.obstacle.value(x)) <= 0.0
 
     def _scripted_velocities(self, result: WrapResult):
         if self.motion is None:
@@ -468,16 +510,18 @@ class WrapEnv(gym.Env):
         has_fd = fd is not None and math.isfinite(fd)
         target, target_rate = self._target(self._step, self._t, self._length0)
         d = result.diagnostics
+        ok = result.status.ok
         info = state_info({
             "t": self._t, "step": self._step, "origin": self._O, "insertion": self._I,
             "v_origin": v_o, "v_insertion": v_i,
             "status": result.status, "converged": result.converged, "failure": result.failure,
-            "events": events, "contacts": len(result.segments),
+            "has_length": ok, "events": events, "contacts": len(result.segments),
+            "has_contact": result.in_contact,
             "entry": result.entry.xyz if result.in_contact else None,
             "exit": result.exit.xyz if result.in_contact else None,
-            "length": result.length, "geodesic_length": result.geodesic_length,
+            "length": result.length if ok else None, "geodesic_length": result.geodesic_length if ok else None,
             "length_rate_fd": fd if has_fd else None, "has_length_rate_fd": has_fd,
-            "length_rate_scholz": result.rate(v_o, v_i),
+            "length_rate_scholz": result.rate(v_o, v_i) if ok else None,
             "length_ref": ref.length if has_ref else None,
             "length_rate_ref": ref.rate(v_o, v_i) if has_ref else None,
             "reference_status": "" if ref is None else ref.status,
@@ -512,7 +556,8 @@ class WrapEnv(gym.Env):
             self._O, self._I, P, Q, e_o, e_i,
             [shown.length / L0, info["target_length"] / L0, shown.rate(v_o, v_i) / self.max_speed,
              info["target_rate"] / self.max_speed,
-             math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale],
+             math.sin(phase), math.cos(phase), STATUS_CODES[result.status], stale,
+             (shown.length - info["target_length"]) / L0],
         ]).astype(np.float32)
         if not np.all(np.isfinite(obs)):  # never expected: every input above is finite
             raise WrapsimError(f"non-finite observation {obs.tolist()}")
@@ -531,7 +576,7 @@ class WrapEnv(gym.Env):
             "solver": {"kind": "mesh" if self.is_mesh else "analytic", **self.solver_options},
             "dt": self.dt,
             "motion": {"kind": self.motion, "speed": self.speed, "moving": self.moving,
-                       "max_speed": self.max_speed},
+                       "max_speed": self.max_speed, "action_frame": self.action_frame},
             "seed": self._seed,
             "environment": {"id": ENV_ID, "origin": self._O.tolist(), "insertion": self._I.tolist(),
                             "reference": repr(self.reference), "scene_every": self.scene_every,
@@ -579,6 +624,21 @@ class WrapEnv(gym.Env):
         state["_writer"] = None  # an open log belongs to this process; a copy starts without one
         state["_figure"] = None
         return state
+
+
+def cable_frame(d: np.ndarray) -> np.ndarray:
+    """(3, 3) matrix whose columns are d, n1, n2: the action's cable frame at an endpoint.
+
+    ``d`` is the unit direction that lengthens the cable; n1 = d x the world axis least aligned
+    with d (normalised), n2 = d x n1.  A zero ``d`` (coincident endpoints) gives the world frame.
+    """
+    if not np.any(d):
+        return np.eye(3)
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(d)))] = 1.0
+    n1 = np.cross(d, axis)
+    n1 /= np.linalg.norm(n1)
+    return np.column_stack([d, n1, np.cross(d, n1)])
 
 
 def _events(previous: WrapResult | None, result: WrapResult) -> tuple[str, ...]:
