@@ -109,6 +109,25 @@ WARM_MAX_SUBSTEPS = 16
 WARM_SHORTCUT_RTOL = 1e-3
 #: ... when the segment O-I enters the obstacle by at most this many mean edge lengths.
 WARM_SHORTCUT_DEPTH = 1.5
+#: A warm step (or sub-step) follows its branch only if |L - L_prev| <= (|dO| + |dI|) (1 + this) + ...
+#: (a locally shortest path's length is 1-Lipschitz in its endpoints, dL = -e_O.dO + e_I.dI; 1 %
+#: leaves room for the stalls at kinks, which change the length by ~l theta**2 / 2) ...
+WARM_LIPSCHITZ_RTOL = 1e-2
+#: ... + this fraction of L (round-off of the length sums and the heat-interpolated geodesic).
+WARM_LIPSCHITZ_LTOL = 1e-7
+#: The grazing-chain probe of a warm step runs only while the followed path is within this many
+#: step bounds (|dO| + |dI|) of |O - I|: a switch from further away would be a jump in length.
+WARM_SHORTCUT_STEPS = 1.0
+#: A followed (warm) chain stuck at a kink of the piecewise-smooth residual is accepted up to this |f|
+#: (NEWTON_STALL_TOL for cold solves): a kink of angle theta leaves the path longer than the taut one by
+#: about l theta**2 / 8 (1e-4 l at 0.03), and a warm step must also continue the length (WARM_LIPSCHITZ_*).
+#: Measured stalls of followed grazing contacts over the bones' ridges: |f| 0.010-0.017.
+WARM_STALL_TOL = 3e-2
+#: On a convex mesh the heat-interpolated geodesic may fall below its chord by this fraction (then the
+#: chord is the better estimate: a geodesic is never shorter); measured up to 4e-3 on the 2562-vertex
+#: ellipsoid, where long nearly straight contacts (true geodesic ~7e-4 over its chord) grow under the
+#: normal motion; 1 % is issue 9's geodesic accuracy target.  Beyond it the path fails.
+GEODESIC_CHORD_RTOL = 1e-2
 #: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
 VERIFY_RTOL = 1e-9
 #: A free segment tangent to the interpolated surface may dip into the flat faces by this many

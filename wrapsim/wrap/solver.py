@@ -26,7 +26,7 @@ Pipeline of :func:`wrap_meshes` (and :func:`wrap_mesh`, its one-obstacle form):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -34,6 +34,7 @@ import numpy as np
 from .. import defaults
 from ..checks import choice, point, positive, positive_int
 from ..errors import ConvergenceError, InputError
+from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, strip_solver
@@ -42,7 +43,7 @@ from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, posit
 from .contact_model import ContactModel
 from .marching import march
 from .silhouette import silhouette_starts
-from .verify import clip_to_bounds, crossing_parameters, free_segment_depth, path_failure
+from .verify import clip_to_bounds, crossing_parameters, dip_allowance, free_segment_depth, path_failure
 
 #: Names of the geodesic length interpolation; "hermite" is the old name of "gradient".
 LENGTH_METHODS = {"gradient": "gradient", "hermite": "gradient", "linear": "linear"}
@@ -246,7 +247,7 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     seed = warm.contacts if warm is not None else None
     events: tuple[Event, ...] = ()
     outcome = None
-    if seed:
+    if seed or (seed is not None and max(hits) >= 0 and warm_start.status.ok):
         outcome = solver.warm(seed, warm, warm_start, O, I)
         if outcome is None:
             diagnostics["fallbacks"].append("cold")
@@ -273,8 +274,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     after = len(outcome.contacts)
     if not events:
         events = _events(before, after) if warm is not None else ()
-        if "shortcut" in diagnostics:  # the followed branch was left for a shorter grazing one
-            events = events + (Event.SIDE_SWITCH,)
+        if "shortcut" in diagnostics or diagnostics.get("hand_over", {}).get("contacts_before"):
+            events = events + (Event.SIDE_SWITCH,)  # the followed branch was left for another
     previous = None
     if seed and after == before:
         previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
@@ -323,7 +324,10 @@ class _Solver:
         ``follow`` (warm steps): keep following each contact's branch; a contact
         lifts off only when its geodesic has shrunk below ``LIFT_OFF_PROBE`` mean
         edges (or it folds back), so the length stays continuous.  Cold solves
-        drop any contact whose neighbours see each other past it.
+        drop any contact whose neighbours see each other past it.  A followed
+        chain stuck at a kink of the residual is accepted up to
+        ``WARM_STALL_TOL`` (its length must still pass the warm step's
+        continuity test).
         """
         contacts = tuple(contacts)
         opts = self.opts
@@ -332,7 +336,7 @@ class _Solver:
             if not contacts:
                 return self._verified((), None, O, I)
             out = newton_chain(self.models, contacts, O, I, tol=opts.tol, max_iterations=opts.max_iterations,
-                               chain=chain)
+                               chain=chain, stall_tol=defaults.WARM_STALL_TOL if follow else None)
             self.diagnostics["newton_iterations"].append(out.iterations)
             if out.stalled:
                 self.diagnostics["kink_stall"] = out.chain.residual_norm
@@ -376,6 +380,10 @@ class _Solver:
                 if clipped is not None and s.locator.segment_hit_face(*clipped) >= 0:
                     return False
             else:
+                if _shallow(s, a, b, False, False, a_outside):
+                    continue
+                if _deep_midpoint(s, a, b, a_outside):
+                    return False
                 depth, allowed = free_segment_depth(s, a, b, a_outside=a_outside)
                 if depth > allowed:
                     return False
@@ -414,12 +422,18 @@ class _Solver:
         ends = [(O, None)] + [x for c, ev in zip(contacts, chain.evaluations)
                               for x in ((ev.P.x, c.obstacle), (ev.Q.x, c.obstacle))] + [(I, None)]
         clean = True
+        last = len(ends) - 2
         for k in range(0, len(ends), 2):
             (a, on_a), (b, on_b) = ends[k], ends[k + 1]
+            if k == last and k > 0:  # Q_m -> I as I -> Q_m: the outside endpoint first
+                (a, on_a), (b, on_b) = (b, on_b), (a, on_a)
             for index, surface in enumerate(self.surfaces):
                 if surface.is_convex and index in (on_a, on_b):
                     continue  # tangent at one end to a convex surface: cannot enter it
-                depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
+                outside = k == 0 or k == last
+                if _shallow(surface, a, b, on_a == index, on_b == index, outside):
+                    continue
+                depth, allowed = free_segment_depth(surface, a, b, a_outside=outside)
                 if depth <= allowed:
                     continue
                 clean = False
@@ -437,7 +451,7 @@ class _Solver:
                 self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
                 return None
             return _Settled((), None, "", float(np.linalg.norm(I - O)))
-        segments = _segments(chain, self.opts, self.surfaces)
+        segments = _at_least_chords(_segments(chain, self.opts, self.surfaces), self.surfaces)
         length = _length(O, I, segments)
         failure = path_failure(self.surfaces, O, I, segments, length, free_checked=free_checked)
         if failure:
@@ -447,31 +461,127 @@ class _Solver:
 
     # --- warm and cold ------------------------------------------------------------------
     def warm(self, seed, warm: MeshWarmState, warm_start: WrapResult, O, I) -> _Settled | None:
-        """Follow the warm start's branch: directly, then in sub-steps from its endpoints."""
+        """Follow the warm start's branch: directly, then in sub-steps from its endpoints.
+
+        The cheap path is: predict, a few Newton iterations, the settle's
+        checks, and a continuity test: a branch followed continuously has a
+        1-Lipschitz length, so a settled path whose length moved more than
+        ``|dO| + |dI|`` from the warm start's is another branch, and is
+        refused.  A refused or failed step is retried in 2, 4, ... sub-steps
+        from the warm start's endpoints, each sub-step settled (topology
+        changes happen where they occur) and tested the same way.  When the
+        branch ends at some sub-step (no continuous continuation), a cold
+        solve there is taken if it continues the length continuously, and
+        followed to the end (a side switch between branches of equal length).
+        None when the branch is lost: the caller then solves cold.
+        """
         seed = tuple(seed)
-        predicted = _predict(self.models, warm, seed, O, I)
-        got = self.settle(predicted[0], O, I, predicted[1], follow=True)
-        if got is not None:
-            return self._shortcut(got, O, I)
-        O0, I0 = warm_start.origin, warm_start.insertion
-        n = 2
+        O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
+        if seed:
+            predicted = _predict(self.models, warm, seed, O, I)
+            got = self.settle(predicted[0], O, I, predicted[1], follow=True)
+        else:  # a straight warm start whose segment now meets an obstacle: touch down where it enters
+            got = self._sub_step((), O, I)
+        if got is not None and _continuous(got.length, L0, O0, I0, O, I):
+            return self._graze(got, L0, O0, I0, O, I)
+        self.diagnostics["warm_refused"] = "failed" if got is None else f"jump {got.length - L0:+.3g} m"
+        n, reached = 2, None
         while n <= self.opts.max_substeps:
-            contacts, ok = seed, True
-            for k in range(1, n + 1):
-                s = k / n
-                step = self.settle(contacts, O0 + s * (O - O0), I0 + s * (I - I0), follow=True) if contacts else None
-                if step is None:
-                    ok = False
-                    break
-                contacts = step.contacts
-                if not contacts and k < n:  # lifted off on the way: the rest is a cold problem
-                    ok = False
-                    break
+            done, last = self._follow(seed, L0, O0, I0, O, I, 0, n)
             self.diagnostics["substeps"] = n
-            if ok:
-                return step
+            if done == n:
+                return last
+            if reached is None or done / n > reached[0] / reached[1]:
+                reached = (done, n, last)
             n *= 2
+        return self._hand_over(reached, O0, I0, O, I)
+
+    def _follow(self, contacts, L, O0, I0, O, I, k0: int, n: int):
+        """Sub-steps k0 + 1 .. n of n from (O0, I0) to (O, I), from ``contacts`` (length L at sub-step k0).
+
+        Returns (the last sub-step reached continuously, its settled path or None).
+        """
+        last = None
+        Oa, Ia = O0 + k0 / n * (O - O0), I0 + k0 / n * (I - I0)
+        for k in range(k0 + 1, n + 1):
+            Ok, Ik = O0 + k / n * (O - O0), I0 + k / n * (I - I0)
+            step = self._sub_step(contacts, Ok, Ik)
+            if step is None or not _continuous(step.length, L, Oa, Ia, Ok, Ik):
+                return k - 1, last
+            contacts, L, Oa, Ia, last = step.contacts, step.length, Ok, Ik, step
+        return n, last
+
+    def _sub_step(self, contacts, O, I) -> _Settled | None:
+        """One sub-step of a followed branch; without contact, the straight path or a touch-down."""
+        if contacts:
+            return self.settle(contacts, O, I, follow=True)
+        straight = self.settle((), O, I)
+        if straight is not None:
+            return straight
+        for index, surface in enumerate(self.surfaces):
+            # From O-I's deepest sample, from its entry to its exit, from Marching (paper §2.3).
+            for start in ("deepest", "crossing", "marching"):
+                if start == "marching":
+                    m = self._march(index, O, I)
+                    new = Contact(index, m.P, m.Q)
+                else:
+                    new = _crossing_contact(surface, index, O, I, deepest=start == "deepest")
+                if new is not None:
+                    got = self.settle((new,), O, I, follow=True)
+                    if got is not None:
+                        return got
         return None
+
+    def _hand_over(self, reached, O0, I0, O, I) -> _Settled | None:
+        """Where the followed branch ended (sub-step k of n), a cold solve that continues its length.
+
+        A branch of the discrete problem can end (its Newton root vanishes at
+        a kink) while another branch of about the same length exists there;
+        taking that one where the lengths meet keeps the length continuous.
+        The handed-over branch is then followed to (O, I).  None when no cold
+        path there continues the length (the caller solves cold at (O, I)).
+        """
+        if reached is None:
+            return None
+        k, n, last = reached
+        if last is None:  # the branch ended in the first sub-step: the warm start is the last state
+            return None
+        L = last.length
+        Oa, Ia = O0 + k / n * (O - O0), I0 + k / n * (I - I0)
+        Ob, Ib = O0 + (k + 1) / n * (O - O0), I0 + (k + 1) / n * (I - I0)
+        hits = tuple(_segment_hit(s, Ob, Ib) for s in self.surfaces)
+        other = self.cold(Ob, Ib, hits) if max(hits) >= 0 else self.settle((), Ob, Ib)
+        if other is None or not _continuous(other.length, L, Oa, Ia, Ob, Ib):
+            return None
+        if k + 1 < n:
+            done, other = self._follow(other.contacts, other.length, O0, I0, O, I, k + 1, n)
+            if done < n:
+                return None
+        self.diagnostics["hand_over"] = {"substep": (k + 1, n), "contacts_before": len(last.contacts)}
+        return other
+
+    def _graze(self, got: _Settled, L0, O0, I0, O, I) -> _Settled:
+        """The grazing-chain probe (:meth:`_shortcut`), only where a switch can be continuous.
+
+        The probe settles up to two more chains, so it runs only while the
+        followed path is within ``WARM_SHORTCUT_STEPS`` step bounds of |O - I|
+        (a grazing path is at least |O - I| long, so from further away the
+        switch would be a jump) and has a contact longer than
+        ``LIFT_OFF_PROBE`` mean edges (the only contacts a followed branch
+        keeps when its neighbours see each other); a switch is kept only if
+        continuous.
+        """
+        bound = float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0))
+        if got.length - float(np.linalg.norm(I - O)) > defaults.WARM_SHORTCUT_STEPS * bound:
+            return got
+        if all(seg.geodesic_length <= defaults.LIFT_OFF_PROBE * self.surfaces[seg.obstacle].mean_edge_length
+               for seg in got.segments):
+            return got  # short contacts lift off by the ordinary rule (settle): no long way round to leave
+        other = self._shortcut(got, O, I)
+        if other is not got and not _continuous(other.length, L0, O0, I0, O, I):
+            self.diagnostics.pop("shortcut", None)
+            return got
+        return other
 
     def _shortcut(self, got: _Settled, O, I) -> _Settled:
         """A grazing branch, when the followed one has grown long while O-I barely dips in.
@@ -565,6 +675,91 @@ class _Solver:
             yield "marching", tuple(chained)
         if crossing:
             yield "crossing", tuple(c for _, c in crossing)
+
+
+def _continuous(L: float, L_prev: float, O_prev, I_prev, O, I) -> bool:
+    """Whether a length L after moving the endpoints from (O_prev, I_prev) to (O, I) continues
+    L_prev: |L - L_prev| <= |dO| + |dI| (1-Lipschitz), with ``WARM_LIPSCHITZ_*`` slack."""
+    bound = float(np.linalg.norm(O - O_prev) + np.linalg.norm(I - I_prev))
+    return abs(L - L_prev) <= bound * (1.0 + defaults.WARM_LIPSCHITZ_RTOL) + defaults.WARM_LIPSCHITZ_LTOL * L_prev
+
+
+def _shallow(surface: Surface, a, b, a_on: bool, b_on: bool, a_outside: bool) -> bool:
+    """A cheap sufficient test that segment a-b is no deeper in ``surface`` than its dip allowance.
+
+    Cut at its face crossings, every stretch of the segment ends on the
+    surface (at a crossing, or at a contact point on this surface: ``a_on``,
+    ``b_on``).  A point's depth is at most its distance to any one face, so
+    the distance to the faces around the crossings, at the verifier's
+    ``FREE_SEGMENT_SAMPLES`` points of every stretch but an outside first one
+    (``a_outside``), bounds the depth without a closest-point query over the
+    mesh.  True when every bound is within the smallest dip allowance of those
+    faces; otherwise the caller measures (:func:`free_segment_depth`).
+    """
+    t, faces = crossing_parameters(surface, a, b)
+    if len(t) == 0:
+        return True
+    if not (a_outside or a_on) or not b_on and t.max() < 1.0:
+        return False  # a stretch with an end of unknown side: measure
+    order = np.argsort(t)
+    cuts = np.concatenate([[0.0], t[order], [1.0]])
+    locator = surface.locator
+    near = np.unique(np.concatenate([locator.faces_around(int(f)) for f in np.unique(faces)]))
+    allowed = dip_allowance(surface, near)
+    A, B, C = surface.vertices[surface.faces[near]].transpose(1, 0, 2)
+    length = float(np.linalg.norm(b - a))
+    fractions = (np.arange(defaults.FREE_SEGMENT_SAMPLES) + 0.5) / defaults.FREE_SEGMENT_SAMPLES
+    lo, hi = cuts[:-1], cuts[1:]
+    # Every point of a stretch is within half its length of one of its ends, on the surface.
+    sample = 0.5 * (hi - lo) * length > allowed
+    if a_outside:
+        sample[0] = False
+    if not sample.any():
+        return True
+    params = (lo[sample, None] + fractions[None, :] * (hi - lo)[sample, None]).ravel()
+    X = np.repeat(a + params[:, None] * (b - a), len(A), axis=0)
+    k = len(params)
+    d2 = closest_on_triangles(X, np.tile(A, (k, 1)), np.tile(B, (k, 1)), np.tile(C, (k, 1)))[2]
+    return bool(d2.reshape(k, len(A)).min(axis=1).max() <= allowed * allowed)
+
+
+def _deep_midpoint(surface: Surface, a, b, a_outside: bool) -> bool:
+    """A cheap sufficient test that segment a-b is deeper in ``surface`` than allowed: the middle
+    of one of its two longest stretches between crossings that can be inside (one of the
+    verifier's samples) is deeper than the dip allowance of its nearest face."""
+    t, _ = crossing_parameters(surface, a, b)
+    if len(t) == 0:
+        return False
+    cuts = np.concatenate([[0.0], np.sort(t), [1.0]])
+    widths = np.diff(cuts)
+    if a_outside:
+        widths[0::2] = -1.0  # from an outside endpoint, the inside stretches are every second one
+    for k in np.argsort(-widths)[:2]:
+        if widths[k] <= 0.0:
+            break
+        sd, nearest = surface.locator.signed_distance(a + 0.5 * (cuts[k] + cuts[k + 1]) * (b - a))
+        if -sd > dip_allowance(surface, [nearest.face]):
+            return True
+    return False
+
+
+def _at_least_chords(segments, surfaces) -> tuple[ContactSegment, ...]:
+    """On convex meshes, a heat-interpolated geodesic within ``GEODESIC_CHORD_RTOL`` below its chord
+    is raised to the chord (a geodesic is never shorter; the chord is then the better estimate)."""
+    out = []
+    for seg in segments:
+        chord = float(np.linalg.norm(seg.exit.xyz - seg.entry.xyz))
+        if surfaces[seg.obstacle].is_convex and chord * (1.0 - defaults.GEODESIC_CHORD_RTOL) <= \
+                seg.geodesic_length < chord:
+            seg = replace(seg, geodesic_length=chord)
+        out.append(seg)
+    return tuple(out)
+
+
+def _segment_hit(surface: Surface, a: np.ndarray, b: np.ndarray) -> int:
+    """A face the segment a-b meets (clipped to the surface's bounds first), or -1."""
+    clipped = None if np.array_equal(a, b) else clip_to_bounds(surface, a, b)
+    return -1 if clipped is None else surface.locator.segment_hit_face(*clipped)
 
 
 def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray,
