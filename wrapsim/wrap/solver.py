@@ -332,6 +332,7 @@ class _Solver:
         contacts = tuple(contacts)
         opts = self.opts
         seen = set()
+        others = ()  # further seeds of the last touch-down, tried when Newton fails on the first
         for _ in range(defaults.MAX_TOPOLOGY_CHANGES):
             if not contacts:
                 return self._verified((), None, O, I)
@@ -345,11 +346,17 @@ class _Solver:
             if not out.converged:
                 self._fail(Status.NEWTON_FAILED, f"|f| = {chain.residual_norm:.3g} after {out.iterations} "
                            f"iterations with {len(contacts)} contact(s)", chain.f)
-                return None
+                if not others:
+                    return None
+                contacts, chain, others = others[0], None, others[1:]  # the touch-down's next seed
+                continue
+            others = ()
             changed = self._lift_off(contacts, chain, O, I, follow)
             clean = False
             if changed is None:
-                changed, clean = self._touch_down(contacts, chain, O, I, opts.max_contacts)
+                options, clean = self._touch_down(contacts, chain, O, I, opts.max_contacts)
+                if options:
+                    changed, others = options[0], tuple(options[1:])
             if changed is None:  # when clean, the touch-down scan has just passed every free segment
                 return self._verified(contacts, chain, O, I, free_checked=clean)
             key = tuple((c.obstacle, c.P[0], c.Q[0]) for c in changed)
@@ -416,8 +423,13 @@ class _Solver:
     def _touch_down(self, contacts, chain, O, I, max_contacts):
         """Insert a contact where a free segment enters an obstacle.
 
-        Returns (new contacts or None, clean): clean when every free segment
-        stays within its dip allowance.
+        Returns (candidate chains or None, clean): clean when every free
+        segment stays within its dip allowance.  The candidates, tried in turn
+        by :meth:`settle` while Newton fails on them: a new contact at the
+        surface point closest to the segment's deepest sample; a new contact
+        from where the segment first enters to where it last leaves; when the
+        segment leaves (or reaches) a contact on the same obstacle, that
+        contact extended to where the segment last leaves (first enters) it.
         """
         ends = [(O, None)] + [x for c, ev in zip(contacts, chain.evaluations)
                               for x in ((ev.P.x, c.obstacle), (ev.Q.x, c.obstacle))] + [(I, None)]
@@ -425,6 +437,7 @@ class _Solver:
         last = len(ends) - 2
         for k in range(0, len(ends), 2):
             (a, on_a), (b, on_b) = ends[k], ends[k + 1]
+            a0, b0, on_a0, on_b0 = a, b, on_a, on_b
             if k == last and k > 0:  # Q_m -> I as I -> Q_m: the outside endpoint first
                 (a, on_a), (b, on_b) = (b, on_b), (a, on_a)
             for index, surface in enumerate(self.surfaces):
@@ -437,13 +450,37 @@ class _Solver:
                 if depth <= allowed:
                     continue
                 clean = False
-                if len(contacts) >= max_contacts:
-                    return None, False
-                new = _crossing_contact(surface, index, a, b, deepest=True)
-                if new is None:
+                options = []
+                if len(contacts) < max_contacts:
+                    for deepest in (True, False):
+                        new = _crossing_contact(surface, index, a0, b0, deepest=deepest)
+                        if new is not None:
+                            options.append(contacts[:k // 2] + (new,) + contacts[k // 2:])
+                options += self._extended(contacts, surface, index, k // 2, a0, b0, on_a0, on_b0)
+                if not options:
                     continue
-                return contacts[:k // 2] + (new,) + contacts[k // 2:], False
+                return options, False
         return None, clean
+
+    @staticmethod
+    def _extended(contacts, surface, index, j, a, b, on_a, on_b) -> list:
+        """Free segment j (a to b) entering obstacle ``index``: the neighbouring contacts on it
+        extended to where the segment last leaves it (Q_{j-1}) or first enters it (P_j)."""
+        t, faces = crossing_parameters(surface, a, b)
+        if len(t) == 0:
+            return []
+        out = []
+        if on_a == index and j > 0:
+            hi = int(np.argmax(t))
+            c = contacts[j - 1]
+            out.append(contacts[:j - 1] + (Contact(index, c.P, _on_face(surface, int(faces[hi]), a + t[hi] * (b - a))),)
+                       + contacts[j:])
+        if on_b == index and j < len(contacts):
+            lo = int(np.argmin(t))
+            c = contacts[j]
+            out.append(contacts[:j] + (Contact(index, _on_face(surface, int(faces[lo]), a + t[lo] * (b - a)), c.Q),)
+                       + contacts[j + 1:])
+        return out
 
     def _verified(self, contacts, chain, O, I, free_checked: bool = False) -> _Settled | None:
         if not contacts:
