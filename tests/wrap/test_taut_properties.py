@@ -49,7 +49,8 @@ def _open(bone: str, reason: str):
 _COLD_OK = [b if b != "pelvis_rv" else _open(b, "2 of 10 pelvis cold solves fail (init_failed, newton_failed)")
             for b in BONES]
 _COLD_SHORTEST = [b if b != "pelvis_rv" else _open(b, "a pelvis cold solve is 2.3 % over the bound") for b in BONES]
-_WARM = [_open(b, "warm steps fail (newton_failed) or break the Lipschitz bound") if b in ("femur_r", "pelvis_rv")
+_WARM = [_open(b, "a bitangent episode starts from a cold solve 2.7 % over the bound (a long contact where a "
+                 "graze is shorter) and breaks the Lipschitz bound where that branch ends") if b == "pelvis_rv"
          else b for b in BONES]
 N_SHELL, N_MUSCLE = 5, 5  # cold cases per bone and kind
 N_WARM, WARM_STEPS, STEP = 2, 12, 0.01  # motions from the first cold results; 0.5 m/s x 0.02 s steps
@@ -168,8 +169,7 @@ def ellipsoid_motions(ellipsoids) -> dict:
     return out
 
 
-@pytest.mark.parametrize("shape", ["analytic", pytest.param("mesh", marks=pytest.mark.xfail(
-    strict=True, reason="issue 9 not reached: the 2562-vertex twin loses a normal motion's branch"))])
+@pytest.mark.parametrize("shape", ["analytic", "mesh"])
 def test_ellipsoid_warm_motions_keep_their_branch(ellipsoid_motions, shape):
     runs = ellipsoid_motions[shape]
     assert len(runs) >= 9
