@@ -123,11 +123,6 @@ WARM_SHORTCUT_STEPS = 1.0
 #: about l theta**2 / 8 (1e-4 l at 0.03), and a warm step must also continue the length (WARM_LIPSCHITZ_*).
 #: Measured stalls of followed grazing contacts over the bones' ridges: |f| 0.010-0.017.
 WARM_STALL_TOL = 3e-2
-#: On a convex mesh the heat-interpolated geodesic may fall below its chord by this fraction (then the
-#: chord is the better estimate: a geodesic is never shorter); measured up to 4e-3 on the 2562-vertex
-#: ellipsoid, where long nearly straight contacts (true geodesic ~7e-4 over its chord) grow under the
-#: normal motion; 1 % is issue 9's geodesic accuracy target.  Beyond it the path fails.
-GEODESIC_CHORD_RTOL = 1e-2
 #: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
 VERIFY_RTOL = 1e-9
 #: A free segment tangent to the interpolated surface may dip into the flat faces by this many

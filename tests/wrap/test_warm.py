@@ -7,8 +7,6 @@ ellipsoid (Scholz et al. 2016's solver, independent of the mesh code) and the
 tests are judged against the verifier's own measurement (``free_segment_depth``).
 """
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -90,18 +88,6 @@ def test_ellipsoid_twin_follows_a_lifting_contact(ellipsoid):
     for r in results:
         for s in r.segments:
             assert s.geodesic_length >= np.linalg.norm(s.exit.xyz - s.entry.xyz)
-
-
-def test_geodesic_raised_to_its_chord_only_on_convex_meshes_and_within_tolerance(sphere, femur):
-    r = wrap_mesh(sphere, [-2.0, 0.0, 0.3], [2.0, 0.0, -0.2])
-    seg = r.segments[0]
-    chord = float(np.linalg.norm(seg.exit.xyz - seg.entry.xyz))
-    slightly = replace(seg, geodesic_length=chord * (1 - 1e-4))
-    far = replace(seg, geodesic_length=chord * 0.95)
-    out = solver._at_least_chords((slightly, far), [sphere])
-    assert out[0].geodesic_length == chord        # heat error below the chord: the chord
-    assert out[1].geodesic_length == chord * 0.95  # too far below: left for verification to fail
-    assert solver._at_least_chords((slightly,), [femur])[0].geodesic_length == chord * (1 - 1e-4)
 
 
 def _random_segments(surface, n, rng):

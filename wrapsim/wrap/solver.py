@@ -26,7 +26,7 @@ Pipeline of :func:`wrap_meshes` (and :func:`wrap_mesh`, its one-obstacle form):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from typing import Any, Sequence
 
 import numpy as np
@@ -488,7 +488,7 @@ class _Solver:
                 self._fail(Status.INVALID_PATH, "the straight segment O-I passes through an obstacle", np.zeros(0))
                 return None
             return _Settled((), None, "", float(np.linalg.norm(I - O)))
-        segments = _at_least_chords(_segments(chain, self.opts, self.surfaces), self.surfaces)
+        segments = _segments(chain, self.opts, self.surfaces)
         length = _length(O, I, segments)
         failure = path_failure(self.surfaces, O, I, segments, length, free_checked=free_checked)
         if failure:
@@ -778,19 +778,6 @@ def _deep_midpoint(surface: Surface, a, b, a_outside: bool) -> bool:
         if -sd > dip_allowance(surface, [nearest.face]):
             return True
     return False
-
-
-def _at_least_chords(segments, surfaces) -> tuple[ContactSegment, ...]:
-    """On convex meshes, a heat-interpolated geodesic within ``GEODESIC_CHORD_RTOL`` below its chord
-    is raised to the chord (a geodesic is never shorter; the chord is then the better estimate)."""
-    out = []
-    for seg in segments:
-        chord = float(np.linalg.norm(seg.exit.xyz - seg.entry.xyz))
-        if surfaces[seg.obstacle].is_convex and chord * (1.0 - defaults.GEODESIC_CHORD_RTOL) <= \
-                seg.geodesic_length < chord:
-            seg = replace(seg, geodesic_length=chord)
-        out.append(seg)
-    return tuple(out)
 
 
 def _segment_hit(surface: Surface, a: np.ndarray, b: np.ndarray) -> int:
