@@ -387,9 +387,10 @@ class _Solver:
                 if clipped is not None and s.locator.segment_hit_face(*clipped) >= 0:
                     return False
             else:
-                if _shallow(s, a, b, False, False, a_outside):
+                crossings = crossing_parameters(s, a, b)
+                if _shallow(s, a, b, False, False, a_outside, crossings):
                     continue
-                if _deep_midpoint(s, a, b, a_outside):
+                if _deep_midpoint(s, a, b, a_outside, crossings):
                     return False
                 depth, allowed = free_segment_depth(s, a, b, a_outside=a_outside)
                 if depth > allowed:
@@ -721,7 +722,7 @@ def _continuous(L: float, L_prev: float, O_prev, I_prev, O, I) -> bool:
     return abs(L - L_prev) <= bound * (1.0 + defaults.WARM_LIPSCHITZ_RTOL) + defaults.WARM_LIPSCHITZ_LTOL * L_prev
 
 
-def _shallow(surface: Surface, a, b, a_on: bool, b_on: bool, a_outside: bool) -> bool:
+def _shallow(surface: Surface, a, b, a_on: bool, b_on: bool, a_outside: bool, crossings=None) -> bool:
     """A cheap sufficient test that segment a-b is no deeper in ``surface`` than its dip allowance.
 
     Cut at its face crossings, every stretch of the segment ends on the
@@ -732,8 +733,9 @@ def _shallow(surface: Surface, a, b, a_on: bool, b_on: bool, a_outside: bool) ->
     (``a_outside``), bounds the depth without a closest-point query over the
     mesh.  True when every bound is within the smallest dip allowance of those
     faces; otherwise the caller measures (:func:`free_segment_depth`).
+    ``crossings``: ``crossing_parameters(surface, a, b)`` when the caller has it.
     """
-    t, faces = crossing_parameters(surface, a, b)
+    t, faces = crossing_parameters(surface, a, b) if crossings is None else crossings
     if len(t) == 0:
         return True
     if not (a_outside or a_on) or not b_on and t.max() < 1.0:
@@ -760,11 +762,11 @@ def _shallow(surface: Surface, a, b, a_on: bool, b_on: bool, a_outside: bool) ->
     return bool(d2.reshape(k, len(A)).min(axis=1).max() <= allowed * allowed)
 
 
-def _deep_midpoint(surface: Surface, a, b, a_outside: bool) -> bool:
+def _deep_midpoint(surface: Surface, a, b, a_outside: bool, crossings=None) -> bool:
     """A cheap sufficient test that segment a-b is deeper in ``surface`` than allowed: the middle
     of one of its two longest stretches between crossings that can be inside (one of the
     verifier's samples) is deeper than the dip allowance of its nearest face."""
-    t, _ = crossing_parameters(surface, a, b)
+    t, _ = crossing_parameters(surface, a, b) if crossings is None else crossings
     if len(t) == 0:
         return False
     cuts = np.concatenate([[0.0], np.sort(t), [1.0]])
