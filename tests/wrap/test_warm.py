@@ -133,3 +133,13 @@ def test_warm_steps_on_the_femur_are_continuous(femur):
         results, _ = warm_motion(femur, r, kind, 10, 0.01)
         assert all(isinstance(x, wrapsim.WrapResult) and x.status.ok for x in results), kind
         assert lipschitz_violations(results) == [], kind
+
+
+def test_newton_step_without_a_solution_is_nan_not_an_error():
+    """A non-finite Jacobian or residual (a contact point on its neighbour) gives no step (NaN),
+    which Newton stops on, instead of LAPACK's 'SVD did not converge' escaping wrap()."""
+    from wrapsim.wrap.chain import _solve
+    assert np.all(np.isnan(_solve(np.array([[np.nan, 0.0], [0.0, 1.0]]), np.ones(2))))
+    assert np.all(np.isnan(_solve(np.eye(2), np.array([np.inf, 0.0]))))
+    # Singular but finite: the least-squares step (here the minimum-norm solution of x1 = -1).
+    np.testing.assert_allclose(_solve(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([1.0, 0.0])), [0.0, -1.0])

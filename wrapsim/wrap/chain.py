@@ -138,6 +138,8 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
     if chain is None:
         chain = evaluate_chain(models, contacts, O, I)
     r = chain.residual_norm
+    if not np.isfinite(r):  # a contact point on its neighbour: no direction D (no Newton either)
+        return NewtonOutcome(chain, False, 0)
     limit = defaults.NEWTON_MAX_STEP * min(models[c.obstacle].surface.length_scale for c in contacts)
     h = min(models[c.obstacle].surface.mean_edge_length for c in contacts)
     for iteration in range(max_iterations + 1):
@@ -177,10 +179,17 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
 
 
 def _solve(J: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The Newton step, least squares where J is singular; NaN where there is none (a
+    non-finite J or f, e.g. a contact point on its neighbour: the caller stops on it)."""
+    if not (np.all(np.isfinite(J)) and np.all(np.isfinite(f))):
+        return np.full(len(f), np.nan)
     try:
         delta = np.linalg.solve(J, -f)
         if np.all(np.isfinite(delta)):
             return delta
     except np.linalg.LinAlgError:
         pass
-    return np.linalg.lstsq(J, -f, rcond=None)[0]
+    try:
+        return np.linalg.lstsq(J, -f, rcond=None)[0]
+    except np.linalg.LinAlgError:  # SVD did not converge
+        return np.full(len(f), np.nan)
