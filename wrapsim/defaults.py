@@ -121,10 +121,7 @@ WARM_SHORTCUT_STEPS = 1.0
 #: A followed (warm) chain stuck at a kink of the piecewise-smooth residual is accepted up to this |f|
 #: (NEWTON_STALL_TOL for cold solves): a kink of angle theta leaves the path longer than the taut one by
 #: about l theta**2 / 8 (1e-4 l at 0.03), and a warm step must also continue the length (WARM_LIPSCHITZ_*).
-#: Measured stalls of followed grazing contacts over the bones' ridges: |f| 0.010-0.017.  Only after
-#: at least one Newton iteration (chain.newton_chain): a contact that cannot move at all is trapped on
-#: an edge (measured on the 2562-vertex ellipsoid: |f| rising 0.015 -> 0.03 over 8 steps, the length
-#: 3.3 cm over the analytic shape's by then).
+#: Measured stalls of followed grazing contacts over the bones' ridges: |f| 0.010-0.017.
 WARM_STALL_TOL = 3e-2
 #: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
 VERIFY_RTOL = 1e-9

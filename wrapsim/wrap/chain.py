@@ -131,10 +131,7 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
     point is accepted (``stalled``) if |f| < ``stall_tol`` (default
     ``defaults.NEWTON_STALL_TOL``): f holds sines of the angles between the
     free segments and the surface's tangent directions, and a kink of angle
-    theta changes the length only by about l theta**2 / 2.  A ``stall_tol``
-    above ``defaults.NEWTON_STALL_TOL`` (warm steps) applies only after at
-    least one iteration: a point that cannot move at all is trapped on an
-    edge while its root moves on, and is not accepted.
+    theta changes the length only by about l theta**2 / 2.
     """
     stall_tol = defaults.NEWTON_STALL_TOL if stall_tol is None else stall_tol
     contacts = tuple(contacts)
@@ -175,9 +172,7 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
             probe = min(1.0, defaults.NEWTON_KINK_PROBE * h / max(longest, 1e-300))
             frame = evaluate_chain(models, move_chain(models, contacts, frame, delta, probe), O, I)
         if found is None:
-            # Above the cold tolerance a stall counts only where Newton has just moved the point to
-            # the kink: a point that stays put (no iteration) while |f| grows is trapped on an edge.
-            stalled = r < stall_tol and (iteration > 0 or r < defaults.NEWTON_STALL_TOL)
+            stalled = r < stall_tol
             return NewtonOutcome(chain, stalled, iteration, stalled)
         contacts, chain, r = found
     return NewtonOutcome(chain, False, max_iterations)
