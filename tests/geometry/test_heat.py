@@ -129,6 +129,49 @@ def test_source_kinds(sphere_2562):
     assert np.abs(both - nearest).mean() < 0.04
 
 
+@pytest.fixture(scope="module")
+def two_pieces():
+    """sphere-642 and a half-size copy 3 m away, in one mesh: two pieces of different edge lengths."""
+    s = wrapsim.load_surface("sphere-642")
+    V, F = np.array(s.vertices), np.array(s.faces)
+    small = wrapsim.Surface(0.5 * V + [3.0, 0.0, 0.0], F)
+    both = wrapsim.Surface(np.vstack([V, small.vertices]), np.vstack([F, F + len(V)]))
+    return s, small, both
+
+
+def test_two_pieces_each_as_if_alone(two_pieces):
+    """Each piece gets the distances of the piece alone; across pieces the distance is +inf."""
+    big, small, both = two_pieces
+    n = big.n_vertices
+    assert both.heat.pieces[0] == 2 and np.all(both.heat.pieces[1][:n] != both.heat.pieces[1][n:])
+    # Same matrices block by block (own t and Poisson shift per piece): equal to round-off
+    # (the factor's ordering differs); 1e-9 of the largest distance bounds it.
+    d = both.distance(5)
+    np.testing.assert_allclose(d[:n], big.distance(5), rtol=0, atol=1e-9 * np.pi)
+    assert np.all(np.isposinf(d[n:]))
+    d = both.distance((big.n_faces + 100, [0.2, 0.3, 0.5]))  # a point inside a face of the small piece
+    np.testing.assert_allclose(d[n:], small.distance((100, [0.2, 0.3, 0.5])), rtol=0, atol=1e-9)
+    assert np.all(np.isposinf(d[:n]))
+    # A source on each piece: both finite, each its own piece's distances (own constant each).
+    d = both.distance([5, n + 7])
+    np.testing.assert_allclose(d[:n], big.distance(5), rtol=0, atol=1e-9 * np.pi)
+    np.testing.assert_allclose(d[n:], small.distance(7), rtol=0, atol=1e-9)
+    # The batched rows say the same.
+    rows = both.heat.vertex_distances(np.array([5, n + 7]))
+    np.testing.assert_array_equal(rows[0], both.distance(5))
+    np.testing.assert_array_equal(rows[1], both.distance(n + 7))
+
+
+def test_two_pieces_refuse_a_distance_table(two_pieces):
+    _, _, both = two_pieces
+    with pytest.raises(wrapsim.MeshError, match="one connected surface; got 2 pieces"):
+        both.distance_matrix()
+    with pytest.raises(wrapsim.MeshError, match="2 pieces"):
+        wrapsim.Surface(both.vertices, both.faces, distance_mode="rows").distance_table
+    with pytest.raises(wrapsim.MeshError, match="2 pieces"):
+        wrapsim.wrap(both, (-2.0, 0.3, 0.1), (2.0, 0.2, -0.1))
+
+
 def test_tangent_field_points_towards_the_source(sphere_2562):
     s = sphere_2562
     T = s.tangent_field(0)

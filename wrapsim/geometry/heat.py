@@ -26,6 +26,18 @@ distances from a vertex source to its one-ring are known exactly: the
 constant is chosen so that the field matches them on average (for a source
 inside a face: the straight distances to the face's corners).
 
+*Several pieces.*  On a mesh made of several connected pieces (a bone and a
+separate patella in one file) the heat from a source never reaches the pieces
+without a source: ``u`` is exactly zero there (both systems are block-diagonal
+over the pieces), so those faces get no direction (``X = 0``), the guard works
+on the reached pieces only, each reached piece gets its own constant (zero at
+its source vertices, its own offset correction), and the distance to a vertex
+of a piece the source does not reach is ``+inf``.  Each piece gets the heat
+time ``t = c h**2`` of its own mean edge length and the Poisson shift of its own
+area (``M + diag(t) L`` and ``L + diag(eps) M`` stay symmetric: ``L`` is
+block-diagonal over the pieces), so every piece's distances are those of the
+piece alone (to 1e-9, tests/geometry/test_heat.py).
+
 Steps 2 and 3's right-hand side (gradient, normalization, divergence) run as
 one compiled pass over the faces (numba, :func:`_divergence_of_directions`)
 whenever the heat field is in range; it was 48 % of a query on the 2562-vertex
@@ -41,6 +53,7 @@ from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from .. import defaults
 from ..checks import positive
@@ -81,7 +94,19 @@ def _unit_directions(g: np.ndarray, u: np.ndarray, F: np.ndarray) -> tuple[np.nd
 
 @kernel(nogil=True)
 def _divergence_of_directions(U, F, basis, area, floor, norm2_floor, out):  # pragma: no cover (compiled)
-    """Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
+    """*Several pieces.*  On a mesh made of several connected pieces (a bone and a
+separate patella in one file) the heat from a source never reaches the pieces
+without a source: ``u`` is exactly zero there (both systems are block-diagonal
+over the pieces), so those faces get no direction (``X = 0``), the guard works
+on the reached pieces only, each reached piece gets its own constant (zero at
+its source vertices, its own offset correction), and the distance to a vertex
+of a piece the source does not reach is ``+inf``.  Each piece gets the heat
+time ``t = c h**2`` of its own mean edge length and the Poisson shift of its own
+area (``M + diag(t) L`` and ``L + diag(eps) M`` stay symmetric: ``L`` is
+block-diagonal over the pieces), so every piece's distances are those of the
+piece alone (to 1e-9, tests/geometry/test_heat.py).
+
+Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
     ``out[:, j] = D @ X_j`` with ``X_j = -grad U_j / |grad U_j|`` (D the divergence of
     :func:`~wrapsim.geometry.operators.divergence_operator`, ``basis`` the per-face hat-function
     gradients (m, 3, 3), ``area`` the face areas), for every column whose field is in range:
@@ -146,11 +171,16 @@ class HeatSolver:
     L, M, G, D
         Cotan stiffness (n, n), lumped mass (n,), face gradient (3m, n), divergence (n, 3m).
     t : float
-        Heat time in m².
+        Heat time in m² (from the mean edge length of the whole mesh; on a mesh of several
+        pieces each piece uses its own, ``piece_times``).
     ring : OneRing
         Vertex one-rings with edge lengths, for vertex sources.
     fallbacks_used : int
         How many queries needed the underflow fallback.
+    pieces : (int, (n,) int64)
+        How many connected pieces the mesh has and each vertex's piece.
+    piece_times : (pieces,) float
+        Heat time of each piece in m² (``(t,)`` on a connected mesh).
     """
 
     def __init__(self, V: np.ndarray, F: np.ndarray, *, time_factor: float | None = None,
@@ -169,20 +199,51 @@ class HeatSolver:
         self.ring = OneRing(V, F, pattern=self.L)
         self.mean_edge = float(np.mean(self.ring.lengths))
         self.t = self.time_factor * self.mean_edge**2
-        self._heat = {0: self._factor(sp.diags(self.M) + self.t * self.L)}
-        shift = defaults.POISSON_SHIFT / float(self.M.sum())
-        self._poisson = self._factor(self.L + shift * sp.diags(self.M))
+        count, labels = connected_components(self.L, directed=False)
+        self.pieces = (int(count), labels.astype(np.int64))
+        if count == 1:
+            self.piece_times = np.array([self.t])
+            self._vertex_times = None
+            shift = defaults.POISSON_SHIFT / float(self.M.sum())
+            poisson = self.L + shift * sp.diags(self.M)
+        else:  # each piece its own t and shift, as if it were alone (module docstring)
+            rows = labels[np.repeat(np.arange(self.n), np.diff(self.ring.indptr))]
+            edge = np.bincount(rows, weights=self.ring.lengths, minlength=count) / np.bincount(rows, minlength=count)
+            self.piece_times = self.time_factor * edge**2
+            self._vertex_times = self.piece_times[labels]
+            area = np.bincount(labels, weights=self.M, minlength=count)
+            poisson = self.L + sp.diags(defaults.POISSON_SHIFT / area[labels] * self.M)
+        self._heat = {0: self._factor(self._heat_matrix(0))}
+        self._poisson = self._factor(poisson)
         self.fallbacks_used = 0
+
+    def _reached(self, source: HeatSource, u: np.ndarray) -> np.ndarray | None:
+        """Which vertices (n,) bool the heat of ``source`` reaches: those of the pieces holding a
+        source vertex; None when that is every vertex (one piece, or every piece has a source)."""
+        if np.all(u != 0.0):  # heat reaches every vertex of a piece that holds a source
+            return None
+        count, labels = self.pieces
+        if count == 1:  # exact zeros on one piece: underflow
+            return None
+        held = np.zeros(count, bool)
+        held[labels[source.vertices[source.weights > 0]]] = True
+        return None if held.all() else held[labels]
 
     def vertex_source(self, i: int) -> HeatSource:
         """The :class:`HeatSource` of vertex ``i`` (in range; :meth:`wrapsim.Surface.heat_source` checks)."""
         return self.ring.vertex(int(i))
 
     # -- the three steps -------------------------------------------------------
+    def _heat_matrix(self, level: int) -> sp.spmatrix:
+        """``M + t L`` with ``t`` grown ``level`` times by ``defaults.HEAT_FALLBACK_GROWTH`` (per piece)."""
+        growth = defaults.HEAT_FALLBACK_GROWTH**level
+        if self._vertex_times is None:
+            return sp.diags(self.M) + (self.t * growth if level else self.t) * self.L
+        return sp.diags(self.M) + sp.diags(self._vertex_times * growth) @ self.L
+
     def _heat_factor(self, level: int):
         if level not in self._heat:
-            t = self.t * defaults.HEAT_FALLBACK_GROWTH**level
-            self._heat[level] = self._factor(sp.diags(self.M) + t * self.L)
+            self._heat[level] = self._factor(self._heat_matrix(level))
         return self._heat[level]
 
     def _rhs(self, source: HeatSource) -> np.ndarray:
@@ -198,8 +259,12 @@ class HeatSolver:
                                          defaults.HEAT_GRADIENT_NORM2_FLOOR, out)
         return out, good
 
-    def _direction_field(self, source: HeatSource, b: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, int]:
-        """Guarded path: unit field X (m,3) pointing away from the source, and the fallback level used."""
+    def _direction_field(self, source: HeatSource, b: np.ndarray, u: np.ndarray,
+                         reached: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Guarded path: unit field X (m,3) pointing away from the source, and the fallback level used.
+        ``reached`` (n,) bool: the vertices of the pieces the heat reaches (None: all); the faces of
+        the other pieces get ``X = 0``."""
+        live = None if reached is None else reached[self.F[:, 0]]
         todo = None
         max_fallbacks = defaults.HEAT_MAX_FALLBACKS
         for level in range(max_fallbacks + 1):
@@ -209,6 +274,9 @@ class HeatSolver:
             Xl, ok = Xl[:, :, 0], ok[:, 0]
             if todo is None:
                 X, todo = Xl, ~ok
+                if live is not None:
+                    todo &= live
+                    X[~live] = 0.0
             else:
                 use = todo & ok
                 X[use] = Xl[use]
@@ -223,41 +291,73 @@ class HeatSolver:
 
     def divergence_rhs(self, source: HeatSource) -> np.ndarray:
         """Steps 1-2 and the Poisson right-hand side ``D @ X`` (n,) for ``source`` (guard included)."""
+        return self._divergence_and_reach(source)[0]
+
+    def _divergence_and_reach(self, source: HeatSource) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`divergence_rhs` and the vertices the heat reaches (None: all, see :meth:`_reached`)."""
         b = self._rhs(source)
         u = self._heat_factor(0).solve(b)
         rhs, good = self._fast_rhs(u[:, None])
         if good[0]:
-            return rhs[:, 0]
-        X, level = self._direction_field(source, b, u)
+            return rhs[:, 0], None
+        reached = self._reached(source, u)
+        X, level = self._direction_field(source, b, u, reached)
         if level:
             self.fallbacks_used += 1
-        return self.D @ X.ravel()
+        return self.D @ X.ravel(), reached
 
     def distance(self, source: HeatSource) -> np.ndarray:
-        """Geodesic distance (n,) from ``source``; non-negative and finite.
+        """Geodesic distance (n,) from ``source``: non-negative; finite on every piece of the mesh
+        that holds a source vertex, ``+inf`` on the other pieces (module docstring).
 
         Raises
         ------
         ConvergenceError
             If no heat step gives a usable gradient (never seen on a valid mesh).
         """
-        phi = self._poisson.solve(self.divergence_rhs(source))
-        at = source.vertices[source.at_source]
+        rhs, reached = self._divergence_and_reach(source)
+        phi = self._poisson.solve(rhs)
+        count, labels = self.pieces
+        if count == 1:
+            self._fix_constant(phi, source)
+            _check_finite(phi)
+            return phi
+        # Several pieces: each has its own free constant.
+        for piece in np.unique(labels[source.vertices[source.weights > 0]]):
+            on = labels[source.vertices] == piece
+            near = labels[source.anchors] == piece
+            part = HeatSource(source.vertices[on], source.weights[on], source.anchors[near],
+                              source.anchor_distances[near], source.at_source[on])
+            where = np.flatnonzero(labels == piece)
+            values = phi[where]
+            self._fix_constant(values, part, where)
+            phi[where] = values
+        if reached is None:
+            _check_finite(phi)
+        else:
+            _check_finite(phi[reached])
+            phi[~reached] = np.inf
+        return phi
+
+    def _fix_constant(self, phi: np.ndarray, source: HeatSource, where: np.ndarray | None = None) -> None:
+        """In place: zero at the source, the offset correction, clamped at 0.  ``phi`` holds the
+        values of the vertices ``where`` (all when None) of one piece the source reaches."""
+        local = (lambda idx: idx) if where is None else (lambda idx: np.searchsorted(where, idx))
+        at = local(source.vertices[source.at_source])
         # Fix the free constant: zero at the source ...
-        phi -= phi[at].min() if len(at) else float(source.weights @ phi[source.vertices])
+        phi -= phi[at].min() if len(at) else float(source.weights @ phi[local(source.vertices)])
         # ... then match the exactly known distances near the source on average.
         if self.correct_offset and len(source.anchors):
-            phi += float(np.mean(source.anchor_distances - phi[source.anchors]))
+            phi += float(np.mean(source.anchor_distances - phi[local(source.anchors)]))
         phi[at] = 0.0
         np.maximum(phi, 0.0, out=phi)
-        _check_finite(phi)
-        return phi
 
     def vertex_distances(self, vertices: np.ndarray) -> np.ndarray:
         """Distances (k, n) from each of k vertices, solved in one batch.
 
         Same result as :meth:`distance` of each :meth:`vertex_source`; columns
-        that need the underflow fallback are redone one by one.
+        that need the underflow fallback (or whose heat misses a piece of the
+        mesh) are redone one by one.
         """
         verts = np.asarray(vertices, dtype=np.int64)
         k = len(verts)
@@ -282,7 +382,7 @@ class HeatSolver:
             phi[v] = 0.0
             np.maximum(phi, 0.0, out=phi)
             out[j] = phi
-        _check_finite(out)
+        _check_finite(out[good])  # the others were checked by distance()
         return out
 
 

@@ -6,6 +6,11 @@ cache above.  A matrix is read from the disk cache (:mod:`wrapsim.mesh.cache`)
 when a file for the same mesh and settings exists, and stored there after a
 build; a build estimated (from its first batch) to take more than
 ``defaults.BUILD_NOTICE_SECONDS`` says so on one line of stderr.
+
+A mesh of several connected pieces gets no table: the wrapping solver needs
+one connected surface (across pieces the distance is infinite), so it is
+refused with a :class:`~wrapsim.MeshError` that says how to wrap over the
+pieces instead (``Surface.distance`` itself works per piece).
 """
 
 from __future__ import annotations
@@ -13,7 +18,10 @@ from __future__ import annotations
 import sys
 from typing import Callable
 
+import numpy as np
+
 from .. import defaults
+from ..errors import MeshError
 from ..geometry.distance_table import DistanceTable, build_matrix, check_matrix_size, matrix_bytes
 from ..geometry.heat import HeatSolver
 from . import cache
@@ -57,7 +65,7 @@ def distance_table(heat: Callable[[], HeatSolver], *, mode: str, n_vertices: int
         As chosen by :func:`table_mode`.
     """
     if mode == "rows":
-        return DistanceTable(heat(), mode="rows", name=name)
+        return DistanceTable(_connected(heat(), name), mode="rows", name=name)
     check_matrix_size(n_vertices, max_bytes, name)
     k = matrix_key(content_hash, heat_time_factor)
     matrix = cache.load(k)
@@ -65,7 +73,20 @@ def distance_table(heat: Callable[[], HeatSolver], *, mode: str, n_vertices: int
         return DistanceTable(None, mode="matrix", matrix=matrix, name=name)
     path = cache.path_of(k)
     where = "disk cache off" if path is None else f"cached in {path.parent} for next time"
-    solver = heat()
+    solver = _connected(heat(), name)  # a stored matrix is of a connected mesh: only built ones are checked
     matrix = build_matrix(solver, max_bytes, name, on_slow=_notice(name, n_vertices, where))
     cache.store(k, matrix)
     return DistanceTable(solver, mode="matrix", matrix=matrix, name=name)
+
+
+def _connected(heat: HeatSolver, name: str) -> HeatSolver:
+    """``heat``, or a :class:`~wrapsim.MeshError` when its mesh has several connected pieces."""
+    count, labels = heat.pieces
+    if count > 1:
+        sizes = np.bincount(labels)
+        raise MeshError(
+            f"the distance table of {name!r} needs one connected surface; got {count} pieces "
+            f"({', '.join(map(str, sizes[:5]))}{', ...' if count > 5 else ''} vertices): across pieces "
+            "the geodesic distance is infinite; load each piece as its own Surface and wrap over the list "
+            "(Surface.distance works per piece)")
+    return heat
