@@ -52,13 +52,17 @@ print(t1, t2 - t1, t3 - t2, len(used), sum(len(d.signatures) for d in used), len
 '''
 
 
-def fresh_process(numba_cache: str, table_cache: str) -> dict:
+#: Fills the distance-table cache (compiles only the heat kernel, in a throw-away folder).
+TABLE = 'import wrapsim; wrapsim.load_surface("ellipsoid").distance_matrix(); print(0, 0, 0, 0, 0, 0)'
+
+
+def fresh_process(numba_cache: str, table_cache: str, code: str = FRESH) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env.update(NUMBA_CACHE_DIR=numba_cache, WRAPSIM_CACHE_DIR=table_cache, PYTHONPATH=str(ROOT),
                OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    run = subprocess.run([sys.executable, "-c", FRESH], env=env, cwd=ROOT, capture_output=True, text=True)
+    run = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if run.returncode:
@@ -82,9 +86,8 @@ def main() -> None:
     args = parser.parse_args()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as numba_cache, tempfile.TemporaryDirectory() as table_cache:
-        # The ellipsoid's distance table into its disk cache, compiled kernels into a throw-away folder.
-        with tempfile.TemporaryDirectory() as scratch:
-            fresh_process(scratch, table_cache)
+        with tempfile.TemporaryDirectory() as scratch:  # the ellipsoid's distance table into its disk cache
+            fresh_process(scratch, table_cache, TABLE)
         first = fresh_process(numba_cache, table_cache)
         print(f"first compile: {first}", flush=True)
         cached = []

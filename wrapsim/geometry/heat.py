@@ -94,19 +94,7 @@ def _unit_directions(g: np.ndarray, u: np.ndarray, F: np.ndarray) -> tuple[np.nd
 
 @kernel(nogil=True)
 def _divergence_of_directions(U, F, basis, area, floor, norm2_floor, out):  # pragma: no cover (compiled)
-    """*Several pieces.*  On a mesh made of several connected pieces (a bone and a
-separate patella in one file) the heat from a source never reaches the pieces
-without a source: ``u`` is exactly zero there (both systems are block-diagonal
-over the pieces), so those faces get no direction (``X = 0``), the guard works
-on the reached pieces only, each reached piece gets its own constant (zero at
-its source vertices, its own offset correction), and the distance to a vertex
-of a piece the source does not reach is ``+inf``.  Each piece gets the heat
-time ``t = c h**2`` of its own mean edge length and the Poisson shift of its own
-area (``M + diag(t) L`` and ``L + diag(eps) M`` stay symmetric: ``L`` is
-block-diagonal over the pieces), so every piece's distances are those of the
-piece alone (to 1e-9, tests/geometry/test_heat.py).
-
-Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
+    """Steps 2 and 3's right-hand side in one pass over the faces, for heat fields U (n, k):
     ``out[:, j] = D @ X_j`` with ``X_j = -grad U_j / |grad U_j|`` (D the divergence of
     :func:`~wrapsim.geometry.operators.divergence_operator`, ``basis`` the per-face hat-function
     gradients (m, 3, 3), ``area`` the face areas), for every column whose field is in range:
@@ -238,7 +226,7 @@ class HeatSolver:
         """``M + t L`` with ``t`` grown ``level`` times by ``defaults.HEAT_FALLBACK_GROWTH`` (per piece)."""
         growth = defaults.HEAT_FALLBACK_GROWTH**level
         if self._vertex_times is None:
-            return sp.diags(self.M) + (self.t * growth if level else self.t) * self.L
+            return sp.diags(self.M) + (self.t * growth) * self.L
         return sp.diags(self.M) + sp.diags(self._vertex_times * growth) @ self.L
 
     def _heat_factor(self, level: int):
