@@ -109,6 +109,20 @@ WARM_MAX_SUBSTEPS = 16
 WARM_SHORTCUT_RTOL = 1e-3
 #: ... when the segment O-I enters the obstacle by at most this many mean edge lengths.
 WARM_SHORTCUT_DEPTH = 1.5
+#: A warm step (or sub-step) follows its branch only if |L - L_prev| <= (|dO| + |dI|) (1 + this) + ...
+#: (a locally shortest path's length is 1-Lipschitz in its endpoints, dL = -e_O.dO + e_I.dI; 1 %
+#: leaves room for the stalls at kinks, which change the length by ~l theta**2 / 2) ...
+WARM_LIPSCHITZ_RTOL = 1e-2
+#: ... + this fraction of L (round-off of the length sums and the heat-interpolated geodesic).
+WARM_LIPSCHITZ_LTOL = 1e-7
+#: The grazing-chain probe of a warm step runs only while the followed path is within this many
+#: step bounds (|dO| + |dI|) of |O - I|: a switch from further away would be a jump in length.
+WARM_SHORTCUT_STEPS = 1.0
+#: A followed (warm) chain stuck at a kink of the piecewise-smooth residual is accepted up to this |f|
+#: (NEWTON_STALL_TOL for cold solves): a kink of angle theta leaves the path longer than the taut one by
+#: about l theta**2 / 8 (1e-4 l at 0.03), and a warm step must also continue the length (WARM_LIPSCHITZ_*).
+#: Measured stalls of followed grazing contacts over the bones' ridges: |f| 0.010-0.017.
+WARM_STALL_TOL = 3e-2
 #: Verification: relative slack for round-off (geodesic >= chord, length >= |O - I|, bary >= 0).
 VERIFY_RTOL = 1e-9
 #: A free segment tangent to the interpolated surface may dip into the flat faces by this many
@@ -226,6 +240,45 @@ GLOBAL_RAY_DIRECTION = (0.28209479177387814, 0.5772156649015329, 0.7663096393296
 #: The global stage first tests the free moves from O (and to I) to the GLOBAL_FIRST_MOVES nodes x with the
 #: smallest |O - x| + |x - I|, for an upper bound on the shortest path that prunes the rest.
 GLOBAL_FIRST_MOVES = 48
+
+# --- several obstacles, meshes and analytic shapes mixed (wrapsim/wrap/multi.py) -------------------
+#: Block Gauss-Seidel over the obstacle groups stops when, at every group's first entry and last exit,
+#: the unit direction to the neighbouring contact point changed by less than this in a sweep (with the
+#: same groups in contact).  Those directions are what the groups' residuals (paper eq. 2, sines)
+#: see: 1e-10 matches ANALYTIC_NEWTON_TOL, which keeps length errors (second order) and rate errors
+#: (first order) far below 1e-7.
+MULTI_TOL = 1e-10
+#: ... at most this many (forward) sweeps.
+MULTI_MAX_SWEEPS = 200
+#: Anderson acceleration of the sweeps mixes this many recent sweeps (0: plain Gauss-Seidel).
+#: Measured on the two-obstacle OpenSim scenes: 11 sweeps median plain, 6-7 with depth 2-6.
+MULTI_ANDERSON_DEPTH = 4
+#: Its least-squares problem is solved by the normal equations with this fraction of their trace added
+#: to the diagonal (columns of recent residual changes become nearly parallel as the sweeps converge).
+MULTI_ANDERSON_REGULARIZATION = 1e-12
+#: A start whose contact pattern (which groups touch) changes more often than this is given up:
+#: the sweeps toggle a contact that lifts off onto a straight piece entering its obstacle, where a
+#: warm branch ends (measured: the toggle goes on for all MULTI_MAX_SWEEPS otherwise).
+MULTI_MAX_PATTERN_CHANGES = 8
+#: A cold start on another side replaces the first one when shorter by more than this fraction.
+MULTI_SHORTER_RTOL = 1e-9
+#: A shape's other side gets a whole cold start only when, over the span the first start's solve saw,
+#: the shape alone wrapped on that side is at most this fraction longer than the first start's part ...
+MULTI_SIDE_SCREEN_RTOL = 0.05
+#: ... and that start stops after this many sweeps (a side that does not exist for the chain makes the
+#: sweeps wander; measured: the two-sphere scene's long ways ran all MULTI_MAX_SWEEPS without settling).
+MULTI_SIDE_MAX_SWEEPS = 40
+#: A warm step whose length changed by more than the endpoints moved (plus this fraction of that and
+#: of the length: the analytic parts are exact to ~1e-10, mesh parts carry the heat method's error,
+#: under 1 % of a geodesic's change) has left its branch ...
+MULTI_JUMP_RTOL = 1e-6
+#: ... and is retried from the warm start's endpoints in 2, 4, ... up to this many sub-steps
+#: before the jump is reported (side_switch).
+MULTI_WARM_MAX_SUBSTEPS = 8
+#: A free segment may reach this far below an analytic shape's surface (relative to its length
+#: scale, in the implicit value's unit): its tangent end sits on the surface to round-off and
+#: Newton's tolerance tilts it by ~1e-10 rad, which dips ~1e-20 of the scale.
+MULTI_SHAPE_CLEAR_RTOL = 1e-9
 
 # --- environment (wrapsim/Wrap-v0) -------------------------------------------
 #: The workspace is the ball of this many bounding radii around the obstacle; random starts
