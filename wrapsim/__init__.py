@@ -18,7 +18,6 @@ Subpackages: :mod:`wrapsim.mesh` (surfaces), :mod:`wrapsim.geometry`
 metrics, the study, replay, figures), :mod:`wrapsim.cli` (command line).
 """
 
-import gc
 import importlib.util
 import sys
 from pathlib import Path
@@ -59,11 +58,6 @@ from .result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .envs import register as _register_envs
 
 _register_envs()  # by a string entry point: the env module is imported only by gymnasium.make
-
-# The ~77,000 objects the imports made (numba's type system, scipy) are module state for the life of the
-# process: keep the cyclic collector from scanning them again at every full collection and at exit
-# (import + first solves in a fresh process: 1.19 -> 0.95 s CPU, median of 5; gc.unfreeze() undoes it).
-gc.freeze()
 
 __all__ = [
     "BatchResult", "ConvergenceError", "ContactPoint", "ContactSegment", "Event", "Cylinder", "ELLIPSOID_RADII", "Ellipsoid", "InputError", "LogError",

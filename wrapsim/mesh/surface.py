@@ -305,7 +305,8 @@ class Surface:
         Returns
         -------
         (n,) float64
-            Non-negative, finite distances.
+            Non-negative distances, finite on the pieces of the mesh the source
+            touches and ``+inf`` on pieces it does not reach.
         """
         return self.heat.distance(self.heat_source(source))
 
