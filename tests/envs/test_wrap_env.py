@@ -13,6 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import wrapsim
+from conftest import BONES, bone_path
 from wrapsim.envs.wrap_env import OBS_SIZE, STATUS_CODES, WrapEnv
 from wrapsim.logs import read_log, validate_log
 from wrapsim.logs.state import STATE_FIELD_NAMES, STATE_FIELDS
@@ -78,6 +79,19 @@ def test_check_env_passes(sphere):
     check_env(WrapEnv(sphere), skip_render_check=True)
     check_env(WrapEnv(sphere, motion="normal"), skip_render_check=True)
     check_env(WrapEnv(sphere, moving="both"), skip_render_check=True)
+
+
+@pytest.mark.parametrize("bone", BONES)
+def test_check_env_passes_on_every_bone(bone):
+    """Bones have no analytic twin: the missing reference is 0.0 with has_reference False, never NaN
+    (check_env's determinism check compares infos with ==)."""
+    surface = wrapsim.load_surface(bone_path(bone), repair=bone == "scapula_rv")  # its file is non-manifold
+    env = WrapEnv(surface)
+    assert env.reference is None
+    check_env(env, skip_render_check=True)
+    _, info = env.reset(seed=0)
+    assert not info["has_reference"] and info["length_ref"] == 0.0
+    _check_info(info)
 
 
 def test_check_env_passes_without_matplotlib():
@@ -155,8 +169,9 @@ def test_info_has_exactly_the_state_fields_with_one_type(sphere):
     env = WrapEnv(sphere, motion="tangent", origin=O0, insertion=I0)
     _, info = env.reset()
     _check_info(info)
-    assert not info["has_length_rate_fd"] and math.isnan(info["length_rate_fd"])
+    assert not info["has_length_rate_fd"] and info["length_rate_fd"] == 0.0  # the fill, never NaN
     assert info["has_reference"] and info["reference_status"] == "converged"
+    assert info["has_length"] and info["has_contact"] and info["contacts"] == 1
     np.testing.assert_array_equal(info["v_origin"], 0.0)
     for _ in range(3):
         _, _, _, _, info = env.step(None)
@@ -165,7 +180,7 @@ def test_info_has_exactly_the_state_fields_with_one_type(sphere):
     no_ref = WrapEnv(sphere, origin=O0, insertion=I0, reference=None)
     _, info = no_ref.reset()
     _check_info(info)
-    assert not info["has_reference"] and info["reference_status"] == "" and math.isnan(info["length_ref"])
+    assert not info["has_reference"] and info["reference_status"] == "" and info["length_ref"] == 0.0
 
 
 def test_scripted_motion_matches_hand_computed_lengths(sphere):
@@ -207,6 +222,36 @@ def test_observation_holds_what_the_reward_depends_on(sphere):
         assert (obs[22], obs[23]) == pytest.approx((np.sin(2 * np.pi * t), np.cos(2 * np.pi * t)), abs=1e-6)
         e_o = (info["entry"] - info["origin"]) / np.linalg.norm(info["entry"] - info["origin"])
         np.testing.assert_allclose(obs[12:15], e_o, atol=1e-6)
+        assert obs[26] == pytest.approx((info["length"] - target) / L0, abs=1e-7)  # the tracking error
+        assert reward == pytest.approx(-abs(obs[26]), abs=1e-6)
+
+
+@pytest.mark.parametrize("moving", ["origin", "insertion", "both"])
+def test_cable_frame_action_sets_the_rate(sphere, moving):
+    """Component 0 along d (-e_O at O, +e_I at I) lengthens the cable at max_speed times it (Scholz rate
+    -e_O.v_O + e_I.v_I, computed here from the applied velocities); 1 and 2 are normal to d."""
+    env = WrapEnv(sphere, origin=O0, insertion=I0, max_speed=0.5, moving=moving, action_frame="cable")
+    obs, info = env.reset()
+    e_o, e_i = obs[12:15].astype(float), obs[15:18].astype(float)
+    a = {"origin": [0.6, 0.3, -0.2], "insertion": [-0.4, 0.1, 0.5], "both": [0.6, 0.3, -0.2, -0.4, 0.1, 0.5]}[moving]
+    _, _, _, _, info = env.step(np.array(a, np.float32))
+    v_o, v_i = info["v_origin"], info["v_insertion"]
+    rate = -e_o @ v_o + e_i @ v_i
+    expected = 0.5 * ({"origin": 0.6, "insertion": -0.4, "both": 0.2}[moving])
+    assert rate == pytest.approx(expected, abs=1e-6)  # e_O, e_I from the float32 observation
+    for v, n in ((v_o, 3 if moving != "insertion" else 0), (v_i, 3 if moving != "origin" else 0)):
+        assert np.linalg.norm(v) == pytest.approx(0.5 * np.linalg.norm(a[:3] if v is v_o else a[-3:]) if n else 0.0)
+
+
+def test_cable_frame_is_orthonormal_with_d_first():
+    from wrapsim.envs.wrap_env import cable_frame
+    rng = np.random.default_rng(0)
+    for d in [*rng.normal(size=(20, 3)), [1.0, 0, 0], [0, 0, -1.0]]:
+        d = np.asarray(d) / np.linalg.norm(d)
+        R = cable_frame(d)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(R[:, 0], d, atol=1e-15)
+    np.testing.assert_array_equal(cable_frame(np.zeros(3)), np.eye(3))
 
 
 @pytest.mark.parametrize("target, expected", [
@@ -289,6 +334,7 @@ def test_reset_refuses_bad_starts(sphere, options, message):
     ({"insertion": I0}, "give both origin and insertion"),
     ({"origin": [100.0, 0, 0], "insertion": I0}, "origin must lie in the workspace"),
     ({"target_length": np.nan}, "target_length must be positive and finite"),
+    ({"action_frame": "body"}, "action_frame must be"),
     ({"target_length": "long"}, "target_length must be"),
 ])
 def test_bad_arguments(sphere, kwargs, message):
@@ -308,12 +354,14 @@ def test_entering_the_obstacle_terminates_with_the_real_reason(sphere):
     _, info0 = env.reset()
     obs, reward, terminated, truncated, info = env.step(np.array([0.9, -0.2, -0.15], np.float32))
     assert terminated and not truncated
-    assert info["status"] == "invalid_path" and not info["converged"]
-    assert "endpoint entered the obstacle" in info["failure"] and "origin" in info["failure"]
-    assert math.isnan(info["length"]) and info["contacts"] == 0 and np.isnan(info["entry"]).all()
+    assert info["status"] == "endpoint_inside" and not info["converged"]
+    assert wrapsim.Status(info["status"]) is wrapsim.Status.ENDPOINT_INSIDE and not wrapsim.Status.ENDPOINT_INSIDE.ok
+    assert info["failure"].startswith("origin entered the obstacle")
+    assert not info["has_length"] and info["length"] == 0.0 and not info["has_length_rate_fd"]
+    assert info["contacts"] == 0 and not info["has_contact"] and not info["entry"].any()
     _check_info(info)
     # The observation shows the last valid path, flagged; nothing non-finite reaches it or the reward.
-    assert obs[24] == STATUS_CODES[wrapsim.Status.INVALID_PATH] and obs[25] == 1
+    assert obs[24] == STATUS_CODES[wrapsim.Status.ENDPOINT_INSIDE] == 5 and obs[25] == 1
     assert np.isfinite(obs).all() and np.isfinite(reward) and env.observation_space.contains(obs)
     assert obs[18] == pytest.approx(1.0)  # the last valid length is the reset's: L / L0 = 1
     np.testing.assert_allclose(obs[:3], [-0.9, 0.2, 0.15], atol=1e-6)  # the endpoint is where it went
@@ -329,7 +377,7 @@ def test_a_failed_solve_shows_the_last_valid_path(sphere):
     env.solver_options = {"max_iterations": 1, "marching_max_iterations": 1}
     obs, reward, terminated, _, info = env.step(np.array([0.0, 0.9, 0.9], np.float32))
     assert terminated and info["status"] not in ("converged", "no_contact") and info["failure"]
-    assert math.isnan(info["length"]) and math.isnan(info["length_rate_scholz"])
+    assert not info["has_length"] and info["length"] == 0.0 and info["length_rate_scholz"] == 0.0
     assert not info["has_length_rate_fd"]
     assert obs[24] == STATUS_CODES[wrapsim.Status(info["status"])] and obs[25] == 1
     assert obs[18] == pytest.approx(1.0) and np.isfinite(reward)
@@ -438,7 +486,8 @@ def test_a_terminated_episode_leaves_a_complete_log(sphere, tmp_path):
     (f,) = tmp_path.glob("*.mcap")
     log = read_log(f)
     assert validate_log(f).ok and log.complete and len(log) == 3
-    assert log.state["status"][-1] == "invalid_path"
+    assert log.state["status"][-1] == "endpoint_inside" and "origin entered the obstacle" in log.state["failure"][-1]
+    assert np.isnan(log.state["length"][-1]) and np.isnan(log.state["entry"][-1]).all()  # null in the log
 
 
 # --- rendering and analytic obstacles --------------------------------------------------------------
@@ -469,3 +518,28 @@ def test_analytic_obstacle(tmp_path):
     assert info["status"] == "converged" and info["has_reference"] and info["length_ref"] == info["length"]
     assert validate_log(next(tmp_path.glob("*.mcap"))).ok
     check_env(WrapEnv(wrapsim.Sphere(1.0)), skip_render_check=True)
+
+
+@pytest.mark.parametrize("moving, action, named", [
+    ("origin", [0.9, -0.2, -0.15], "origin"),
+    ("insertion", [-0.95, 0.1, -0.25], "insertion"),
+])
+def test_entering_an_analytic_obstacle_is_endpoint_inside(moving, action, named):
+    env = WrapEnv(wrapsim.Sphere(1.0), origin=O0, insertion=I0, moving=moving, max_speed=50.0)
+    env.reset()
+    obs, reward, terminated, _, info = env.step(np.array(action, np.float32))  # 1 m moves: into the unit sphere
+    assert terminated and info["status"] == "endpoint_inside" and not info["has_length"]
+    assert info["failure"].startswith(f"{named} entered the obstacle")
+    assert obs[24] == STATUS_CODES[wrapsim.Status.ENDPOINT_INSIDE] and np.isfinite(reward)
+    assert not info["has_reference"]  # the reference is the failed solve itself: no reference fields
+
+
+def test_coincident_endpoints_after_a_step_are_an_invalid_path():
+    # Move the origin exactly onto the insertion: the analytic solver refuses equal endpoints, and no
+    # endpoint is inside (the mesh solver returns a zero-length no_contact path instead).
+    O, I = np.array([-2.0, 0.0, 0.0]), np.array([-2.0, 1.0, 0.0])  # the segment misses the sphere
+    env = WrapEnv(wrapsim.Sphere(1.0), origin=O, insertion=I, max_speed=50.0, action_frame="world")
+    env.reset()
+    _, _, terminated, _, info = env.step(np.array([0.0, 1.0 / (50.0 * 0.02), 0.0], np.float32))
+    assert terminated and info["status"] == "invalid_path"
+    assert info["failure"].startswith("origin and insertion coincide")

@@ -48,8 +48,7 @@ def _open(bone: str, reason: str):
 #: Measured on the merged solver (docs/results.md, bench_taut).
 _COLD_OK = list(BONES)
 _COLD_SHORTEST = list(BONES)
-_WARM = [_open(b, "warm steps fail (newton_failed) or break the Lipschitz bound") if b == "femur_r"
-         else b for b in BONES]
+_WARM = list(BONES)
 N_SHELL, N_MUSCLE = 5, 5  # cold cases per bone and kind
 N_WARM, WARM_STEPS, STEP = 2, 12, 0.01  # motions from the first cold results; 0.5 m/s x 0.02 s steps
 GEODESIC_RTOL = 0.01  # issue 9 §5
@@ -167,8 +166,7 @@ def ellipsoid_motions(ellipsoids) -> dict:
     return out
 
 
-@pytest.mark.parametrize("shape", ["analytic", pytest.param("mesh", marks=pytest.mark.xfail(
-    strict=True, reason="issue 9 not reached: the 2562-vertex twin loses a normal motion's branch"))])
+@pytest.mark.parametrize("shape", ["analytic", "mesh"])
 def test_ellipsoid_warm_motions_keep_their_branch(ellipsoid_motions, shape):
     runs = ellipsoid_motions[shape]
     assert len(runs) >= 9
