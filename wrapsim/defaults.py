@@ -18,10 +18,6 @@ MAX_REPORTED = 5
 #: plane (round-off of the plane test on unit-size meshes is ~1e-15; 1e-9 leaves room for coordinates
 #: read from float32 files).
 CONVEX_EDGE_RTOL = 1e-9
-#: Closest-point queries test the faces of this many nearest centroids first, then every face whose
-#: bounding sphere could still hold a closer point.  The result is exact for any value; it only
-#: moves time between the two stages (bench_heat section 5 was measured with 8).
-LOCATE_CANDIDATES = 8
 #: File suffixes whose readers return every triangle's corners separately (STL has no shared
 #: vertices): exactly coincident vertices are welded on load, and reported.
 WELD_SUFFIXES = (".stl",)
@@ -296,3 +292,11 @@ ENV_TARGET_PERIOD = 1.0
 #: motions it moves the reference length by < 1e-10 m (1e-7 of the mesh's own length error on the
 #: 2562-vertex ellipsoid) and takes 0.64x the time of the default 1e-10 (benchmarks/bench_env.py).
 ENV_REFERENCE_GEODESIC_TOL = 1e-8
+
+# --- point location (wrapsim/mesh/locate.py) ----------------------------------
+#: Faces per leaf of the locator's bounding-box hierarchy.  Results are exact for any value; it only
+#: trades box tests against triangle tests (benchmarks/bench_locate.py).
+LOCATE_LEAF_FACES = 4
+#: Segment queries grow every box by this fraction of the mesh's extent, so that round-off of the
+#: slab test (~1e-16 relative) cannot drop a face that Moller-Trumbore, with closed bounds, counts.
+LOCATE_BOX_PAD_RTOL = 1e-9

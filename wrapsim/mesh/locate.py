@@ -1,10 +1,17 @@
 """Point location on a triangle mesh: closest surface point, inside test, segment hits.
 
-The closest-point query is exact: a k-d tree over face centroids proposes
-candidates, and every face whose bounding sphere could hold a closer point is
-checked with the exact point-triangle distance (Ericson, *Real-Time Collision
-Detection*, §5.1.5).  Signs use angle-weighted pseudonormals (Bærentzen &
-Aanæs 2005), which are exact for closed oriented meshes.
+Every query is a numba kernel (:mod:`wrapsim.compiled`) over the mesh's plain
+arrays and an axis-aligned bounding-box hierarchy (BVH) of its faces, built
+once per mesh.  The closest-point query is exact: a depth-first walk of the
+hierarchy, nearer child first, skips a box only when it lies farther than the
+best distance found so far, and each face is checked with the exact
+point-triangle distance (Ericson, *Real-Time Collision Detection*, §5.1.5).
+Signs use angle-weighted pseudonormals (Bærentzen & Aanæs 2005), which are
+exact for closed oriented meshes.  Segment queries test the faces of the boxes
+the segment meets with the Möller-Trumbore ray-triangle test.
+
+Arrays handed to the kernels are read-only C-contiguous float64/int64 and
+3-vectors travel as scalars, so each kernel compiles one signature.
 """
 
 from __future__ import annotations
@@ -12,9 +19,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .. import defaults
+from ..compiled import kernel
 
 
 class SurfacePoint(NamedTuple):
@@ -35,6 +42,324 @@ class SurfacePoint(NamedTuple):
     xyz: np.ndarray
 
 
+def _frozen(a, dtype) -> np.ndarray:
+    """A read-only C-contiguous view (or copy) of ``a`` as ``dtype``: the one array type of the kernels."""
+    out = np.ascontiguousarray(a, dtype=dtype).view()
+    out.setflags(write=False)
+    return out
+
+
+# -- kernels ---------------------------------------------------------------------------------
+@kernel
+def _triangle_closest(x0, x1, x2, A, B, C):
+    """Closest point to x on triangle (A, B, C) (3-vectors as arrays of 3): (b0, b1, b2, region, dist2).
+
+    Region: 0 interior, 1-3 edge opposite corner (region-1), 4-6 corner (region-4) (Ericson §5.1.5)."""
+    ab0, ab1, ab2 = B[0] - A[0], B[1] - A[1], B[2] - A[2]
+    ac0, ac1, ac2 = C[0] - A[0], C[1] - A[1], C[2] - A[2]
+    ap0, ap1, ap2 = x0 - A[0], x1 - A[1], x2 - A[2]
+    d1 = ab0 * ap0 + ab1 * ap1 + ab2 * ap2
+    d2 = ac0 * ap0 + ac1 * ap1 + ac2 * ap2
+    bp0, bp1, bp2 = x0 - B[0], x1 - B[1], x2 - B[2]
+    d3 = ab0 * bp0 + ab1 * bp1 + ab2 * bp2
+    d4 = ac0 * bp0 + ac1 * bp1 + ac2 * bp2
+    cp0, cp1, cp2 = x0 - C[0], x1 - C[1], x2 - C[2]
+    d5 = ab0 * cp0 + ab1 * cp1 + ab2 * cp2
+    d6 = ac0 * cp0 + ac1 * cp1 + ac2 * cp2
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    if d1 <= 0.0 and d2 <= 0.0:
+        b0, b1, b2, region = 1.0, 0.0, 0.0, 4
+    elif d3 >= 0.0 and d4 <= d3:
+        b0, b1, b2, region = 0.0, 1.0, 0.0, 5
+    elif d6 >= 0.0 and d5 <= d6:
+        b0, b1, b2, region = 0.0, 0.0, 1.0, 6
+    elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        v = d1 / (d1 - d3)
+        b0, b1, b2, region = 1.0 - v, v, 0.0, 3
+    elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        w = d2 / (d2 - d6)
+        b0, b1, b2, region = 1.0 - w, 0.0, w, 2
+    elif va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        b0, b1, b2, region = 0.0, 1.0 - w, w, 1
+    else:
+        denom = 1.0 / (va + vb + vc)
+        v, w = vb * denom, vc * denom
+        b0, b1, b2, region = 1.0 - v - w, v, w, 0
+    e0 = b0 * A[0] + b1 * B[0] + b2 * C[0] - x0
+    e1 = b0 * A[1] + b1 * B[1] + b2 * C[1] - x1
+    e2 = b0 * A[2] + b1 * B[2] + b2 * C[2] - x2
+    return b0, b1, b2, region, e0 * e0 + e1 * e1 + e2 * e2
+
+
+@kernel
+def _closest_on_triangles(x0, x1, x2, A, B, C):
+    """:func:`_triangle_closest` on each row of A, B, C: (bary (k, 3), region (k,), dist2 (k,))."""
+    k = A.shape[0]
+    bary = np.empty((k, 3))
+    region = np.empty(k, np.int64)
+    dist2 = np.empty(k)
+    for i in range(k):
+        b0, b1, b2, r, d = _triangle_closest(x0, x1, x2, A[i], B[i], C[i])
+        bary[i, 0], bary[i, 1], bary[i, 2] = b0, b1, b2
+        region[i], dist2[i] = r, d
+    return bary, region, dist2
+
+
+@kernel
+def _build_bvh(V, F, leaf):
+    """Median-split AABB hierarchy of the faces (longest axis of the centroids' box).
+
+    Returns (lo (n, 3), hi (n, 3), child (n, 2) (-1 at leaves), span (n, 2) = first, count into
+    ``order``, order (m,)); node 0 is the root."""
+    m = F.shape[0]
+    cen = np.empty((m, 3))
+    tlo = np.empty((m, 3))
+    thi = np.empty((m, 3))
+    for f in range(m):
+        for j in range(3):
+            a, b, c = V[F[f, 0], j], V[F[f, 1], j], V[F[f, 2], j]
+            cen[f, j] = (a + b + c) / 3.0
+            tlo[f, j] = min(a, min(b, c))
+            thi[f, j] = max(a, max(b, c))
+    order = np.arange(m)
+    cap = 2 * m + 1
+    lo = np.empty((cap, 3))
+    hi = np.empty((cap, 3))
+    child = np.full((cap, 2), -1, np.int64)
+    span = np.zeros((cap, 2), np.int64)
+    stack = np.empty(cap, np.int64)
+    span[0, 0], span[0, 1] = 0, m
+    n, top = 1, 1
+    stack[0] = 0
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        s, c = span[node, 0], span[node, 1]
+        clo = np.full(3, np.inf)
+        chi = np.full(3, -np.inf)
+        for j in range(3):
+            lo[node, j], hi[node, j] = np.inf, -np.inf
+        for i in range(s, s + c):
+            f = order[i]
+            for j in range(3):
+                lo[node, j] = min(lo[node, j], tlo[f, j])
+                hi[node, j] = max(hi[node, j], thi[f, j])
+                clo[j] = min(clo[j], cen[f, j])
+                chi[j] = max(chi[j], cen[f, j])
+        if c <= leaf:
+            continue
+        axis = int(np.argmax(chi - clo))
+        part = order[s:s + c].copy()
+        keys = np.empty(c)
+        for i in range(c):
+            keys[i] = cen[part[i], axis]
+        idx = np.argsort(keys, kind="mergesort")
+        for i in range(c):
+            order[s + i] = part[idx[i]]
+        half = c // 2
+        for side in range(2):
+            child[node, side] = n
+            span[n, 0] = s if side == 0 else s + half
+            span[n, 1] = half if side == 0 else c - half
+            stack[top] = n
+            top += 1
+            n += 1
+    return lo[:n].copy(), hi[:n].copy(), child[:n].copy(), span[:n].copy(), order, cen
+
+
+@kernel
+def _box_dist2(lo, hi, node, x0, x1, x2):
+    """Squared distance from x to the box of ``node``."""
+    total = 0.0
+    for j in range(3):
+        x = x0 if j == 0 else (x1 if j == 1 else x2)
+        if x < lo[node, j]:
+            total += (lo[node, j] - x) ** 2
+        elif x > hi[node, j]:
+            total += (x - hi[node, j]) ** 2
+    return total
+
+
+@kernel
+def _closest(V, F, cen, lo, hi, child, span, order, x0, x1, x2):
+    """Closest face to x: (face, b0, b1, b2, region, dist2).  Exact; among faces at the same distance
+    (a shared corner) the one with the nearest centroid wins, then the lowest index."""
+    stack = np.empty(128, np.int64)  # a median split is balanced: depth <= log2(m) + 1 < 128
+    stack[0], top = 0, 1
+    best, best_c, bf = np.inf, np.inf, -1
+    bb0, bb1, bb2, br = 0.0, 0.0, 0.0, 0
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        if _box_dist2(lo, hi, node, x0, x1, x2) > best:
+            continue
+        left = child[node, 0]
+        if left < 0:
+            s = span[node, 0]
+            for i in range(s, s + span[node, 1]):
+                f = order[i]
+                b0, b1, b2, r, d = _triangle_closest(x0, x1, x2, V[F[f, 0]], V[F[f, 1]], V[F[f, 2]])
+                if d <= best:
+                    c = (cen[f, 0] - x0) ** 2 + (cen[f, 1] - x1) ** 2 + (cen[f, 2] - x2) ** 2
+                    if d < best or c < best_c or (c == best_c and f < bf):
+                        best, best_c, bf, bb0, bb1, bb2, br = d, c, f, b0, b1, b2, r
+            continue
+        right = child[node, 1]
+        dl = _box_dist2(lo, hi, left, x0, x1, x2)
+        dr = _box_dist2(lo, hi, right, x0, x1, x2)
+        if dl <= dr:  # the nearer child is popped first
+            stack[top], stack[top + 1] = right, left
+        else:
+            stack[top], stack[top + 1] = left, right
+        top += 2
+    return bf, bb0, bb1, bb2, br, best
+
+
+@kernel
+def _pseudonormal(F, face_normals, vertex_normals, adjacency, face, region):
+    """Angle-weighted pseudonormal of the feature (face, edge or corner) as a 3-tuple."""
+    if region == 0:
+        return face_normals[face, 0], face_normals[face, 1], face_normals[face, 2]
+    if region <= 3:
+        other = adjacency[face, region - 1]
+        n0 = face_normals[face, 0] + face_normals[other, 0]
+        n1 = face_normals[face, 1] + face_normals[other, 1]
+        n2 = face_normals[face, 2] + face_normals[other, 2]
+        length = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        return n0 / length, n1 / length, n2 / length
+    v = F[face, region - 4]
+    return vertex_normals[v, 0], vertex_normals[v, 1], vertex_normals[v, 2]
+
+
+@kernel
+def _signed(V, F, cen, lo, hi, child, span, order, face_normals, vertex_normals, adjacency, x0, x1, x2):
+    """Closest point and the sign of x against its feature's pseudonormal:
+    (face, b0, b1, b2, region, dist2, sign)."""
+    f, b0, b1, b2, r, d = _closest(V, F, cen, lo, hi, child, span, order, x0, x1, x2)
+    n0, n1, n2 = _pseudonormal(F, face_normals, vertex_normals, adjacency, f, r)
+    p0 = b0 * V[F[f, 0], 0] + b1 * V[F[f, 1], 0] + b2 * V[F[f, 2], 0]
+    p1 = b0 * V[F[f, 0], 1] + b1 * V[F[f, 1], 1] + b2 * V[F[f, 2], 1]
+    p2 = b0 * V[F[f, 0], 2] + b1 * V[F[f, 1], 2] + b2 * V[F[f, 2], 2]
+    sign = 1.0 if (x0 - p0) * n0 + (x1 - p1) * n1 + (x2 - p2) * n2 >= 0.0 else -1.0
+    return f, b0, b1, b2, r, d, sign
+
+
+@kernel
+def _segment_meets(V, F, f, a0, a1, a2, d0, d1, d2):
+    """True when the closed segment a + t d, t in [0, 1], touches face f (Möller-Trumbore)."""
+    A, B, C = V[F[f, 0]], V[F[f, 1]], V[F[f, 2]]
+    e10, e11, e12 = B[0] - A[0], B[1] - A[1], B[2] - A[2]
+    e20, e21, e22 = C[0] - A[0], C[1] - A[1], C[2] - A[2]
+    p0, p1, p2 = d1 * e22 - d2 * e21, d2 * e20 - d0 * e22, d0 * e21 - d1 * e20
+    det = e10 * p0 + e11 * p1 + e12 * p2
+    if det == 0.0:
+        return False
+    inv = 1.0 / det
+    t0, t1, t2 = a0 - A[0], a1 - A[1], a2 - A[2]
+    u = (t0 * p0 + t1 * p1 + t2 * p2) * inv
+    q0, q1, q2 = t1 * e12 - t2 * e11, t2 * e10 - t0 * e12, t0 * e11 - t1 * e10
+    v = (q0 * d0 + q1 * d1 + q2 * d2) * inv
+    t = (e20 * q0 + e21 * q1 + e22 * q2) * inv
+    return u >= 0.0 and v >= 0.0 and u + v <= 1.0 and t >= 0.0 and t <= 1.0
+
+
+@kernel
+def _box_meets(lo, hi, node, pad, a0, a1, a2, d0, d1, d2):
+    """True when the segment meets the box of ``node`` grown by ``pad`` on every side (slab test)."""
+    tmin, tmax = 0.0, 1.0
+    for j in range(3):
+        a = a0 if j == 0 else (a1 if j == 1 else a2)
+        d = d0 if j == 0 else (d1 if j == 1 else d2)
+        low, high = lo[node, j] - pad, hi[node, j] + pad
+        if d == 0.0:
+            if a < low or a > high:
+                return False
+        else:
+            s, t = (low - a) / d, (high - a) / d
+            if s > t:
+                s, t = t, s
+            tmin, tmax = max(tmin, s), min(tmax, t)
+            if tmin > tmax:
+                return False
+    return True
+
+
+@kernel
+def _crossings(V, F, lo, hi, child, span, order, pad, a0, a1, a2, d0, d1, d2):
+    """Every face the closed segment a + t d touches, ascending."""
+    out = np.empty(F.shape[0], np.int64)
+    count = 0
+    stack = np.empty(128, np.int64)  # a median split is balanced: depth <= log2(m) + 1 < 128
+    stack[0], top = 0, 1
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        if not _box_meets(lo, hi, node, pad, a0, a1, a2, d0, d1, d2):
+            continue
+        if child[node, 0] < 0:
+            s = span[node, 0]
+            for i in range(s, s + span[node, 1]):
+                if _segment_meets(V, F, order[i], a0, a1, a2, d0, d1, d2):
+                    out[count] = order[i]
+                    count += 1
+            continue
+        stack[top], stack[top + 1] = child[node, 1], child[node, 0]
+        top += 2
+    return np.sort(out[:count])
+
+
+@kernel
+def _hit_mask(V, F, faces, a0, a1, a2, d0, d1, d2):
+    """For each of ``faces``: does the closed segment touch it."""
+    out = np.empty(faces.shape[0], np.bool_)
+    for i in range(faces.shape[0]):
+        out[i] = _segment_meets(V, F, faces[i], a0, a1, a2, d0, d1, d2)
+    return out
+
+
+@kernel
+def _first_hit(V, F, faces, a0, a1, a2, d0, d1, d2):
+    """The first of ``faces`` the closed segment touches, or -1."""
+    for i in range(faces.shape[0]):
+        if _segment_meets(V, F, faces[i], a0, a1, a2, d0, d1, d2):
+            return faces[i]
+    return -1
+
+
+@kernel
+def _faces_around_all(F, vertex_faces, vertex_start):
+    """For every face, the sorted distinct faces sharing a corner with it, CSR: (start (m+1,), faces)."""
+    m = F.shape[0]
+    start = np.zeros(m + 1, np.int64)
+    total = 0
+    for f in range(m):
+        for j in range(3):
+            v = F[f, j]
+            total += vertex_start[v + 1] - vertex_start[v]
+    flat = np.empty(total, np.int64)
+    count = 0
+    for f in range(m):
+        first = count
+        for j in range(3):
+            v = F[f, j]
+            for i in range(vertex_start[v], vertex_start[v + 1]):
+                flat[count] = vertex_faces[i]
+                count += 1
+        row = np.sort(flat[first:count])
+        kept = 0
+        for i in range(row.shape[0]):
+            if i == 0 or row[i] != row[i - 1]:
+                flat[first + kept] = row[i]
+                kept += 1
+        count = first + kept
+        start[f + 1] = count
+    return start, flat[:count].copy()
+
+
+# -- Python interface ------------------------------------------------------------------------
 def closest_on_triangles(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest point to ``x`` on each triangle (A, B, C).
@@ -55,41 +380,9 @@ def closest_on_triangles(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndar
     dist2 : (k,) float
         Squared distances.
     """
-    ab, ac, ap = B - A, C - A, x - A
-    d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
-    bp = x - B
-    d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
-    cp = x - C
-    d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    k = len(A)
-    bary = np.zeros((k, 3))
-    region = np.zeros(k, np.int64)
-    done = np.zeros(k, bool)
-
-    def assign(mask, b, r):
-        sel = mask & ~done
-        bary[sel] = b[sel] if np.ndim(b) == 2 else b
-        region[sel] = r
-        done[sel] = True
-
-    with np.errstate(divide="ignore", invalid="ignore"):
-        assign((d1 <= 0) & (d2 <= 0), np.array([1.0, 0, 0]), 4)
-        assign((d3 >= 0) & (d4 <= d3), np.array([0, 1.0, 0]), 5)
-        assign((d6 >= 0) & (d5 <= d6), np.array([0, 0, 1.0]), 6)
-        v = d1 / (d1 - d3)
-        assign((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - v, v, 0 * v], 1), 3)
-        w = d2 / (d2 - d6)
-        assign((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - w, 0 * w, w], 1), 2)
-        w2 = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        assign((va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0), np.stack([0 * w2, 1 - w2, w2], 1), 1)
-        denom = 1.0 / (va + vb + vc)
-        vv, ww = vb * denom, vc * denom
-        assign(np.ones(k, bool), np.stack([1 - vv - ww, vv, ww], 1), 0)
-    P = bary[:, :1] * A + bary[:, 1:2] * B + bary[:, 2:] * C
-    return bary, region, np.einsum("ij,ij->i", P - x, P - x)
+    x = np.asarray(x, dtype=np.float64)
+    return _closest_on_triangles(float(x[0]), float(x[1]), float(x[2]), _frozen(A, np.float64),
+                                 _frozen(B, np.float64), _frozen(C, np.float64))
 
 
 class PointLocator:
@@ -107,24 +400,25 @@ class PointLocator:
     """
 
     def __init__(self, V, F, face_normals, vertex_normals, face_adjacency):
-        self.V, self.F = V, F
-        self.face_normals = face_normals
-        self.vertex_normals = vertex_normals
-        self.face_adjacency = face_adjacency
-        tri = V[F]
-        self.centroids = tri.mean(axis=1)
-        self.radii = np.linalg.norm(tri - self.centroids[:, None], axis=2).max(axis=1)
-        self.max_radius = float(self.radii.max())
-        self.tree = cKDTree(self.centroids)
+        self.V, self.F = _frozen(V, np.float64), _frozen(F, np.int64)
+        self.face_normals = _frozen(face_normals, np.float64)
+        self.vertex_normals = _frozen(vertex_normals, np.float64)
+        self.face_adjacency = _frozen(face_adjacency, np.int64)
+        lo, hi, child, span, order, cen = _build_bvh(self.V, self.F, int(defaults.LOCATE_LEAF_FACES))
+        self._bvh = tuple(_frozen(a, a.dtype) for a in (cen, lo, hi, child, span, order))
+        extent = float(np.max(self.V.max(axis=0) - self.V.min(axis=0))) if len(self.V) else 0.0
+        self._pad = defaults.LOCATE_BOX_PAD_RTOL * extent
         # Faces around each vertex, CSR-style: vertex_faces[vertex_start[v]:vertex_start[v + 1]].
-        order = np.argsort(F.ravel(), kind="stable")
-        self.vertex_faces = (order // 3).astype(np.int64)
-        self.vertex_start = np.concatenate([[0], np.cumsum(np.bincount(F.ravel(), minlength=len(V)))])
+        order = np.argsort(self.F.ravel(), kind="stable")
+        self.vertex_faces = _frozen(order // 3, np.int64)
+        self.vertex_start = _frozen(np.concatenate([[0], np.cumsum(np.bincount(self.F.ravel(),
+                                                                            minlength=len(self.V)))]), np.int64)
+        start, flat = _faces_around_all(self.F, self.vertex_faces, self.vertex_start)
+        self._around_start, self._around = start.tolist(), _frozen(flat, np.int64)
 
     def faces_around(self, face: int) -> np.ndarray:
-        """The faces that share a corner with ``face`` (itself included)."""
-        s = self.vertex_start
-        return np.unique(np.concatenate([self.vertex_faces[s[v]:s[v + 1]] for v in self.F[face]]))
+        """The faces that share a corner with ``face`` (itself included), ascending (read-only)."""
+        return self._around[self._around_start[face]:self._around_start[face + 1]]
 
     def closest(self, x: np.ndarray) -> tuple[SurfacePoint, float, int]:
         """Closest surface point to ``x``, its distance and the feature region.
@@ -137,45 +431,21 @@ class PointLocator:
         region : int
             As in :func:`closest_on_triangles`.
         """
-        k = min(defaults.LOCATE_CANDIDATES, len(self.F))
-        dk, cand = self.tree.query(x, k=k)
-        cand, dk = np.atleast_1d(cand), np.atleast_1d(dk)
-        bary, region, d2 = closest_on_triangles(x, *(self.V[self.F[cand]].transpose(1, 0, 2)))
-        best = float(np.sqrt(d2.min()))
-        # Faces not among the k candidates have centroids at least dk[-1] away, so none can be
-        # closer than dk[-1] - max_radius; otherwise check every face whose bounding sphere
-        # reaches within `best` of x.
-        if dk[-1] - self.max_radius <= best and k < len(self.F):
-            more = self.tree.query_ball_point(x, best + self.max_radius)
-            more = np.setdiff1d(np.asarray(more, dtype=np.int64), cand)
-            if len(more):
-                more = more[np.linalg.norm(self.centroids[more] - x, axis=1) - self.radii[more] <= best]
-            if len(more):
-                b2, r2, e2 = closest_on_triangles(x, *(self.V[self.F[more]].transpose(1, 0, 2)))
-                cand = np.concatenate([cand, more])
-                bary, region, d2 = np.concatenate([bary, b2]), np.concatenate([region, r2]), np.concatenate([d2, e2])
-        i = int(np.argmin(d2))
-        f = int(cand[i])
-        b = bary[i]
-        xyz = b @ self.V[self.F[f]]
-        return SurfacePoint(f, b, xyz), float(np.sqrt(d2[i])), int(region[i])
+        f, b0, b1, b2, region, d2 = _closest(self.V, self.F, *self._bvh, float(x[0]), float(x[1]), float(x[2]))
+        b = np.array((b0, b1, b2))
+        return SurfacePoint(f, b, b @ self.V[self.F[f]]), float(np.sqrt(d2)), region
 
     def pseudonormal(self, face: int, region: int) -> np.ndarray:
         """Angle-weighted pseudonormal of the closest feature (face, edge or corner)."""
-        if region == 0:
-            return self.face_normals[face]
-        if region <= 3:
-            other = self.face_adjacency[face, region - 1]
-            n = self.face_normals[face] + self.face_normals[other]
-            return n / np.linalg.norm(n)
-        return self.vertex_normals[self.F[face, region - 4]]
+        return np.array(_pseudonormal(self.F, self.face_normals, self.vertex_normals, self.face_adjacency,
+                                      face, region))
 
     def signed_distance(self, x: np.ndarray) -> tuple[float, SurfacePoint]:
         """Distance to the surface, negative inside, and the closest point."""
-        p, d, region = self.closest(x)
-        n = self.pseudonormal(p.face, region)
-        sign = 1.0 if float((x - p.xyz) @ n) >= 0 else -1.0
-        return sign * d, p
+        f, b0, b1, b2, _, d2, sign = _signed(self.V, self.F, *self._bvh, self.face_normals, self.vertex_normals,
+                                             self.face_adjacency, float(x[0]), float(x[1]), float(x[2]))
+        b = np.array((b0, b1, b2))
+        return sign * float(np.sqrt(d2)), SurfacePoint(f, b, b @ self.V[self.F[f]])
 
     def segment_hits(self, a: np.ndarray, b: np.ndarray) -> bool:
         """True when the closed segment a-b touches the surface."""
@@ -184,51 +454,36 @@ class PointLocator:
     def segment_hit_face(self, a: np.ndarray, b: np.ndarray, first_try=None) -> int:
         """A face the closed segment a-b touches, or -1 (Möller-Trumbore).
 
-        ``first_try`` (faces) are tested first, e.g. the faces the segment hit
-        at the previous step; only if none is hit is the whole mesh searched.
-        Candidates come from the k-d tree: sample points every ``2 r`` along
-        the segment (r the largest face bounding radius); a face the segment
-        crosses has its centroid within ``2 r`` of one of them.
+        ``first_try`` (faces) are tested first, in order, e.g. the faces the
+        segment hit at the previous step; only if none is hit is the whole
+        mesh searched, and the lowest-numbered face hit is returned.
         """
         d = b - a
-        length = float(np.sqrt(d @ d))
-        if length == 0.0:
+        if float(np.sqrt(d @ d)) == 0.0:
             return -1
         if first_try is not None:
-            hit = self._hits(a, d, np.asarray(first_try, dtype=np.int64))
+            hit = self._hits(a, d, first_try)
             if hit >= 0:
                 return hit
         hits = self.segment_crossings(a, b)
         return int(hits[0]) if len(hits) else -1
 
     def segment_crossings(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Every face the closed segment a-b touches, (k,) int64."""
+        """Every face the closed segment a-b touches, (k,) int64, ascending."""
         d = b - a
-        length = float(np.sqrt(d @ d))
-        if length == 0.0:
+        if float(np.sqrt(d @ d)) == 0.0:
             return np.zeros(0, np.int64)
-        spacing = 2.0 * self.max_radius
-        count = int(np.ceil(length / spacing)) + 1
-        samples = a + np.linspace(0.0, 1.0, count)[:, None] * d
-        lists = self.tree.query_ball_point(samples, spacing, return_sorted=False)
-        faces = np.unique(np.concatenate([np.asarray(x, dtype=np.int64) for x in lists]))
-        return self._hit_faces(a, d, faces) if len(faces) else faces
+        _, lo, hi, child, span, order = self._bvh
+        return _crossings(self.V, self.F, lo, hi, child, span, order, self._pad, float(a[0]), float(a[1]),
+                          float(a[2]), float(d[0]), float(d[1]), float(d[2]))
 
-    def _hits(self, a: np.ndarray, d: np.ndarray, faces: np.ndarray) -> int:
-        hit = self._hit_faces(a, d, faces)
-        return int(hit[0]) if len(hit) else -1
+    def _hits(self, a: np.ndarray, d: np.ndarray, faces) -> int:
+        """The first of ``faces`` the segment a + t d, t in [0, 1], touches, or -1."""
+        return int(_first_hit(self.V, self.F, _frozen(faces, np.int64), float(a[0]), float(a[1]), float(a[2]),
+                              float(d[0]), float(d[1]), float(d[2])))
 
     def _hit_faces(self, a: np.ndarray, d: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        tri = self.V[self.F[faces]]
-        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        p = np.cross(d, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / det
-            tv = a - tri[:, 0]
-            u = np.einsum("ij,ij->i", tv, p) * inv
-            q = np.cross(tv, e1)
-            v = (q @ d) * inv
-            t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
-        return faces[hit]
+        """Those of ``faces`` (in their order) the segment a + t d, t in [0, 1], touches."""
+        faces = _frozen(faces, np.int64)
+        return faces[_hit_mask(self.V, self.F, faces, float(a[0]), float(a[1]), float(a[2]), float(d[0]),
+                               float(d[1]), float(d[2]))]
