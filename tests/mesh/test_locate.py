@@ -202,3 +202,13 @@ def test_closest_on_triangles_hand_computed():
     # many triangles at once: row i is the same triangle, so every row answers alike
     b, r, e = closest_on_triangles(X[4], np.repeat(A, 3, 0), np.repeat(B, 3, 0), np.repeat(C, 3, 0))
     assert b.shape == (3, 3) and list(r) == [3, 3, 3] and np.all(e == 4.0)
+
+
+def test_closest_on_triangles_one_point_per_triangle():
+    rng = np.random.default_rng(5)
+    A, B, C, X = (rng.normal(size=(50, 3)) for _ in range(4))
+    b, r, e = closest_on_triangles(X, A, B, C)
+    for i in range(50):
+        dist, best = brute_closest(X[i], np.stack([A[i], B[i], C[i]]), np.array([[0, 1, 2]]))
+        assert e[i] == pytest.approx(dist[0] ** 2, rel=1e-12)
+        np.testing.assert_allclose(b[i] @ np.stack([A[i], B[i], C[i]]), best[0], atol=1e-12)

@@ -95,14 +95,14 @@ def _triangle_closest(x0, x1, x2, A, B, C):
 
 
 @kernel
-def _closest_on_triangles(x0, x1, x2, A, B, C):
-    """:func:`_triangle_closest` on each row of A, B, C: (bary (k, 3), region (k,), dist2 (k,))."""
+def _closest_on_triangles(X, A, B, C):
+    """:func:`_triangle_closest` on each row of X, A, B, C: (bary (k, 3), region (k,), dist2 (k,))."""
     k = A.shape[0]
     bary = np.empty((k, 3))
     region = np.empty(k, np.int64)
     dist2 = np.empty(k)
     for i in range(k):
-        b0, b1, b2, r, d = _triangle_closest(x0, x1, x2, A[i], B[i], C[i])
+        b0, b1, b2, r, d = _triangle_closest(X[i, 0], X[i, 1], X[i, 2], A[i], B[i], C[i])
         bary[i, 0], bary[i, 1], bary[i, 2] = b0, b1, b2
         region[i], dist2[i] = r, d
     return bary, region, dist2
@@ -366,8 +366,8 @@ def closest_on_triangles(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndar
 
     Parameters
     ----------
-    x : (3,) float
-        Query point.
+    x : (3,) or (k, 3) float
+        Query point, or one per triangle.
     A, B, C : (k, 3) float
         Triangle corners.
 
@@ -380,9 +380,9 @@ def closest_on_triangles(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndar
     dist2 : (k,) float
         Squared distances.
     """
-    x = np.asarray(x, dtype=np.float64)
-    return _closest_on_triangles(float(x[0]), float(x[1]), float(x[2]), _frozen(A, np.float64),
-                                 _frozen(B, np.float64), _frozen(C, np.float64))
+    A = _frozen(A, np.float64)
+    X = _frozen(np.broadcast_to(np.asarray(x, dtype=np.float64), A.shape), np.float64)
+    return _closest_on_triangles(X, A, _frozen(B, np.float64), _frozen(C, np.float64))
 
 
 class PointLocator:

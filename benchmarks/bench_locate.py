@@ -1,0 +1,290 @@
+"""Speed of the mesh locator's queries (wrapsim/mesh/locate.py) and of a warm femur step.
+
+Per call, on femur_r (456 vertices, 908 faces) and the built-in 2562-vertex
+ellipsoid: ``PointLocator.closest`` and ``signed_distance`` at random points
+(a third in the mesh's bounding box, a third within ~1 % of its size off the
+surface, a third near vertices), ``segment_crossings`` and
+``segment_hit_face`` on random segments between such points (about half of
+them hit the mesh).  Queries are timed in batches of ``BATCH`` with
+``time.process_time`` (CPU time: the machine is shared and loaded); the
+per-call time is the batch's over ``BATCH``, median [IQR] over the batches of
+all repeats.
+
+The warm step: ``wrapsim.wrap(femur, O, I, warm_start=previous)`` along the
+paper's tangent motion (the origin moves towards the entry point, 50 steps
+covering 60 % of its distance) of the first hand-made femur case of
+benchmarks/femur_cases.py; CPU time per step, median [IQR] over all steps of
+all repeats, and the time spent inside ``PointLocator``'s methods (one more
+pass with them wrapped in timers).
+
+First compile: a fresh process on an empty numba cache folder builds the
+femur's locator and runs each query once (compiling the locator's kernels),
+then the same on the filled cache; CPU seconds.
+
+Run: ``python benchmarks/bench_locate.py [--no-record] [--json out.json] [--before before.json]``
+(BLAS pinned to one thread).  ``--before`` adds the figures of an earlier run
+(``--json`` of the tree before the change: ``PYTHONPATH`` pointing at an
+export of that tree, ``--commit`` naming it) as a column.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _record import library_commit, record  # noqa: E402
+from femur_cases import femur_cases  # noqa: E402
+
+import wrapsim  # noqa: E402
+from wrapsim.mesh import locate  # noqa: E402
+from wrapsim.wrap.motions import motion_direction  # noqa: E402
+
+FEMUR = ROOT / "tests" / "data" / "meshes" / "femur_r.vtp"
+REPEATS = 5
+QUERIES = 400
+BATCH = 20
+STEPS = 50
+clock = time.process_time
+QUERY_NAMES = ("closest", "signed_distance", "segment_crossings", "segment_hit_face")
+PUBLIC = ("closest", "signed_distance", "segment_hits", "segment_hit_face", "segment_crossings", "faces_around")
+
+FRESH = """
+import time, sys
+import numpy as np
+import wrapsim
+s = wrapsim.load_surface(sys.argv[1])
+a, b = s.vertices.mean(0), s.vertices.max(0) * 1.1
+c0 = time.process_time()
+loc = s.locator
+loc.closest(b); loc.signed_distance(b); loc.segment_crossings(a, b); loc.segment_hit_face(a, b, first_try=[0, 1])
+loc._hit_faces(a, b - a, np.arange(3))
+from wrapsim.mesh.locate import closest_on_triangles
+closest_on_triangles(b, s.vertices[s.faces[:3, 0]], s.vertices[s.faces[:3, 1]], s.vertices[s.faces[:3, 2]])
+print(time.process_time() - c0)
+"""
+
+
+def iqr(x) -> tuple[float, float]:
+    return float(np.percentile(x, 25)), float(np.percentile(x, 75))
+
+
+def stats(x) -> list[float]:
+    x = np.asarray(x, dtype=np.float64)
+    return [float(np.median(x)), *iqr(x)]
+
+
+def queries(surface, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Query points and segment ends (as tests/mesh/test_locate.py draws them)."""
+    V, F = surface.vertices, surface.faces
+    lo, hi = V.min(0), V.max(0)
+    size = float((hi - lo).max())
+    n = QUERIES // 3 + 1
+    box = (lo + hi) / 2 + rng.uniform(-0.8, 0.8, (n, 3)) * (hi - lo)
+    f = rng.integers(0, len(F), n)
+    on = np.einsum("ij,ijk->ik", rng.dirichlet([1, 1, 1], n), V[F[f]])
+    near = on + rng.normal(0, 0.01 * size, (n, 1)) * surface.face_normals[f]
+    corner = V[rng.integers(0, len(V), n)] + rng.normal(0, 1e-3 * size, (n, 3))
+    X = np.vstack([box, near, corner])[rng.permutation(3 * n)[:QUERIES]]
+    A = X[rng.permutation(QUERIES)]
+    B = A + (X[rng.permutation(QUERIES)] - A) * rng.uniform(0, 1, (QUERIES, 1)) ** 2
+    return X, A, B
+
+
+def time_queries(loc, X, A, B) -> dict[str, list[float]]:
+    """Per-call µs of each query, one value per batch of BATCH calls."""
+    out = {k: [] for k in QUERY_NAMES}
+    for s in range(0, len(X), BATCH):
+        x, a, b = X[s:s + BATCH], A[s:s + BATCH], B[s:s + BATCH]
+        t0 = clock()
+        for p in x:
+            loc.closest(p)
+        t1 = clock()
+        for p in x:
+            loc.signed_distance(p)
+        t2 = clock()
+        for p, q in zip(a, b):
+            loc.segment_crossings(p, q)
+        t3 = clock()
+        for p, q in zip(a, b):
+            loc.segment_hit_face(p, q)
+        t4 = clock()
+        for k, (u, v) in zip(QUERY_NAMES, ((t0, t1), (t1, t2), (t2, t3), (t3, t4))):
+            out[k].append((v - u) * 1e6 / len(x))
+    return out
+
+
+def tangent_motion(femur):
+    """(first result, origins, insertion) of the warm tangent motion."""
+    for _, O, I in femur_cases(femur):
+        first = wrapsim.wrap(femur, O, I)
+        if first.status.ok and first.in_contact:
+            break
+    e = motion_direction(first, "tangent")
+    reach = 0.6 * float(np.linalg.norm(first.entry.xyz - first.origin))
+    origins = [first.origin + e * reach * (k + 1) / STEPS for k in range(STEPS)]
+    return first, origins, first.insertion
+
+
+def time_warm(femur, first, origins, insertion) -> list[float]:
+    out, r = [], first
+    for O in origins:
+        t0 = clock()
+        r = wrapsim.wrap(femur, O, insertion, warm_start=r)
+        out.append((clock() - t0) * 1e6)
+        if not r.status.ok:
+            raise SystemExit(f"warm step failed: {r.status.value} {r.failure}")
+    return out
+
+
+def locate_share(femur, first, origins, insertion) -> dict:
+    """µs per warm step inside PointLocator's public methods (outermost calls), calls per step, step µs."""
+    cls = locate.PointLocator
+    originals = {name: getattr(cls, name) for name in PUBLIC if hasattr(cls, name)}
+    spent, calls, depth = [0.0], [0], [0]
+
+    def timed(fn):
+        def wrapper(*args, **kwargs):
+            if depth[0]:
+                return fn(*args, **kwargs)
+            depth[0] += 1
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                depth[0] -= 1
+                calls[0] += 1
+                spent[0] += clock() - t0
+        return wrapper
+
+    for name, fn in originals.items():
+        setattr(cls, name, timed(fn))
+    try:
+        steps = time_warm(femur, first, origins, insertion)
+    finally:
+        for name, fn in originals.items():
+            setattr(cls, name, fn)
+    return {"locate_us": spent[0] * 1e6 / len(origins), "calls": calls[0] / len(origins),
+            "step_us": float(np.median(steps))}
+
+
+def fresh_compile() -> list[float]:
+    """CPU seconds of building the femur's locator plus one call of each query in a fresh process:
+    on an empty numba cache folder (compiles), then on the filled one."""
+    out = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for _ in range(2):
+            run = subprocess.run([sys.executable, "-c", FRESH, str(FEMUR)], env=env, cwd=ROOT,
+                                 capture_output=True, text=True, check=True)
+            out.append(float(run.stdout.split()[-1]))
+    return out
+
+
+def measure(repeats: int, fresh: bool, commit: str | None = None) -> dict:
+    rng = np.random.default_rng(2026)
+    meshes = {"femur_r": wrapsim.load_surface(FEMUR), "ellipsoid 2562": wrapsim.load_surface("ellipsoid")}
+    sets = {name: queries(s, rng) for name, s in meshes.items()}
+    femur = meshes["femur_r"]
+    first, origins, insertion = tangent_motion(femur)
+    for name, s in meshes.items():  # build (and compile) outside the timings
+        time_queries(s.locator, *(a[:BATCH] for a in sets[name]))
+    time_warm(femur, first, origins, insertion)
+    times = {name: {k: [] for k in QUERY_NAMES} for name in meshes}
+    warm = []
+    for _ in range(repeats):  # interleaved: queries of both meshes, then the motion
+        for name, s in meshes.items():
+            for k, v in time_queries(s.locator, *sets[name]).items():
+                times[name][k] += v
+        warm += time_warm(femur, first, origins, insertion)
+    out = {"commit": commit or library_commit(), "repeats": repeats,
+           "queries": {name: {k: stats(v) for k, v in t.items()} for name, t in times.items()},
+           "warm": stats(warm), "share": locate_share(femur, first, origins, insertion)}
+    if fresh:
+        out["fresh"] = fresh_compile()
+    return out
+
+
+def fmt(t) -> str:
+    return f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
+
+
+def report(now: dict, before: dict | None) -> str:
+    b = before is not None
+    lines = [
+        "## Mesh locator queries (benchmarks/bench_locate.py)",
+        "",
+        f"wrapsim at {now['commit']}.  CPU µs per call (`time.process_time`, batches of {BATCH} calls), "
+        f"median [IQR] over the batches of {now['repeats']} interleaved repeats of {QUERIES} random queries "
+        "(points in the bounding box, near the surface and near vertices; segments between them).  "
+        "The warm step is `wrapsim.wrap(femur, O, I, warm_start=previous)` along the tangent motion "
+        "(origin towards the entry point, 50 steps over 60 % of the distance) of the first femur case "
+        "of benchmarks/femur_cases.py, CPU µs per step."
+        + (f"  *Before*: the same script on the tree at {before['commit']} (k-d tree and numpy queries)."
+           if b else ""),
+        "",
+        "| mesh | query | µs now |" + (f" µs before ({before['commit']}) | before / now |" if b else ""),
+        "| --- | --- | --- |" + (" --- | --- |" if b else ""),
+    ]
+    for mesh, rows in now["queries"].items():
+        for k, t in rows.items():
+            row = f"| {mesh} | `{k}` | {fmt(t)} |"
+            if b:
+                o = before["queries"][mesh][k]
+                row += f" {fmt(o)} | {o[0] / t[0]:.1f} |"
+            lines.append(row)
+    row = f"| femur_r | warm step (`wrap`, tangent motion) | {fmt(now['warm'])} |"
+    if b:
+        row += f" {fmt(before['warm'])} | {before['warm'][0] / now['warm'][0]:.2f} |"
+    lines.append(row)
+    sh = now["share"]
+    lines += ["", f"Inside `PointLocator`'s methods during the warm step (one more pass, calls timed): "
+              f"{sh['calls']:.1f} calls and {sh['locate_us']:.1f} µs per step of {sh['step_us']:.1f} µs "
+              f"({100 * sh['locate_us'] / sh['step_us']:.0f} %)"
+              + (f"; before: {before['share']['calls']:.1f} calls, {before['share']['locate_us']:.1f} µs of "
+                 f"{before['share']['step_us']:.1f} µs ({100 * before['share']['locate_us'] / before['share']['step_us']:.0f} %)"
+                 if b else "") + "."]
+    if "fresh" in now:
+        lines += ["", f"Fresh process, femur locator built and each query called once: {now['fresh'][0]:.2f} s CPU "
+                  f"on an empty numba cache folder (compiling the locator's kernels), {now['fresh'][1]:.2f} s "
+                  "on the filled one."]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-record", action="store_true", help="print, do not write docs/results.md")
+    ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--before", help="figures of an earlier run (its --json) to show beside")
+    ap.add_argument("--repeats", type=int, default=REPEATS)
+    ap.add_argument("--commit", help="name of the tree measured, when wrapsim is imported from elsewhere "
+                    "(PYTHONPATH); default: this checkout's commit")
+    ap.add_argument("--no-fresh", action="store_true", help="skip the fresh-process compile runs")
+    args = ap.parse_args()
+    now = measure(args.repeats, not args.no_fresh, args.commit)
+    if args.json:
+        Path(args.json).write_text(json.dumps(now, indent=1))
+    before = json.loads(Path(args.before).read_text()) if args.before else None
+    body = report(now, before)
+    if args.no_record:
+        print(body)
+    else:
+        record("bench_locate", body)
+
+
+if __name__ == "__main__":
+    main()
