@@ -112,8 +112,9 @@ def _closest_on_triangles(X, A, B, C):
 def _build_bvh(V, F, leaf):
     """Median-split AABB hierarchy of the faces (longest axis of the centroids' box).
 
-    Returns (lo (n, 3), hi (n, 3), child (n, 2) (-1 at leaves), span (n, 2) = first, count into
-    ``order``, order (m,)); node 0 is the root."""
+    Returns (boxes (n, 6): low corner then high corner; nodes (n, 3): first child (the second is
+    the next node; -1 at leaves), first position and count in ``order``; order (m,): faces); node 0
+    is the root."""
     m = F.shape[0]
     cen = np.empty((m, 3))
     tlo = np.empty((m, 3))
@@ -167,26 +168,33 @@ def _build_bvh(V, F, leaf):
             stack[top] = n
             top += 1
             n += 1
-    return lo[:n].copy(), hi[:n].copy(), child[:n].copy(), span[:n].copy(), order, cen
+    boxes = np.empty((n, 6))
+    nodes = np.empty((n, 3), np.int64)
+    for i in range(n):
+        for j in range(3):
+            boxes[i, j], boxes[i, 3 + j] = lo[i, j], hi[i, j]
+        nodes[i, 0], nodes[i, 1], nodes[i, 2] = child[i, 0], span[i, 0], span[i, 1]
+    return boxes, nodes, order
 
 
 @kernel
-def _box_dist2(lo, hi, node, x0, x1, x2):
+def _box_dist2(boxes, node, x0, x1, x2):
     """Squared distance from x to the box of ``node``."""
     total = 0.0
     for j in range(3):
         x = x0 if j == 0 else (x1 if j == 1 else x2)
-        if x < lo[node, j]:
-            total += (lo[node, j] - x) ** 2
-        elif x > hi[node, j]:
-            total += (x - hi[node, j]) ** 2
+        if x < boxes[node, j]:
+            total += (boxes[node, j] - x) ** 2
+        elif x > boxes[node, 3 + j]:
+            total += (x - boxes[node, 3 + j]) ** 2
     return total
 
 
 @kernel
-def _closest(V, F, cen, lo, hi, child, span, order, x0, x1, x2):
-    """Closest face to x: (face, b0, b1, b2, region, dist2).  Exact; among faces at the same distance
-    (a shared corner) the one with the nearest centroid wins, then the lowest index."""
+def _closest(V, F, boxes, nodes, order, x0, x1, x2):
+    """Closest face to x: (face, b0, b1, b2, region, dist2, p0, p1, p2), p the closest point.  Exact;
+    among faces at the same distance (a shared corner) the one with the nearest centroid wins, then
+    the lowest index."""
     stack = np.empty(128, np.int64)  # a median split is balanced: depth <= log2(m) + 1 < 128
     stack[0], top = 0, 1
     best, best_c, bf = np.inf, np.inf, -1
@@ -194,28 +202,34 @@ def _closest(V, F, cen, lo, hi, child, span, order, x0, x1, x2):
     while top > 0:
         top -= 1
         node = stack[top]
-        if _box_dist2(lo, hi, node, x0, x1, x2) > best:
+        if _box_dist2(boxes, node, x0, x1, x2) > best:
             continue
-        left = child[node, 0]
+        left = nodes[node, 0]
         if left < 0:
-            s = span[node, 0]
-            for i in range(s, s + span[node, 1]):
+            s = nodes[node, 1]
+            for i in range(s, s + nodes[node, 2]):
                 f = order[i]
-                b0, b1, b2, r, d = _triangle_closest(x0, x1, x2, V[F[f, 0]], V[F[f, 1]], V[F[f, 2]])
+                A, B, C = V[F[f, 0]], V[F[f, 1]], V[F[f, 2]]
+                b0, b1, b2, r, d = _triangle_closest(x0, x1, x2, A, B, C)
                 if d <= best:
-                    c = (cen[f, 0] - x0) ** 2 + (cen[f, 1] - x1) ** 2 + (cen[f, 2] - x2) ** 2
+                    c = 0.0
+                    for j in range(3):
+                        x = x0 if j == 0 else (x1 if j == 1 else x2)
+                        c += ((A[j] + B[j] + C[j]) / 3.0 - x) ** 2
                     if d < best or c < best_c or (c == best_c and f < bf):
                         best, best_c, bf, bb0, bb1, bb2, br = d, c, f, b0, b1, b2, r
             continue
-        right = child[node, 1]
-        dl = _box_dist2(lo, hi, left, x0, x1, x2)
-        dr = _box_dist2(lo, hi, right, x0, x1, x2)
+        right = left + 1
+        dl = _box_dist2(boxes, left, x0, x1, x2)
+        dr = _box_dist2(boxes, right, x0, x1, x2)
         if dl <= dr:  # the nearer child is popped first
             stack[top], stack[top + 1] = right, left
         else:
             stack[top], stack[top + 1] = left, right
         top += 2
-    return bf, bb0, bb1, bb2, br, best
+    A, B, C = V[F[bf, 0]], V[F[bf, 1]], V[F[bf, 2]]
+    return (bf, bb0, bb1, bb2, br, best, bb0 * A[0] + bb1 * B[0] + bb2 * C[0], bb0 * A[1] + bb1 * B[1] + bb2 * C[1],
+            bb0 * A[2] + bb1 * B[2] + bb2 * C[2])
 
 
 @kernel
@@ -235,16 +249,13 @@ def _pseudonormal(F, face_normals, vertex_normals, adjacency, face, region):
 
 
 @kernel
-def _signed(V, F, cen, lo, hi, child, span, order, face_normals, vertex_normals, adjacency, x0, x1, x2):
+def _signed(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, x0, x1, x2):
     """Closest point and the sign of x against its feature's pseudonormal:
-    (face, b0, b1, b2, region, dist2, sign)."""
-    f, b0, b1, b2, r, d = _closest(V, F, cen, lo, hi, child, span, order, x0, x1, x2)
+    (face, b0, b1, b2, region, dist2, p0, p1, p2, sign)."""
+    f, b0, b1, b2, r, d, p0, p1, p2 = _closest(V, F, boxes, nodes, order, x0, x1, x2)
     n0, n1, n2 = _pseudonormal(F, face_normals, vertex_normals, adjacency, f, r)
-    p0 = b0 * V[F[f, 0], 0] + b1 * V[F[f, 1], 0] + b2 * V[F[f, 2], 0]
-    p1 = b0 * V[F[f, 0], 1] + b1 * V[F[f, 1], 1] + b2 * V[F[f, 2], 1]
-    p2 = b0 * V[F[f, 0], 2] + b1 * V[F[f, 1], 2] + b2 * V[F[f, 2], 2]
     sign = 1.0 if (x0 - p0) * n0 + (x1 - p1) * n1 + (x2 - p2) * n2 >= 0.0 else -1.0
-    return f, b0, b1, b2, r, d, sign
+    return f, b0, b1, b2, r, d, p0, p1, p2, sign
 
 
 @kernel
@@ -267,13 +278,13 @@ def _segment_meets(V, F, f, a0, a1, a2, d0, d1, d2):
 
 
 @kernel
-def _box_meets(lo, hi, node, pad, a0, a1, a2, d0, d1, d2):
+def _box_meets(boxes, node, pad, a0, a1, a2, d0, d1, d2):
     """True when the segment meets the box of ``node`` grown by ``pad`` on every side (slab test)."""
     tmin, tmax = 0.0, 1.0
     for j in range(3):
         a = a0 if j == 0 else (a1 if j == 1 else a2)
         d = d0 if j == 0 else (d1 if j == 1 else d2)
-        low, high = lo[node, j] - pad, hi[node, j] + pad
+        low, high = boxes[node, j] - pad, boxes[node, 3 + j] + pad
         if d == 0.0:
             if a < low or a > high:
                 return False
@@ -288,7 +299,7 @@ def _box_meets(lo, hi, node, pad, a0, a1, a2, d0, d1, d2):
 
 
 @kernel
-def _crossings(V, F, lo, hi, child, span, order, pad, a0, a1, a2, d0, d1, d2):
+def _crossings(V, F, boxes, nodes, order, pad, a0, a1, a2, d0, d1, d2):
     """Every face the closed segment a + t d touches, ascending."""
     out = np.empty(F.shape[0], np.int64)
     count = 0
@@ -297,16 +308,16 @@ def _crossings(V, F, lo, hi, child, span, order, pad, a0, a1, a2, d0, d1, d2):
     while top > 0:
         top -= 1
         node = stack[top]
-        if not _box_meets(lo, hi, node, pad, a0, a1, a2, d0, d1, d2):
+        if not _box_meets(boxes, node, pad, a0, a1, a2, d0, d1, d2):
             continue
-        if child[node, 0] < 0:
-            s = span[node, 0]
-            for i in range(s, s + span[node, 1]):
+        if nodes[node, 0] < 0:
+            s = nodes[node, 1]
+            for i in range(s, s + nodes[node, 2]):
                 if _segment_meets(V, F, order[i], a0, a1, a2, d0, d1, d2):
                     out[count] = order[i]
                     count += 1
             continue
-        stack[top], stack[top + 1] = child[node, 1], child[node, 0]
+        stack[top], stack[top + 1] = nodes[node, 0] + 1, nodes[node, 0]
         top += 2
     return np.sort(out[:count])
 
@@ -404,8 +415,7 @@ class PointLocator:
         self.face_normals = _frozen(face_normals, np.float64)
         self.vertex_normals = _frozen(vertex_normals, np.float64)
         self.face_adjacency = _frozen(face_adjacency, np.int64)
-        lo, hi, child, span, order, cen = _build_bvh(self.V, self.F, int(defaults.LOCATE_LEAF_FACES))
-        self._bvh = tuple(_frozen(a, a.dtype) for a in (cen, lo, hi, child, span, order))
+        self._bvh = tuple(_frozen(a, a.dtype) for a in _build_bvh(self.V, self.F, int(defaults.LOCATE_LEAF_FACES)))
         extent = float(np.max(self.V.max(axis=0) - self.V.min(axis=0))) if len(self.V) else 0.0
         self._pad = defaults.LOCATE_BOX_PAD_RTOL * extent
         # Faces around each vertex, CSR-style: vertex_faces[vertex_start[v]:vertex_start[v + 1]].
@@ -431,9 +441,9 @@ class PointLocator:
         region : int
             As in :func:`closest_on_triangles`.
         """
-        f, b0, b1, b2, region, d2 = _closest(self.V, self.F, *self._bvh, float(x[0]), float(x[1]), float(x[2]))
-        b = np.array((b0, b1, b2))
-        return SurfacePoint(f, b, b @ self.V[self.F[f]]), float(np.sqrt(d2)), region
+        f, b0, b1, b2, region, d2, p0, p1, p2 = _closest(self.V, self.F, *self._bvh, float(x[0]), float(x[1]),
+                                                         float(x[2]))
+        return SurfacePoint(f, np.array((b0, b1, b2)), np.array((p0, p1, p2))), float(np.sqrt(d2)), region
 
     def pseudonormal(self, face: int, region: int) -> np.ndarray:
         """Angle-weighted pseudonormal of the closest feature (face, edge or corner)."""
@@ -442,10 +452,10 @@ class PointLocator:
 
     def signed_distance(self, x: np.ndarray) -> tuple[float, SurfacePoint]:
         """Distance to the surface, negative inside, and the closest point."""
-        f, b0, b1, b2, _, d2, sign = _signed(self.V, self.F, *self._bvh, self.face_normals, self.vertex_normals,
-                                             self.face_adjacency, float(x[0]), float(x[1]), float(x[2]))
-        b = np.array((b0, b1, b2))
-        return sign * float(np.sqrt(d2)), SurfacePoint(f, b, b @ self.V[self.F[f]])
+        f, b0, b1, b2, _, d2, p0, p1, p2, sign = _signed(self.V, self.F, *self._bvh, self.face_normals,
+                                                         self.vertex_normals, self.face_adjacency, float(x[0]),
+                                                         float(x[1]), float(x[2]))
+        return sign * float(np.sqrt(d2)), SurfacePoint(f, np.array((b0, b1, b2)), np.array((p0, p1, p2)))
 
     def segment_hits(self, a: np.ndarray, b: np.ndarray) -> bool:
         """True when the closed segment a-b touches the surface."""
@@ -473,8 +483,7 @@ class PointLocator:
         d = b - a
         if float(np.sqrt(d @ d)) == 0.0:
             return np.zeros(0, np.int64)
-        _, lo, hi, child, span, order = self._bvh
-        return _crossings(self.V, self.F, lo, hi, child, span, order, self._pad, float(a[0]), float(a[1]),
+        return _crossings(self.V, self.F, *self._bvh, self._pad, float(a[0]), float(a[1]),
                           float(a[2]), float(d[0]), float(d[1]), float(d[2]))
 
     def _hits(self, a: np.ndarray, d: np.ndarray, faces) -> int:
