@@ -212,3 +212,28 @@ def test_closest_on_triangles_one_point_per_triangle():
         dist, best = brute_closest(X[i], np.stack([A[i], B[i], C[i]]), np.array([[0, 1, 2]]))
         assert e[i] == pytest.approx(dist[0] ** 2, rel=1e-12)
         np.testing.assert_allclose(b[i] @ np.stack([A[i], B[i], C[i]]), best[0], atol=1e-12)
+
+
+def test_pseudonormal_features(ellipsoid):
+    loc, F = ellipsoid.locator, ellipsoid.faces
+    fn, vn, adj = ellipsoid.face_normals, ellipsoid.vertex_normals, ellipsoid.face_adjacency
+    for f in (0, 17, 999):
+        np.testing.assert_array_equal(loc.pseudonormal(f, 0), fn[f])
+        for k in range(3):
+            n = fn[f] + fn[adj[f, k]]
+            np.testing.assert_allclose(loc.pseudonormal(f, k + 1), n / np.linalg.norm(n), atol=1e-15)
+            np.testing.assert_array_equal(loc.pseudonormal(f, k + 4), vn[F[f, k]])
+
+
+def test_shared_corner_goes_to_the_nearest_centroid(ellipsoid):
+    """Off a convex vertex along its pseudonormal, every face around the vertex holds the closest point
+    (the vertex itself) at exactly the same distance: the face with the nearest centroid is returned."""
+    loc, V, F = ellipsoid.locator, ellipsoid.vertices, ellipsoid.faces
+    for v in (0, 100, 2000):
+        x = V[v] + 0.1 * ellipsoid.vertex_normals[v]
+        p, d, region = loc.closest(x)
+        np.testing.assert_array_equal(p.xyz, V[v])
+        assert region >= 4 and F[p.face, region - 4] == v
+        around = np.flatnonzero((F == v).any(1))
+        centroid_d2 = ((V[F[around]].mean(1) - x) ** 2).sum(1)
+        assert p.face == around[np.argmin(centroid_d2)]
