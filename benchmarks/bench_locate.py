@@ -21,10 +21,15 @@ First compile: a fresh process on an empty numba cache folder builds the
 femur's locator and runs each query once (compiling the locator's kernels),
 then the same on the filled cache; CPU seconds.
 
-Run: ``python benchmarks/bench_locate.py [--no-record] [--json out.json] [--before before.json]``
-(BLAS pinned to one thread).  ``--before`` adds the figures of an earlier run
-(``--json`` of the tree before the change: ``PYTHONPATH`` pointing at an
-export of that tree, ``--commit`` naming it) as a column.
+Before and after in one run: ``--before TREE`` (an export of an earlier tree,
+e.g. ``git archive 42b7131 | tar -x -C /tmp/before``) loads that tree's
+wrapsim/mesh/locate.py beside this one and times its ``PointLocator`` on the
+same surfaces, interleaved with this one's: the queries directly, the warm
+step with the surface's locator swapped (the rest of the solver is this
+tree's).
+
+Run: ``python benchmarks/bench_locate.py [--no-record] [--json out.json] [--before TREE]``
+(BLAS pinned to one thread).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import importlib.util  # noqa: E402
 import json  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -51,6 +57,7 @@ from _record import library_commit, record  # noqa: E402
 from femur_cases import femur_cases  # noqa: E402
 
 import wrapsim  # noqa: E402
+from wrapsim import defaults  # noqa: E402
 from wrapsim.mesh import locate  # noqa: E402
 from wrapsim.wrap.motions import motion_direction  # noqa: E402
 
@@ -152,8 +159,9 @@ def time_warm(femur, first, origins, insertion) -> list[float]:
 
 
 def locate_share(femur, first, origins, insertion) -> dict:
-    """µs per warm step inside PointLocator's public methods (outermost calls), calls per step, step µs."""
-    cls = locate.PointLocator
+    """µs per warm step inside the femur locator's public methods (outermost calls), calls per step,
+    step µs."""
+    cls = type(femur.locator)
     originals = {name: getattr(cls, name) for name in PUBLIC if hasattr(cls, name)}
     spent, calls, depth = [0.0], [0], [0]
 
@@ -195,25 +203,61 @@ def fresh_compile() -> list[float]:
     return out
 
 
-def measure(repeats: int, fresh: bool, commit: str | None = None) -> dict:
+def earlier_locate(tree: Path):
+    """The module wrapsim/mesh/locate.py of an earlier tree, loaded inside this wrapsim package."""
+    spec = importlib.util.spec_from_file_location("wrapsim.mesh._locate_before", tree / "wrapsim" / "mesh" / "locate.py")
+    module = importlib.util.module_from_spec(spec)
+    if not hasattr(defaults, "LOCATE_CANDIDATES"):  # the k-d tree version's constant, since removed
+        defaults.LOCATE_CANDIDATES = 8
+    spec.loader.exec_module(module)
+    return module
+
+
+def using(surface, locator):
+    """Make ``locator`` the surface's (its cached property); returns the one it replaces."""
+    old = surface.locator
+    surface.__dict__["locator"] = locator
+    return old
+
+
+def measure(repeats: int, fresh: bool, before_tree: Path | None) -> dict:
     rng = np.random.default_rng(2026)
     meshes = {"femur_r": wrapsim.load_surface(FEMUR), "ellipsoid 2562": wrapsim.load_surface("ellipsoid")}
     sets = {name: queries(s, rng) for name, s in meshes.items()}
     femur = meshes["femur_r"]
     first, origins, insertion = tangent_motion(femur)
-    for name, s in meshes.items():  # build (and compile) outside the timings
-        time_queries(s.locator, *(a[:BATCH] for a in sets[name]))
+    locators = {"now": {name: s.locator for name, s in meshes.items()}}
+    if before_tree is not None:
+        old = earlier_locate(before_tree)
+        locators["before"] = {name: old.PointLocator(s.vertices, s.faces, s.face_normals, s.vertex_normals,
+                                                     s.face_adjacency) for name, s in meshes.items()}
+    for which, locs in locators.items():  # build (and compile) outside the timings
+        for name, loc in locs.items():
+            time_queries(loc, *(a[:BATCH] for a in sets[name]))
     time_warm(femur, first, origins, insertion)
-    times = {name: {k: [] for k in QUERY_NAMES} for name in meshes}
-    warm = []
-    for _ in range(repeats):  # interleaved: queries of both meshes, then the motion
-        for name, s in meshes.items():
-            for k, v in time_queries(s.locator, *sets[name]).items():
-                times[name][k] += v
-        warm += time_warm(femur, first, origins, insertion)
-    out = {"commit": commit or library_commit(), "repeats": repeats,
-           "queries": {name: {k: stats(v) for k, v in t.items()} for name, t in times.items()},
-           "warm": stats(warm), "share": locate_share(femur, first, origins, insertion)}
+    times = {w: {name: {k: [] for k in QUERY_NAMES} for name in meshes} for w in locators}
+    warm = {w: [] for w in locators}
+    for _ in range(repeats):  # interleaved: each locator's queries on both meshes, then its warm steps
+        for which, locs in locators.items():
+            for name in meshes:
+                for k, v in time_queries(locs[name], *sets[name]).items():
+                    times[which][name][k] += v
+            mine = using(femur, locs["femur_r"])
+            try:
+                warm[which] += time_warm(femur, first, origins, insertion)
+            finally:
+                using(femur, mine)
+    out = {"commit": library_commit(), "repeats": repeats}
+    for which, locs in locators.items():
+        mine = using(femur, locs["femur_r"])
+        try:
+            share = locate_share(femur, first, origins, insertion)
+        finally:
+            using(femur, mine)
+        out[which] = {"queries": {name: {k: stats(v) for k, v in t.items()} for name, t in times[which].items()},
+                      "warm": stats(warm[which]), "share": share}
+    if before_tree is not None:
+        out["before_tree"] = str(before_tree)
     if fresh:
         out["fresh"] = fresh_compile()
     return out
@@ -223,21 +267,23 @@ def fmt(t) -> str:
     return f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
 
 
-def report(now: dict, before: dict | None) -> str:
+def report(out: dict) -> str:
+    now, before = out["now"], out.get("before")
     b = before is not None
     lines = [
         "## Mesh locator queries (benchmarks/bench_locate.py)",
         "",
-        f"wrapsim at {now['commit']}.  CPU µs per call (`time.process_time`, batches of {BATCH} calls), "
-        f"median [IQR] over the batches of {now['repeats']} interleaved repeats of {QUERIES} random queries "
+        f"wrapsim at {out['commit']}.  CPU µs per call (`time.process_time`, batches of {BATCH} calls), "
+        f"median [IQR] over the batches of {out['repeats']} interleaved repeats of {QUERIES} random queries "
         "(points in the bounding box, near the surface and near vertices; segments between them).  "
         "The warm step is `wrapsim.wrap(femur, O, I, warm_start=previous)` along the tangent motion "
         "(origin towards the entry point, 50 steps over 60 % of the distance) of the first femur case "
         "of benchmarks/femur_cases.py, CPU µs per step."
-        + (f"  *Before*: the same script on the tree at {before['commit']} (k-d tree and numpy queries)."
-           if b else ""),
+        + (f"  *Before*: the locator of the tree at {out['before_tree']} (k-d tree and numpy queries), "
+           "loaded beside this one and timed in the same run, interleaved; its warm step is this tree's "
+           "solver with the femur's locator swapped." if b else ""),
         "",
-        "| mesh | query | µs now |" + (f" µs before ({before['commit']}) | before / now |" if b else ""),
+        "| mesh | query | µs now |" + (" µs before | before / now |" if b else ""),
         "| --- | --- | --- |" + (" --- | --- |" if b else ""),
     ]
     for mesh, rows in now["queries"].items():
@@ -258,9 +304,9 @@ def report(now: dict, before: dict | None) -> str:
               + (f"; before: {before['share']['calls']:.1f} calls, {before['share']['locate_us']:.1f} µs of "
                  f"{before['share']['step_us']:.1f} µs ({100 * before['share']['locate_us'] / before['share']['step_us']:.0f} %)"
                  if b else "") + "."]
-    if "fresh" in now:
-        lines += ["", f"Fresh process, femur locator built and each query called once: {now['fresh'][0]:.2f} s CPU "
-                  f"on an empty numba cache folder (compiling the locator's kernels), {now['fresh'][1]:.2f} s "
+    if "fresh" in out:
+        lines += ["", f"Fresh process, femur locator built and each query called once: {out['fresh'][0]:.2f} s CPU "
+                  f"on an empty numba cache folder (compiling the locator's kernels), {out['fresh'][1]:.2f} s "
                   "on the filled one."]
     return "\n".join(lines)
 
@@ -269,17 +315,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-record", action="store_true", help="print, do not write docs/results.md")
     ap.add_argument("--json", help="also write the figures to this file")
-    ap.add_argument("--before", help="figures of an earlier run (its --json) to show beside")
+    ap.add_argument("--before", type=Path, help="an export of an earlier tree: time its locator beside this one")
     ap.add_argument("--repeats", type=int, default=REPEATS)
-    ap.add_argument("--commit", help="name of the tree measured, when wrapsim is imported from elsewhere "
-                    "(PYTHONPATH); default: this checkout's commit")
     ap.add_argument("--no-fresh", action="store_true", help="skip the fresh-process compile runs")
     args = ap.parse_args()
-    now = measure(args.repeats, not args.no_fresh, args.commit)
+    out = measure(args.repeats, not args.no_fresh, args.before)
     if args.json:
-        Path(args.json).write_text(json.dumps(now, indent=1))
-    before = json.loads(Path(args.before).read_text()) if args.before else None
-    body = report(now, before)
+        Path(args.json).write_text(json.dumps(out, indent=1))
+    body = report(out)
     if args.no_record:
         print(body)
     else:

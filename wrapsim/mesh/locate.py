@@ -51,6 +51,13 @@ def _frozen(a, dtype) -> np.ndarray:
 
 # -- kernels ---------------------------------------------------------------------------------
 @kernel
+def _dot(a0, a1, a2, b0, b1, b2):
+    """a . b summed as numpy's ``einsum("ij,ij->i")`` sums rows of three, (a0 b0 + a2 b2) + a1 b1, so
+    the kernels give the same bits as that vectorized form of the same formulas."""
+    return (a0 * b0 + a2 * b2) + a1 * b1
+
+
+@kernel
 def _triangle_closest(x0, x1, x2, A, B, C):
     """Closest point to x on triangle (A, B, C) (3-vectors as arrays of 3): (b0, b1, b2, region, dist2).
 
@@ -58,14 +65,14 @@ def _triangle_closest(x0, x1, x2, A, B, C):
     ab0, ab1, ab2 = B[0] - A[0], B[1] - A[1], B[2] - A[2]
     ac0, ac1, ac2 = C[0] - A[0], C[1] - A[1], C[2] - A[2]
     ap0, ap1, ap2 = x0 - A[0], x1 - A[1], x2 - A[2]
-    d1 = ab0 * ap0 + ab1 * ap1 + ab2 * ap2
-    d2 = ac0 * ap0 + ac1 * ap1 + ac2 * ap2
+    d1 = _dot(ab0, ab1, ab2, ap0, ap1, ap2)
+    d2 = _dot(ac0, ac1, ac2, ap0, ap1, ap2)
     bp0, bp1, bp2 = x0 - B[0], x1 - B[1], x2 - B[2]
-    d3 = ab0 * bp0 + ab1 * bp1 + ab2 * bp2
-    d4 = ac0 * bp0 + ac1 * bp1 + ac2 * bp2
+    d3 = _dot(ab0, ab1, ab2, bp0, bp1, bp2)
+    d4 = _dot(ac0, ac1, ac2, bp0, bp1, bp2)
     cp0, cp1, cp2 = x0 - C[0], x1 - C[1], x2 - C[2]
-    d5 = ab0 * cp0 + ab1 * cp1 + ab2 * cp2
-    d6 = ac0 * cp0 + ac1 * cp1 + ac2 * cp2
+    d5 = _dot(ab0, ab1, ab2, cp0, cp1, cp2)
+    d6 = _dot(ac0, ac1, ac2, cp0, cp1, cp2)
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2
@@ -91,7 +98,7 @@ def _triangle_closest(x0, x1, x2, A, B, C):
     e0 = b0 * A[0] + b1 * B[0] + b2 * C[0] - x0
     e1 = b0 * A[1] + b1 * B[1] + b2 * C[1] - x1
     e2 = b0 * A[2] + b1 * B[2] + b2 * C[2] - x2
-    return b0, b1, b2, region, e0 * e0 + e1 * e1 + e2 * e2
+    return b0, b1, b2, region, _dot(e0, e1, e2, e0, e1, e2)
 
 
 @kernel
@@ -265,15 +272,15 @@ def _segment_meets(V, F, f, a0, a1, a2, d0, d1, d2):
     e10, e11, e12 = B[0] - A[0], B[1] - A[1], B[2] - A[2]
     e20, e21, e22 = C[0] - A[0], C[1] - A[1], C[2] - A[2]
     p0, p1, p2 = d1 * e22 - d2 * e21, d2 * e20 - d0 * e22, d0 * e21 - d1 * e20
-    det = e10 * p0 + e11 * p1 + e12 * p2
+    det = _dot(e10, e11, e12, p0, p1, p2)
     if det == 0.0:
         return False
     inv = 1.0 / det
     t0, t1, t2 = a0 - A[0], a1 - A[1], a2 - A[2]
-    u = (t0 * p0 + t1 * p1 + t2 * p2) * inv
+    u = _dot(t0, t1, t2, p0, p1, p2) * inv
     q0, q1, q2 = t1 * e12 - t2 * e11, t2 * e10 - t0 * e12, t0 * e11 - t1 * e10
     v = (q0 * d0 + q1 * d1 + q2 * d2) * inv
-    t = (e20 * q0 + e21 * q1 + e22 * q2) * inv
+    t = _dot(e20, e21, e22, q0, q1, q2) * inv
     return u >= 0.0 and v >= 0.0 and u + v <= 1.0 and t >= 0.0 and t <= 1.0
 
 
