@@ -28,7 +28,7 @@ same surfaces, interleaved with this one's: the queries directly, the warm
 step with the surface's locator swapped (the rest of the solver is this
 tree's).
 
-Run: ``python benchmarks/bench_locate.py [--no-record] [--json out.json] [--before TREE]``
+Run: ``python benchmarks/bench_locate.py [--no-record] [--json out.json] [--before TREE [--before-label TEXT]]``
 (BLAS pinned to one thread).
 """
 
@@ -279,7 +279,7 @@ def report(out: dict) -> str:
         "The warm step is `wrapsim.wrap(femur, O, I, warm_start=previous)` along the tangent motion "
         "(origin towards the entry point, 50 steps over 60 % of the distance) of the first femur case "
         "of benchmarks/femur_cases.py, CPU µs per step."
-        + (f"  *Before*: the locator of the tree at {out['before_tree']} (k-d tree and numpy queries), "
+        + (f"  *Before*: the locator of {out['before_tree']} (k-d tree and numpy queries), "
            "loaded beside this one and timed in the same run, interleaved; its warm step is this tree's "
            "solver with the femur's locator swapped." if b else ""),
         "",
@@ -316,10 +316,13 @@ def main() -> None:
     ap.add_argument("--no-record", action="store_true", help="print, do not write docs/results.md")
     ap.add_argument("--json", help="also write the figures to this file")
     ap.add_argument("--before", type=Path, help="an export of an earlier tree: time its locator beside this one")
+    ap.add_argument("--before-label", help="what --before is, for the text (default: its path)")
     ap.add_argument("--repeats", type=int, default=REPEATS)
     ap.add_argument("--no-fresh", action="store_true", help="skip the fresh-process compile runs")
     args = ap.parse_args()
     out = measure(args.repeats, not args.no_fresh, args.before)
+    if args.before:
+        out["before_tree"] = args.before_label or str(args.before)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
     body = report(out)
