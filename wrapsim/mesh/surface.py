@@ -263,8 +263,8 @@ class Surface:
                             self.face_adjacency)
 
     def closest_point(self, xyz) -> SurfacePoint:
-        """Closest point of the surface to ``xyz`` (exact; 0.3 ms per query on the ellipsoid and
-        the femur, docs/results.md).  The solver calls it only at cold starts: warm steps check
+        """Closest point of the surface to ``xyz`` (exact; 4-7 µs per query on the ellipsoid and
+        the femur, docs/results.md, bench_locate).  The solver calls it only at cold starts: warm steps check
         the endpoints' clearance instead.
 
         Parameters
