@@ -90,6 +90,11 @@ def chain_jacobian(models: list[ContactModel], chain: ChainEvaluation) -> np.nda
 def _couple(J: np.ndarray, row: int, side, neighbour, col: int) -> None:
     """Rows (D.N, D.B) of ``side`` against the (u, v) motions of the neighbouring point."""
     dist = float(np.linalg.norm(side.x - neighbour.x))
+    if dist == 0.0:
+        # Two contact points on top of each other: the free segment between them has no direction,
+        # so the coupling is undefined; NaN makes Newton stop on this chain (newton_chain's guard).
+        J[row:row + 2, col:col + 2] = np.nan
+        return
     D, N, B = side.D, side.N, side.B
     for k, Z in enumerate((neighbour.Zu, neighbour.Zv)):
         J[row, col + k] = -((N - (D @ N) * D) @ Z) / dist
