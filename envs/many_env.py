@@ -30,7 +30,7 @@ from wrapsim.result import Status, WrapResult
 from wrapsim.wrap.cases import bounding_sphere, random_cases
 from wrapsim.wrap.motions import motion_direction
 
-from .wrap_env import MOTIONS, cable_frame
+from .wrap_env import MOTIONS, action_array, cable_frame
 
 #: Per-cable observation row: (first index, size, meaning, unit).
 OBSERVATION_ROW = (
@@ -230,16 +230,7 @@ class WrapManyEnv(gym.Env):
 
     # -- pieces -------------------------------------------------------------------------------------
     def _velocities(self, action) -> np.ndarray:
-        try:
-            a = np.array(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"action must be an array of shape {self.action_space.shape}; got {action!r}") from exc
-        if a.shape != self.action_space.shape:
-            raise InputError(f"action must have shape {self.action_space.shape}; got {a.shape}"
-                             + (" (None is only for a scripted motion)" if action is None else ""))
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"action must be finite (in [-1, 1], units of max_speed); got {a.tolist()}")
-        v = np.clip(a, -1.0, 1.0) * self.max_speed
+        v = action_array(action, self.action_space.shape) * self.max_speed
         if self.action_frame == "cable":
             v = np.array([cable_frame(-res.directions[0]) @ vk for res, vk in zip(self._results, v)])
         return v

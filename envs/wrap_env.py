@@ -434,16 +434,7 @@ class WrapEnv(gym.Env):
 
     # -- pieces of a step -------------------------------------------------------------
     def _action_velocities(self, action) -> tuple[np.ndarray, np.ndarray]:
-        try:
-            a = np.array(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"action must be an array of shape {self.action_space.shape}; got {action!r}") from exc
-        if a.shape != self.action_space.shape:
-            raise InputError(f"action must have shape {self.action_space.shape}; got {a.shape}"
-                             + (" (None is only for a scripted motion)" if action is None else ""))
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"action must be finite (in [-1, 1], units of max_speed); got {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0) * self.max_speed
+        a = action_array(action, self.action_space.shape) * self.max_speed
         zero = np.zeros(3)
         v_o, v_i = {"origin": (a, zero), "insertion": (zero, a), "both": (a[:3], a[3:])}[self.moving]
         if self.action_frame == "cable":
@@ -624,6 +615,26 @@ class WrapEnv(gym.Env):
         state["_writer"] = None  # an open log belongs to this process; a copy starts without one
         state["_figure"] = None
         return state
+
+
+def action_array(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """An agent's action as float64 of ``shape``, clipped to [-1, 1] (units of ``max_speed``).
+
+    Raises
+    ------
+    InputError
+        When it is not an array of that shape (None is only for a scripted motion) or not finite.
+    """
+    try:
+        a = np.array(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"action must be an array of shape {shape}; got {action!r}") from exc
+    if a.shape != shape:
+        raise InputError(f"action must have shape {shape}; got {a.shape}"
+                         + (" (None is only for a scripted motion)" if action is None else ""))
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"action must be finite (in [-1, 1], units of max_speed); got {a.tolist()}")
+    return np.clip(a, -1.0, 1.0)
 
 
 def cable_frame(d: np.ndarray) -> np.ndarray:
