@@ -41,9 +41,9 @@ class CholeskyFactor:
             C = C.copy()
             C.sum_duplicates()
         self.n = int(C.shape[0])
-        # cholespy keeps pointers into the arrays it is given: they must live as long as the solver
-        # (passing temporaries was a use-after-free: glibc's MALLOC_CHECK_=3 aborted the test suite
-        # after a factorization of a voxel mesh, 3 runs in 3; none with the arrays kept).
+        # The arrays handed to cholespy live as long as the solver: with temporaries, glibc's
+        # MALLOC_CHECK_=3 aborted the test suite after a factorization of a voxel mesh (3 runs in 3;
+        # 0 in 3 with them kept), so cholespy evidently uses them after construction.
         self._arrays = (C.indptr.astype(np.int32), C.indices.astype(np.int32), np.array(C.data, dtype=np.float64))
         self._solver = cholespy.CholeskySolverD(self.n, *self._arrays, cholespy.MatrixType.CSC)
 
