@@ -51,6 +51,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numba
+import numpy as np
 from numba.core import config as _numba_config
 from numba.core import event as _event
 
@@ -149,6 +150,14 @@ def kernel(func: Callable | None = None, **options: Any) -> Callable:
     dispatcher = numba.njit(cache=location is not None, error_model="numpy", **options)(func)
     _state["dispatchers"].add(dispatcher)
     return dispatcher
+
+
+def frozen(a: Any, dtype) -> np.ndarray:
+    """A read-only C-contiguous view (or copy) of ``a`` as ``dtype``: every array handed to a
+    kernel has this one type, so each kernel compiles one signature."""
+    out = np.ascontiguousarray(a, dtype=dtype).view()
+    out.setflags(write=False)
+    return out
 
 
 def clear_cache(folders: list[str | os.PathLike] | None = None) -> int:

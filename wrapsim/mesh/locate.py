@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import defaults
-from ..compiled import kernel
+from ..compiled import frozen, kernel
 
 
 class SurfacePoint(NamedTuple):
@@ -40,13 +40,6 @@ class SurfacePoint(NamedTuple):
     face: int
     bary: np.ndarray
     xyz: np.ndarray
-
-
-def _frozen(a, dtype) -> np.ndarray:
-    """A read-only C-contiguous view (or copy) of ``a`` as ``dtype``: the one array type of the kernels."""
-    out = np.ascontiguousarray(a, dtype=dtype).view()
-    out.setflags(write=False)
-    return out
 
 
 # -- kernels ---------------------------------------------------------------------------------
@@ -398,9 +391,9 @@ def closest_on_triangles(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndar
     dist2 : (k,) float
         Squared distances.
     """
-    A = _frozen(A, np.float64)
-    X = _frozen(np.broadcast_to(np.asarray(x, dtype=np.float64), A.shape), np.float64)
-    return _closest_on_triangles(X, A, _frozen(B, np.float64), _frozen(C, np.float64))
+    A = frozen(A, np.float64)
+    X = frozen(np.broadcast_to(np.asarray(x, dtype=np.float64), A.shape), np.float64)
+    return _closest_on_triangles(X, A, frozen(B, np.float64), frozen(C, np.float64))
 
 
 class PointLocator:
@@ -418,20 +411,20 @@ class PointLocator:
     """
 
     def __init__(self, V, F, face_normals, vertex_normals, face_adjacency):
-        self.V, self.F = _frozen(V, np.float64), _frozen(F, np.int64)
-        self.face_normals = _frozen(face_normals, np.float64)
-        self.vertex_normals = _frozen(vertex_normals, np.float64)
-        self.face_adjacency = _frozen(face_adjacency, np.int64)
-        self._bvh = tuple(_frozen(a, a.dtype) for a in _build_bvh(self.V, self.F, int(defaults.LOCATE_LEAF_FACES)))
+        self.V, self.F = frozen(V, np.float64), frozen(F, np.int64)
+        self.face_normals = frozen(face_normals, np.float64)
+        self.vertex_normals = frozen(vertex_normals, np.float64)
+        self.face_adjacency = frozen(face_adjacency, np.int64)
+        self._bvh = tuple(frozen(a, a.dtype) for a in _build_bvh(self.V, self.F, int(defaults.LOCATE_LEAF_FACES)))
         extent = float(np.max(self.V.max(axis=0) - self.V.min(axis=0))) if len(self.V) else 0.0
         self._pad = defaults.LOCATE_BOX_PAD_RTOL * extent
         # Faces around each vertex, CSR-style: vertex_faces[vertex_start[v]:vertex_start[v + 1]].
         order = np.argsort(self.F.ravel(), kind="stable")
-        self.vertex_faces = _frozen(order // 3, np.int64)
-        self.vertex_start = _frozen(np.concatenate([[0], np.cumsum(np.bincount(self.F.ravel(),
+        self.vertex_faces = frozen(order // 3, np.int64)
+        self.vertex_start = frozen(np.concatenate([[0], np.cumsum(np.bincount(self.F.ravel(),
                                                                             minlength=len(self.V)))]), np.int64)
         start, flat = _faces_around_all(self.F, self.vertex_faces, self.vertex_start)
-        self._around_start, self._around = start.tolist(), _frozen(flat, np.int64)
+        self._around_start, self._around = start.tolist(), frozen(flat, np.int64)
 
     def faces_around(self, face: int) -> np.ndarray:
         """The faces that share a corner with ``face`` (itself included), ascending (read-only)."""
@@ -495,11 +488,11 @@ class PointLocator:
 
     def _hits(self, a: np.ndarray, d: np.ndarray, faces) -> int:
         """The first of ``faces`` the segment a + t d, t in [0, 1], touches, or -1."""
-        return int(_first_hit(self.V, self.F, _frozen(faces, np.int64), float(a[0]), float(a[1]), float(a[2]),
+        return int(_first_hit(self.V, self.F, frozen(faces, np.int64), float(a[0]), float(a[1]), float(a[2]),
                               float(d[0]), float(d[1]), float(d[2])))
 
     def _hit_faces(self, a: np.ndarray, d: np.ndarray, faces: np.ndarray) -> np.ndarray:
         """Those of ``faces`` (in their order) the segment a + t d, t in [0, 1], touches."""
-        faces = _frozen(faces, np.int64)
+        faces = frozen(faces, np.int64)
         return faces[_hit_mask(self.V, self.F, faces, float(a[0]), float(a[1]), float(a[2]), float(d[0]),
                                float(d[1]), float(d[2]))]

@@ -67,9 +67,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import defaults
-from ..compiled import kernel
+from ..compiled import frozen, kernel
 from ..mesh.surface import Surface
-from .walker import SurfaceWalker, frozen
+from .walker import SurfaceWalker
 
 # Layout of the kernel's input vector: barycentric coordinates of P and Q, then the endpoints E_P, E_Q.
 IN_BARY, IN_ENDS, IN_SIZE = 0, 6, 12

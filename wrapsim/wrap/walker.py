@@ -20,16 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import defaults
-from ..compiled import kernel
+from ..compiled import frozen, kernel
 from ..mesh.surface import Surface
-
-
-def frozen(a: np.ndarray, dtype) -> np.ndarray:
-    """A read-only C-contiguous view (or copy) of ``a`` as ``dtype``: every array handed to a
-    mesh kernel has this one type, so each kernel compiles one signature."""
-    out = np.ascontiguousarray(a, dtype=dtype).view()
-    out.setflags(write=False)
-    return out
 
 
 @kernel
