@@ -92,7 +92,7 @@ def main() -> None:
     surface.distance_table  # precompute once, outside the timings
 
     def drop_polyline_solver():
-        surface.__dict__.pop("_strip_geodesics", None)
+        surface.__dict__.pop("strip_geodesics", None)
 
     logdir = tempfile.mkdtemp(prefix="wrapsim-bench-env-")
     med = {(s, log): [] for s in SETTINGS for log in LOGGING}

@@ -63,8 +63,8 @@ def test_the_logged_cable_stays_on_the_surface_and_the_polyline_solver_is_built_
     solver = None
     for _ in range(5):
         env.step(None)
-        solver = solver or surface.__dict__["_strip_geodesics"]
-        assert surface.__dict__["_strip_geodesics"] is solver  # not rebuilt per polyline
+        solver = solver or surface.__dict__["strip_geodesics"]
+        assert surface.__dict__["strip_geodesics"] is solver  # not rebuilt per polyline
     result = env._shown
     path = env.log_path
     env.close()

@@ -235,7 +235,7 @@ class Surface:
             returned, and more points are added on its straight pieces up to about ``n``.
         """
         n = max(positive_int("n", n), 2)
-        path = self._strip_geodesics.shortest((segment.entry.face, segment.entry.bary),
+        path = self.strip_geodesics.shortest((segment.entry.face, segment.entry.bary),
                                               (segment.exit.face, segment.exit.bary))
         pts = path.points
         if len(pts) >= n:
@@ -250,10 +250,11 @@ class Surface:
         return np.array(out)
 
     @cached_property
-    def _strip_geodesics(self) -> StripGeodesicSolver:
+    def strip_geodesics(self) -> StripGeodesicSolver:
         """The exact polyhedral geodesic solver, built once: its set-up (dual graph, angle sums) costs
         ~1000x one query on the 2562-vertex ellipsoid, so building it per polyline made drawing the
-        cable every step cost more than the step (benchmarks/bench_env.py)."""
+        cable every step cost more than the step (benchmarks/bench_env.py).  The wrapping solver's
+        reported lengths on non-convex surfaces use this same solver."""
         return StripGeodesicSolver(self.vertices, self.faces, self.face_adjacency)
 
     @cached_property

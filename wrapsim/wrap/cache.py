@@ -12,7 +12,6 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass, field
 
-from ..geometry.strip_geodesic import StripGeodesicSolver
 from ..mesh.surface import Surface
 from .contact_model import ContactModel
 from .global_stage import VisibilityGraph, visibility_graph
@@ -25,8 +24,6 @@ class SolverCache:
 
     walker: SurfaceWalker
     model: ContactModel
-    #: Exact polyhedral geodesics between contact points (non-convex surfaces), built on first use.
-    strips: StripGeodesicSolver | None = field(default=None)
     #: The global stage's visibility graph (non-convex surfaces), built on first use.
     graph: VisibilityGraph | None = field(default=None)
 
@@ -42,13 +39,6 @@ def solver_cache(surface: Surface) -> SolverCache:
         hit = _CACHE[surface] = SolverCache(walker, ContactModel(surface, walker))
     return hit
 
-
-def strip_solver(surface: Surface) -> StripGeodesicSolver:
-    """The surface's exact polyhedral geodesic solver (:mod:`wrapsim.geometry.strip_geodesic`)."""
-    cache = solver_cache(surface)
-    if cache.strips is None:
-        cache.strips = StripGeodesicSolver(surface.vertices, surface.faces, surface.face_adjacency)
-    return cache.strips
 
 
 def graph_of(surface: Surface) -> VisibilityGraph:

@@ -37,7 +37,7 @@ from ..errors import ConvergenceError, InputError
 from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import graph_of, model_of, strip_solver
+from .cache import graph_of, model_of
 from .global_stage import cable_candidates, inside, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
@@ -909,7 +909,7 @@ def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[Cont
         elif surface.is_convex:
             g = ev.geodesic_length
         else:
-            g = strip_solver(surface).shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length
+            g = surface.strip_geodesics.shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length
         P, Q = ev.P, ev.Q
         g = max(g, float(np.linalg.norm(Q.x - P.x)))
         out.append(ContactSegment(c.obstacle, ContactPoint(P.x, P.N, P.T, P.face, P.bary),
