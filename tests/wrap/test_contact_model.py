@@ -6,27 +6,13 @@ import numpy as np
 import pytest
 
 import wrapsim
+from finite_differences import fd_jacobian
 from wrapsim.wrap.contact_model import ContactModel, contact_kernel
 from wrapsim.wrap.walker import SurfaceWalker
 
 
 def _model(surface):
     return ContactModel(surface, SurfaceWalker(surface))
-
-
-def _fd_jacobian(model, P, Q, O, I, ev, eps):
-    """Central differences of f along the walks by +-eps Zu, Zv at P and Q (the parameters of eq. 3)."""
-    J = np.zeros((4, 4))
-    moves = [(0, ev.P.Zu), (0, ev.P.Zv), (1, ev.Q.Zu), (1, ev.Q.Zv)]
-    for col, (which, Z) in enumerate(moves):
-        f = []
-        for sign in (1.0, -1.0):
-            point = P if which == 0 else Q
-            moved = model.walker.walk(point[0], point[1], sign * eps * Z)[:2]
-            args = (moved, Q) if which == 0 else (P, moved)
-            f.append(model.evaluate(*args, O, I, jacobian=False).f)
-        J[:, col] = (f[0] - f[1]) / (2 * eps)
-    return J
 
 
 def _random_cases(surface, rng, count):
@@ -50,7 +36,7 @@ def test_jacobian_matches_finite_differences_on_random_evaluations(name, request
     for P, Q, O, I in _random_cases(surface, rng, 60):
         ev = model.evaluate(P, Q, O, I)
         weights.append(ev.heat_weight)
-        fd = _fd_jacobian(model, P, Q, O, I, ev, eps)
+        fd = fd_jacobian(model, P, Q, O, I, ev, eps)
         scale = max(1.0, np.abs(ev.J).max())
         # A walk that crosses an edge changes the interpolation's formula (a kink): skip those
         # columns, where the central difference straddles two smooth pieces.
@@ -80,7 +66,7 @@ def test_the_blend_with_the_chord_is_differentiated():
         if not 0.0 < ev.heat_weight < 1.0:
             continue
         found += 1
-        fd = _fd_jacobian(model, P, Q, O, I, ev, 1e-6 * s.mean_edge_length)
+        fd = fd_jacobian(model, P, Q, O, I, ev, 1e-6 * s.mean_edge_length)
         np.testing.assert_allclose(ev.J, fd, atol=2e-6 * max(1.0, np.abs(ev.J).max()), rtol=0)
         if found == 10:
             break

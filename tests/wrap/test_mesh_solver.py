@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import wrapsim
+from finite_differences import fd_jacobian
 from wrapsim import Status
 from wrapsim.analytic.closed_form import sphere_wrap
 from wrapsim.wrap import solver
@@ -239,20 +240,6 @@ def test_folded_path_is_rejected_as_invalid(sphere):
     assert r.entry.tangent @ (r.entry.xyz - O0) > 0 and r.exit.tangent @ (r.exit.xyz - I0) > 0
 
 
-def _fd_jacobian(model, P, Q, O, I, ev, eps=1e-7):
-    J = np.zeros((4, 4))
-    moves = [(0, ev.P.Zu), (0, ev.P.Zv), (1, ev.Q.Zu), (1, ev.Q.Zv)]
-    for c, (which, Z) in enumerate(moves):
-        f = []
-        for sign in (1.0, -1.0):
-            point = P if which == 0 else Q
-            moved = model.walker.walk(point[0], point[1], sign * eps * Z)[:2]
-            args = (moved, Q) if which == 0 else (P, moved)
-            f.append(model.evaluate(*args, O, I, jacobian=False).f)
-        J[:, c] = (f[0] - f[1]) / (2 * eps)
-    return J
-
-
 @pytest.mark.parametrize("name", ["ellipsoid", "sphere-642"])
 def test_jacobian_against_full_finite_differences(name):
     s = wrapsim.load_surface(name)
@@ -265,13 +252,13 @@ def test_jacobian_against_full_finite_differences(name):
         O, I = np.array([2.5, 0.5, 0.3]), np.array([-2.5, 0.2, -0.4])
         ev = model.evaluate(P, Q, O, I)
         # Central differences with eps = 1e-7 on functions of unit scale: ~1e-8 truncation and round-off.
-        np.testing.assert_allclose(ev.J, _fd_jacobian(model, P, Q, O, I, ev), atol=2e-7 * max(1, np.abs(ev.J).max()))
+        np.testing.assert_allclose(ev.J, fd_jacobian(model, P, Q, O, I, ev, 1e-7), atol=2e-7 * max(1, np.abs(ev.J).max()))
     # The short-geodesic blend with the chord is differentiated too: neighbouring faces.
     P = (100, np.array([0.2, 0.3, 0.5]))
     Q = (int(s.face_adjacency[100, 0]), np.array([0.6, 0.3, 0.1]))
     ev = model.evaluate(P, Q, O, I)
     assert ev.heat_weight < 1.0
-    np.testing.assert_allclose(ev.J, _fd_jacobian(model, P, Q, O, I, ev), atol=2e-7 * np.abs(ev.J).max())
+    np.testing.assert_allclose(ev.J, fd_jacobian(model, P, Q, O, I, ev, 1e-7), atol=2e-7 * np.abs(ev.J).max())
 
 
 @pytest.mark.parametrize("kind, bound", [("tangent", 1e-9), ("normal", 0.01), ("bitangent", 0.03)])
