@@ -561,7 +561,8 @@ class WrapEnv(gym.Env):
             surface = {"name": ob.name, "source": self.source, "n_vertices": ob.n_vertices, "n_faces": ob.n_faces,
                        "content_hash": ob.content_hash, "analytic": repr(ob.analytic)}
         else:
-            surface = {"name": type(ob).__name__, "shape": repr(ob)}
+            # The shape as plain values: replay makes it again (wrapsim.analytic.shape_from_description).
+            surface = {"name": type(ob).__name__, "shape": repr(ob), "description": ob.description}
         return {
             "surface": surface,
             "solver": {"kind": "mesh" if self.is_mesh else "analytic", **self.solver_options},

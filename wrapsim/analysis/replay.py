@@ -9,10 +9,11 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
+from ..analytic import Shape, shape_from_description
 from ..envs import ENV_ID
-from ..errors import LogError
+from ..errors import InputError, LogError
 from ..logs import read_log
-from ..mesh import load_surface
+from ..mesh import Surface, load_surface
 
 
 @dataclass
@@ -34,18 +35,37 @@ def _length(info: dict) -> float:
     return info["length"] if info["has_length"] else math.nan
 
 
+def _mesh(path, surf_meta: dict) -> Surface:
+    source = surf_meta.get("source")
+    if not source:
+        raise LogError(f"{path}: the log does not say which surface file it used; pass surface=")
+    return load_surface(source)
+
+
+def _analytic_shape(path, surf_meta: dict) -> Shape:
+    description = surf_meta.get("description")
+    if description is None:
+        raise LogError(f"{path}: the log does not describe its analytic shape ({surf_meta.get('shape')}); "
+                       f"pass surface=")
+    try:
+        return shape_from_description(description)
+    except InputError as e:
+        raise LogError(f"{path}: the log's shape description cannot be read: {e}") from None
+
+
 def replay(path: str | Path, surface=None) -> ReplayReport:
     """Re-run a log's recorded velocities in a fresh environment and compare the lengths.
 
-    The environment is rebuilt from the log's metadata (surface source,
-    solver options, dt, start); the surface's content hash must match.
+    The environment is rebuilt from the log's metadata (the surface's source
+    file, or the analytic shape's description; solver options, dt, start);
+    a mesh's content hash, or a shape's parameters, must match.
 
     Raises
     ------
     LogError
         When the log cannot be read, holds no step (cut before its first
-        state message), does not name its surface, or was made on another
-        surface.
+        state message), does not name its surface (or describe its shape),
+        or was made on another surface or shape.
     """
     log = read_log(path)
     if len(log) == 0:
@@ -54,14 +74,20 @@ def replay(path: str | Path, surface=None) -> ReplayReport:
     meta = log.metadata
     env_meta = meta.get("environment") or {}
     surf_meta = meta.get("surface") or {}
+    analytic = (meta.get("solver") or {}).get("kind") == "analytic"
     if surface is None:
-        source = surf_meta.get("source")
-        if not source:
-            raise LogError(f"{path}: the log does not say which surface file it used; pass surface=")
-        surface = load_surface(source)
-    if hasattr(surface, "content_hash") and surf_meta.get("content_hash") not in (None, surface.content_hash):
-        raise LogError(f"{path}: the surface's content hash {surface.content_hash[:12]} does not match "
-                       f"the log's {surf_meta['content_hash'][:12]}")
+        surface = _analytic_shape(path, surf_meta) if analytic else _mesh(path, surf_meta)
+    if isinstance(surface, Surface):
+        if analytic:
+            raise LogError(f"{path}: the log was made on the analytic shape {surf_meta.get('shape')}; "
+                           f"got the mesh {surface.name!r}")
+        if surf_meta.get("content_hash") not in (None, surface.content_hash):
+            raise LogError(f"{path}: the surface's content hash {surface.content_hash[:12]} does not match "
+                           f"the log's {surf_meta['content_hash'][:12]}")
+    elif isinstance(surface, Shape):
+        made_on = surf_meta.get("description")
+        if made_on is not None and surface != shape_from_description(made_on):
+            raise LogError(f"{path}: the log was made on {surf_meta.get('shape')}; got {surface!r}")
     steps = len(log.actions["t"])
     velocities = np.hstack([np.asarray(log.actions["v_origin"], float).reshape(-1, 3),
                             np.asarray(log.actions["v_insertion"], float).reshape(-1, 3)])
