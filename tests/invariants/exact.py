@@ -1,8 +1,18 @@
-"""Exact polyhedral geodesics between two surface points, by potpourri3d's edge flips.
+"""Exact polyhedral geodesics between two surface points: the shortest of two independent solvers.
 
-potpourri3d's ``EdgeFlipGeodesicSolver`` (Sharp & Crane 2020, "You can find
-geodesic paths in triangle meshes by just flipping edges") shortens the
-Dijkstra path between two *vertices* to a straight polyhedral geodesic.
+- potpourri3d's ``EdgeFlipGeodesicSolver`` (Sharp & Crane 2020, "You can find
+  geodesic paths in triangle meshes by just flipping edges") shortens the
+  Dijkstra path between two *vertices* to a straight polyhedral geodesic.
+  That geodesic is only locally shortest: it keeps the Dijkstra path's side
+  of every ridge, and on the shipped femur it can be 2 % longer than the
+  shortest one (measured).
+- pygeodesic's ``PyGeodesicAlgorithmExact`` (Mitchell, Mount and
+  Papadimitriou's exact algorithm, Kirsanov's implementation) gives the
+  globally shortest polyhedral geodesic.
+
+:func:`exact_geodesic` returns the shorter of the two (both are paths on the
+surface, so the shorter is the better reference; the two agree to round-off
+where the edge-flip path is the shortest).
 Contact points lie inside faces, so each is first inserted as a vertex:
 a point inside a face splits it in three, a point on an edge (a barycentric
 coordinate below SNAP) splits the two faces beside that edge, a point at a
@@ -94,9 +104,22 @@ def exact_geodesic(obstacle, entry, exit) -> tuple[float, np.ndarray]:
     V, F, parent, vb = _insert(V, F, parent, fb2, bb2)
     if va == vb:
         return 0.0, V[[va, va]]
-    solver = pp3d.EdgeFlipGeodesicSolver(V, F)
-    path = solver.find_geodesic_path(va, vb)
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()), path
+    path = pp3d.EdgeFlipGeodesicSolver(V, F).find_geodesic_path(va, vb)
+    flipped = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    shortest, mmp_path = _mmp(V, F, va, vb)
+    if shortest < flipped:
+        return shortest, mmp_path
+    return flipped, path
+
+
+def _mmp(V: np.ndarray, F: np.ndarray, va: int, vb: int) -> tuple[float, np.ndarray]:
+    """The globally shortest polyhedral geodesic from vertex va to vb (pygeodesic's exact MMP)."""
+    from pygeodesic.geodesic import PyGeodesicAlgorithmExact
+
+    distance, path = PyGeodesicAlgorithmExact(np.ascontiguousarray(V, np.float64),
+                                              np.ascontiguousarray(F, np.int32)).geodesicDistance(va, vb)
+    path = np.asarray(path, np.float64)[::-1]  # pygeodesic lists it from vb to va
+    return float(distance), path
 
 
 def _face_bary(p, n_faces: int) -> tuple[int, np.ndarray]:

@@ -332,6 +332,30 @@ def test_exact_geodesic_on_the_cube(unit_cube):
     assert exact_geodesic(unit_cube, a, d)[0] == pytest.approx(math.hypot(0.4, 0.3), abs=1e-9)
 
 
+def test_exact_geodesic_is_the_shortest_where_the_edge_flip_path_is_not():
+    """Two femur points (a contact segment of a random muscle-like case) where potpourri3d's
+    edge-flip geodesic keeps its Dijkstra path's side of a ridge; the exact (MMP) geodesic is
+    2.3 % shorter, and the reference is that one: a path on the surface between the two points."""
+    import potpourri3d as pp3d
+
+    from invariants.exact import _insert, _locate
+
+    femur = wrapsim.load_surface(MESHES / "femur_r.vtp")
+    V, F = femur.vertices, femur.faces
+    P = (686, np.array([0.15289147476270848, 0.28135764781859407, 0.5657508774186975]))
+    Q = (564, np.array([0.16026250705317038, 0.12387350764001501, 0.7158639853068147]))
+    length, path = exact_geodesic(femur, P, Q)
+    assert_allclose(path[[0, -1]], [P[1] @ V[F[P[0]]], Q[1] @ V[F[Q[0]]]], atol=1e-12)
+    assert length == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum(), rel=1e-12)
+    assert MeshModel(V, F).surface_distance(path).max() < 1e-9  # on the surface
+    # potpourri3d's edge flips alone, on the same refined mesh
+    Vr, Fr, parent, va = _insert(V.copy(), F.copy(), np.arange(len(F)), *P)
+    face, bary = _locate(Vr, Fr, parent, Q[0], Q[1] @ V[F[Q[0]]])
+    Vr, Fr, parent, vb = _insert(Vr, Fr, parent, face, bary)
+    flipped = pp3d.EdgeFlipGeodesicSolver(Vr, Fr).find_geodesic_path(va, vb)
+    assert np.linalg.norm(np.diff(flipped, axis=0), axis=1).sum() > 1.02 * length
+
+
 def test_exact_geodesic_rejects_bad_points(unit_cube):
     with pytest.raises(ValueError, match="face"):
         exact_geodesic(unit_cube, (99, [1, 0, 0]), (0, [1, 0, 0]))
