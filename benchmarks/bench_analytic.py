@@ -79,12 +79,8 @@ def time_opensim(scene, case) -> np.ndarray:
 
 def _kernel_args(shape, O, I, previous, out):
     """The arguments wrap_shape hands to the compiled warm step."""
-    tol = defaults.ANALYTIC_NEWTON_TOL
-    if shape._closed_form_geodesics:
-        tol = min(tol, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
-    return (shape._kind, shape._geometry, O, I, previous.warm.path, True, path.inside_limit(shape), tol,
-            defaults.ANALYTIC_NEWTON_MAX_ITERATIONS, float(defaults.ANALYTIC_NEWTON_STEP_CAP),
-            int(defaults.ANALYTIC_LINE_SEARCH_HALVINGS), path.settings(), out)
+    return (shape._kind, shape._geometry, O, I, previous.warm.path, True, path.inside_limit(shape),
+            *solver.newton_arguments(shape), out)
 
 
 def time_wrapsim(case, first) -> tuple[np.ndarray, np.ndarray]:

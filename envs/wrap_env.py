@@ -292,6 +292,10 @@ class WrapEnv(gym.Env):
             checks.choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
         self.render_mode = render_mode
         self.scene_every = checks.positive_int("scene_every", scene_every)
+        if log_dir is not None:
+            from wrapsim.logs.paths import log_folder  # lazy: only episodes that log load the log modules
+
+            log_dir = log_folder(log_dir)
         self.log_dir = log_dir
         self.solver_options = dict(solver_options or {})
         self._target = _Target(target_length, self.dt)

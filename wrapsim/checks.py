@@ -142,3 +142,15 @@ def non_negative_int(name: str, value: Any) -> int:
     if not integral or v < 0:
         raise InputError(f"{name} must be a non-negative integer; got {value!r}")
     return v
+
+
+# --- endpoint ---
+def endpoint(name: str, value: Any) -> np.ndarray:
+    """A cable endpoint: :func:`point`, and no further than ``defaults.MAX_COORDINATE`` metres from the
+    world origin (beyond it squared distances overflow and the scene is not in metres)."""
+    x = point(name, value)
+    far = max(abs(x[0]), abs(x[1]), abs(x[2]))
+    if far > defaults.MAX_COORDINATE:
+        raise InputError(f"{name} must lie within {defaults.MAX_COORDINATE:g} m of the world origin "
+                         f"(coordinates in metres); got {x.tolist()}")
+    return x

@@ -167,7 +167,8 @@ ANALYTIC_NEWTON_MAX_ITERATIONS = 40
 #: to the shape's length scale and on the unit tangent.  1e-10 gives about 1e-9 global error on the
 #: ellipsoid and torus benchmarks (tests/analytic/test_geodesics.py measures it).
 ANALYTIC_GEODESIC_TOL = 1e-10
-#: An endpoint is inside the shape when its value is below -this (relative to the length scale).
+#: An endpoint is inside or on the shape when its value is below this (relative to the length scale);
+#: on the surface its free segment would have no direction.
 ANALYTIC_INSIDE_RTOL = 1e-12
 #: O, I and the centre count as collinear (the shortest side is not unique) below this
 #: distance of the centre from the line O-I, relative to the length scale.
@@ -316,3 +317,11 @@ LOCATE_LEAF_FACES = 4
 #: Segment queries grow every box by this fraction of the mesh's extent, so that round-off of the
 #: slab test (~1e-16 relative) cannot drop a face that Moller-Trumbore, with closed bounds, counts.
 LOCATE_BOX_PAD_RTOL = 1e-9
+
+# --- coordinator: endpoints and the analytic Newton's round-off floor ---
+#: Cable endpoints further than this from the world origin (m) are refused: a million kilometres is
+#: no musculoskeletal scene, and beyond ~1e150 squared distances overflow.
+MAX_COORDINATE = 1e9
+#: Newton on an analytic shape squares |f| per step near a root; a step that keeps more than this
+#: fraction of |f|^2 while max |f| is within the user's tolerance is at round-off: it stops there.
+ANALYTIC_NEWTON_ROUNDOFF_RATIO = 0.25

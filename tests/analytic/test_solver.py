@@ -164,6 +164,9 @@ def test_failure_is_reported_not_silent():
     (dict(tol_newton=-1.0), "tol_newton must be positive"),
     (dict(max_iterations=2.5), "max_iterations must be a positive integer"),
     (dict(geodesic_tol=np.nan), "geodesic_tol must be positive"),
+    (dict(tol=1e-8), r"unknown analytic solver option\(s\) \['tol'\]; expected some of \['tol_newton'"),
+    (dict(origin=(1e300, 0.0, 0.0)), r"origin must lie within 1e\+09 m of the world origin"),
+    (dict(insertion=(0.0, -2e9, 0.0)), r"insertion must lie within 1e\+09 m"),
 ])
 @pytest.mark.parametrize("shape", [Ellipsoid((1.0, 0.75, 0.5)), Sphere(1.0)], ids=["ellipsoid", "sphere"])
 def test_bad_input(shape, kwargs, message):
@@ -174,6 +177,59 @@ def test_bad_input(shape, kwargs, message):
     O, I = args.pop("origin"), args.pop("insertion")
     with pytest.raises(InputError, match=message):
         wrap_shape(shape, O, I, **args)
+
+
+SHAPES = [Sphere(1.0), Cylinder(1.0), Ellipsoid((1.0, 0.75, 0.5)), Torus(1.0, 0.4)]
+SHAPE_IDS = ["sphere", "cylinder", "ellipsoid", "torus"]
+
+
+def _surface_point(shape) -> np.ndarray:
+    """A point on the surface, on the local -x axis."""
+    return np.array([-(1.4 if isinstance(shape, Torus) else 1.0), 0.0, 0.0])
+
+
+@pytest.mark.parametrize("shape", SHAPES, ids=SHAPE_IDS)
+def test_an_endpoint_on_the_surface_is_refused(shape):
+    """On the surface the free segment has no direction (the solve used to end in NaN)."""
+    for x in (_surface_point(shape), _surface_point(shape) * (1 + 1e-14)):
+        with pytest.raises(InputError, match="origin must be outside the shape.*which is inside or on"):
+            wrap_shape(shape, x, (2.0, 0.3, 0.1))
+        with pytest.raises(InputError, match="insertion must be outside the shape.*inside or on"):
+            wrap_shape(shape, (2.0, 0.3, 0.1), x)
+
+
+@pytest.mark.parametrize("shape", SHAPES, ids=SHAPE_IDS)
+def test_endpoints_just_off_the_surface_converge(shape):
+    """Micrometres off the surface f's round-off is ~1e-13: Newton must stop at that floor (within its
+    tolerance) instead of failing; the length approaches the on-surface limit like the distance."""
+    I = np.array([2.0, 0.3, 0.1])
+    lengths = []
+    for eps in (1e-9, 1e-8, 1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 1e-4):
+        res = wrap_shape(shape, _surface_point(shape) * (1 + eps), I)
+        assert res.status.value == "converged", (eps, res.failure)
+        assert np.max(np.abs(res.residual)) < 1e-10
+        lengths.append(res.length)
+    # moving the origin out by d changes the length by at most d (1-Lipschitz), and not less than 0
+    steps = np.diff(lengths)
+    moved = np.diff([1e-9, 1e-8, 1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 1e-4]) * np.linalg.norm(_surface_point(shape))
+    assert np.all(np.abs(steps) <= moved * (1 + 1e-6) + 1e-12)
+    if isinstance(shape, Sphere):
+        exact = wrapsim.sphere_wrap(shape.centre, shape.radius, _surface_point(shape) * (1 + 1e-6), I)
+        assert lengths[4] == pytest.approx(exact.length, rel=1e-12)
+
+
+def test_a_warm_start_from_far_away_falls_back_to_the_cold_solve():
+    """The endpoints jump to the other side: the warm Newton converges to a path that folds back,
+    which is not reported; the cold guesses give the same path as a cold solve."""
+    shape = Sphere(1.0)
+    first = wrap_shape(shape, (-2.0, 0.5, 0.1), (2.0, 0.3, -0.1))
+    O, I = (2.0, -0.5, -0.1), (-2.0, -0.3, 0.1)
+    warm = wrap_shape(shape, O, I, warm_start=first)
+    cold = wrap_shape(shape, O, I)
+    assert warm.status.value == "converged" and warm.diagnostics["attempts"][0] == ("warm", warm.diagnostics[
+        "attempts"][0][1], True)
+    assert warm.diagnostics["init"] != "warm"
+    assert warm.length == pytest.approx(cold.length, rel=1e-12)
 
 
 def test_top_level_package_exposes_analytic():

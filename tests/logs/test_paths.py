@@ -61,3 +61,36 @@ def test_concurrent_processes_never_collide(tmp_path):
 def test_bad_stems_are_refused(tmp_path, stem):
     with pytest.raises(InputError, match="stem must match"):
         episode_path(tmp_path, stem)
+
+
+def test_a_log_dir_that_is_a_file_or_no_path_is_refused(tmp_path):
+    afile = tmp_path / "notes.txt"
+    afile.write_text("x")
+    with pytest.raises(InputError, match=r"log_dir must be a folder; got .*notes.txt', which is a file"):
+        episode_path(afile)
+    with pytest.raises(InputError, match="log_dir must be a folder path"):
+        episode_path(5)
+    # the env says so when it is made, not at its first reset
+    import wrapsim
+    from wrapsim.envs.wrap_env import WrapEnv
+
+    with pytest.raises(InputError, match="which is a file"):
+        WrapEnv(wrapsim.Sphere(1.0), log_dir=afile)
+    assert not any(p.suffix == ".mcap" for p in tmp_path.iterdir())
+
+
+def test_a_log_dir_that_cannot_be_made_or_written_is_a_log_error(tmp_path, monkeypatch):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(LogError, match="log_dir must be a folder wrapsim can create"):
+        episode_path(tmp_path / "file" / "below")  # a parent is a file
+    real_open = os.open
+
+    def refuse(path, flags, mode=0o777):
+        if str(path).startswith(str(tmp_path / "locked")):
+            raise PermissionError(13, "Permission denied")
+        return real_open(path, flags, mode)
+
+    (tmp_path / "locked").mkdir()
+    monkeypatch.setattr(os, "open", refuse)
+    with pytest.raises(LogError, match=r"log_dir must be a folder wrapsim can write in; .*Permission denied"):
+        episode_path(tmp_path / "locked")

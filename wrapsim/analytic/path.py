@@ -259,20 +259,21 @@ def check_endpoints(shape, origin, insertion):
     o, i : (3,) float
         Local frame.
     """
-    O = checks.point("origin", origin)
-    I = checks.point("insertion", insertion)
+    O = checks.endpoint("origin", origin)
+    I = checks.endpoint("insertion", insertion)
     o, i = shape._to_local(O), shape._to_local(I)
     for name, x, xl in (("origin", O, o), ("insertion", I, i)):
         if float(shape._value_local(xl[None])[0]) < inside_limit(shape):
-            raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside {shape!r}")
+            raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside or on {shape!r}")
     if np.array_equal(O, I):
         raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
     return O, I, o, i
 
 
 def inside_limit(shape) -> float:
-    """A point is inside when the implicit value is below this (``ANALYTIC_INSIDE_RTOL``, in the value's unit)."""
-    return -defaults.ANALYTIC_INSIDE_RTOL * (shape.length_scale if shape._value_is_distance else 1.0)
+    """A point is inside or on the shape when the implicit value is below this (``ANALYTIC_INSIDE_RTOL``,
+    in the value's unit): an endpoint on the surface leaves its free segment without a direction."""
+    return defaults.ANALYTIC_INSIDE_RTOL * (shape.length_scale if shape._value_is_distance else 1.0)
 
 
 @dataclass(frozen=True)

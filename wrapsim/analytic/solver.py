@@ -90,12 +90,18 @@ def solve4(J, b):
 
 
 @kernel
-def newton(kind, prm, scale, o, i, P, t, length, h0, tol, max_iterations, cap, halvings, cfg):
+def newton(kind, prm, scale, o, i, P, t, length, h0, tol, accept, roundoff, max_iterations, cap, halvings, cfg):
     """Damped Newton on the natural variations from (P, t, length).
 
     Each step solves J delta = -f, is scaled down to at most ``cap * scale``
     in position and length and ``cap`` radians in direction, and is halved
-    (at most ``halvings`` times) until |f| decreases.
+    (at most ``halvings`` times) until |f| decreases.  Newton aims at max |f|
+    < ``tol``; when no step decreases |f| any more (round-off: an endpoint a
+    micrometre off the surface makes f's rounding error ~1e-13), or only by
+    a factor above ``roundoff`` x |f|^2 (no longer
+    quadratic), or at the iteration limit, it stops there, converged if
+    max |f| < ``accept`` (the user's tolerance; ``tol`` can be tighter on
+    the closed-form shapes).
 
     Returns
     -------
@@ -103,7 +109,7 @@ def newton(kind, prm, scale, o, i, P, t, length, h0, tol, max_iterations, cap, h
         The last accepted path.
     iterations : int
     converged : bool
-        max |f| < ``tol``.
+        max |f| < ``tol``, or < ``accept`` where |f| stopped decreasing.
     h0 : float
         The integrator's next step size (0.0 on the closed-form shapes).
     """
@@ -131,20 +137,27 @@ def newton(kind, prm, scale, o, i, P, t, length, h0, tol, max_iterations, cap, h
         step = 1.0
         trial = ev
         tnorm = math.inf
+        decreased = False
         for _ in range(halvings):
             d = (step * delta[0], step * delta[1], step * delta[2], step * delta[3])
             Pc, tc, lc = update(kind, prm, scale, ev.P, ev.t, ev.length, d, cfg)
             trial = evaluate(kind, prm, scale, o, i, Pc, tc, lc, h0, cfg)
             tnorm = trial.f[0] ** 2 + trial.f[1] ** 2 + trial.f[2] ** 2 + trial.f[3] ** 2
             if tnorm < norm or not math.isfinite(norm):
+                decreased = True
                 break
             step *= 0.5
+        if not decreased and _path._max_abs(ev.f) < accept:
+            return ev, it, True, h0  # at the round-off floor, within the user's tolerance
         if not math.isfinite(tnorm):
             break
+        slow = tnorm > roundoff * norm
         ev, norm = trial, tnorm
         if ev.h != 0.0:
             h0 = ev.h
-    return ev, max_iterations, False, h0
+        if slow and _path._max_abs(ev.f) < accept:
+            return ev, it + 1, True, h0  # no longer quadratic: round-off, within the user's tolerance
+    return ev, max_iterations, _path._max_abs(ev.f) < accept, h0
 
 
 #: :func:`warm_solve` codes.
@@ -161,7 +174,8 @@ def _local(rotation, centre, x):
 
 
 @kernel
-def warm_solve(kind, geometry, O, I, previous, warm, inside, tol, max_iterations, cap, halvings, cfg, out):
+def warm_solve(kind, geometry, O, I, previous, warm, inside, tol, accept, roundoff, max_iterations, cap, halvings, cfg,
+               out):
     """The whole warm step in one call (module docstring).
 
     ``geometry`` is the shape's ``_geometry`` (length scale, centre,
@@ -194,19 +208,35 @@ def warm_solve(kind, geometry, O, I, previous, warm, inside, tol, max_iterations
     P = project(kind, prm, scale, _local(rotation, centre, previous[OUT_P:OUT_P + 3]), cfg[3], cfg[4])
     t = tangent_at(kind, prm, P, _local(rotation, np.zeros(3), previous[OUT_TP:OUT_TP + 3]))
     ev, iterations, converged, h0 = newton(kind, prm, scale, o, i, P, t, previous[OUT_GEODESIC], h0, tol,
-                                           max_iterations, cap, halvings, cfg)
+                                           accept, roundoff, max_iterations, cap, halvings, cfg)
     summary(ev, centre, rotation, O, I, out)
     return (SOLVED if converged else FAILED), iterations, converged, h0
 
 
 # --- Python ----------------------------------------------------------------------------------
+#: The options :func:`wrap_shape` takes (beyond warm_start and hint).
+OPTION_NAMES = ("tol_newton", "max_iterations", "geodesic_tol", "raise_on_failure")
+
+
 def _option(name: str, value: Any, default: float, integer: bool = False):
     return default if value is None else checks.option(name, value, integer=integer)
 
 
+def newton_arguments(shape, tol_newton: float | None = None, max_iterations: int | None = None,
+                     geodesic_tol: float | None = None) -> tuple:
+    """The options of :func:`newton` (and :func:`warm_solve`) after ``length``/``inside``, checked,
+    defaults read now: (tol, accept, roundoff, max_iterations, cap, halvings, integrator settings)."""
+    accept = _option("tol_newton", tol_newton, defaults.ANALYTIC_NEWTON_TOL)
+    tol = min(accept, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL) if shape._closed_form_geodesics else accept
+    iters_max = _option("max_iterations", max_iterations, defaults.ANALYTIC_NEWTON_MAX_ITERATIONS, integer=True)
+    cfg = _path.settings(None if geodesic_tol is None else checks.option("geodesic_tol", geodesic_tol))
+    return (tol, accept, float(defaults.ANALYTIC_NEWTON_ROUNDOFF_RATIO), iters_max,
+            float(defaults.ANALYTIC_NEWTON_STEP_CAP), int(defaults.ANALYTIC_LINE_SEARCH_HALVINGS), cfg)
+
+
 def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | None = None, hint: Any = None,
                tol_newton: float | None = None, max_iterations: int | None = None,
-               geodesic_tol: float | None = None, raise_on_failure: bool = False) -> WrapResult:
+               geodesic_tol: float | None = None, raise_on_failure: bool = False, **unknown: Any) -> WrapResult:
     """Wrap a cable from ``origin`` to ``insertion`` over an analytic shape.
 
     Parameters
@@ -221,9 +251,9 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     hint : (3,) float, optional
         A point (world frame) near the side to wrap on, used for a cold start.
     tol_newton : float, optional
-        Stop when max |f_i| is below this (default ``ANALYTIC_NEWTON_TOL``; at
-        most ``ANALYTIC_CLOSED_FORM_NEWTON_TOL`` on sphere and cylinder, whose
-        geodesics are exact).
+        Stop when max |f_i| is below this (default ``ANALYTIC_NEWTON_TOL``).
+        On sphere and cylinder, whose geodesics are exact, Newton goes on to
+        ``ANALYTIC_CLOSED_FORM_NEWTON_TOL`` while |f| still decreases.
     max_iterations : int, optional
         Newton iterations per attempt (default ``ANALYTIC_NEWTON_MAX_ITERATIONS``).
     geodesic_tol : float, optional
@@ -238,20 +268,22 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
         ``diagnostics`` holds ``method`` ("newton"), ``init`` (which initial
         guess succeeded), ``attempts``, ``geodesic_steps`` (integrator steps of
         the last shot), ``geodesic_h`` (its step size, reused by warm starts)
-        and ``ambiguous_side``.
+        and ``ambiguous_side``.  A warm start whose Newton converges to an
+        invalid path (e.g. folded back after a large jump of the endpoints)
+        is followed by the cold guesses.
 
     Raises
     ------
     InputError
-        Bad endpoints (non-finite, wrong shape, inside the shape, equal), hint or option.
+        Bad endpoints (non-finite, wrong shape, inside or on the shape,
+        equal, further than ``MAX_COORDINATE``), hint, or an unknown or bad option.
     """
-    O = checks.point("origin", origin)
-    I = checks.point("insertion", insertion)
-    tol = _option("tol_newton", tol_newton, defaults.ANALYTIC_NEWTON_TOL)
-    if shape._closed_form_geodesics:
-        tol = min(tol, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL)
-    iters_max = _option("max_iterations", max_iterations, defaults.ANALYTIC_NEWTON_MAX_ITERATIONS, integer=True)
-    cfg = _path.settings(None if geodesic_tol is None else checks.option("geodesic_tol", geodesic_tol))
+    if unknown:
+        raise InputError(f"unknown analytic solver option(s) {sorted(unknown)}; expected some of "
+                         f"{list(OPTION_NAMES)}")
+    O = checks.endpoint("origin", origin)
+    I = checks.endpoint("insertion", insertion)
+    newton_args = newton_arguments(shape, tol_newton, max_iterations, geodesic_tol)
     warm = None
     if warm_start is not None:
         if not isinstance(warm_start, WrapResult):
@@ -261,33 +293,30 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
             raise InputError(f"warm_start must come from a solve on this shape {shape!r}; "
                              f"got one made on {getattr(warm, 'shape_key', type(warm).__name__)}")
     h = None if hint is None else shape._to_local(checks.point("hint", hint))
-    newton_args = (tol, iters_max, float(defaults.ANALYTIC_NEWTON_STEP_CAP),
-                   int(defaults.ANALYTIC_LINE_SEARCH_HALVINGS), cfg)
     out = np.empty(OUT_SIZE)
     previous = warm.path if warm is not None and warm_start.segments else None
     if previous is not None and (type(previous) is not np.ndarray or previous.shape != (OUT_SIZE,)):
         previous = None  # not a state this solver made: start as without one
     code, iterations, converged, h0 = warm_solve(
         shape._kind, shape._geometry, O, I, out if previous is None else previous, previous is not None,
-        -defaults.ANALYTIC_INSIDE_RTOL * (shape.length_scale if shape._value_is_distance else 1.0),  # inside_limit
+        defaults.ANALYTIC_INSIDE_RTOL * (shape.length_scale if shape._value_is_distance else 1.0),  # inside_limit
         *newton_args, out)
-    if code == SOLVED:
-        valid = out[_path.OUT_VALID] > 0.0
+    invalid = code == SOLVED and not out[_path.OUT_VALID] > 0.0
+    if code == SOLVED and not invalid:
         diag = {"method": "newton", "init": "warm", "attempts": [("warm", iterations, True)],
                 "geodesic_steps": int(out[OUT_STEPS]), "geodesic_h": float(out[OUT_H]) or None,
                 "ambiguous_side": False}
-        return _path.to_result(shape, O, I, out, Status.CONVERGED if valid else Status.INVALID_PATH, iterations,
-                               valid, diag, diag["geodesic_h"])
+        return _path.to_result(shape, O, I, out, Status.CONVERGED, iterations, True, diag, diag["geodesic_h"])
     if code == ORIGIN_INSIDE or code == INSERTION_INSIDE:
         name, x = ("origin", O) if code == ORIGIN_INSIDE else ("insertion", I)
-        raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside {shape!r}")
+        raise InputError(f"{name} must be outside the shape; got {x.tolist()}, which is inside or on {shape!r}")
     if code == SAME_POINTS:
         raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
     if code == NO_CONTACT:
         return _path.no_contact(shape, O, I, {"method": "newton", "init": "none"})
     # the rare paths: touch-down after a warm start without contact, or a cold start
-    attempts = [("warm", iterations, False)] if code == FAILED else []
-    best = (out.copy(), iterations, "warm", h0) if code == FAILED else None
+    attempts = [("warm", iterations, invalid)] if code in (FAILED, SOLVED) else []
+    best = (out.copy(), iterations, "warm", h0) if code in (FAILED, SOLVED) else None
     o, i = shape._to_local(O), shape._to_local(I)
     s = shape._deepest_local(o, i)[0]
     for name, guess in _guesses(shape, o, i, s, warm_start, h, newton_args):
@@ -302,10 +331,12 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
                                    valid, diag, diag["geodesic_h"])
     out, iters, name, h1 = best
     diag = _diagnostics(out, name, attempts, h1)
+    folded = invalid and name == "warm"  # the warm Newton's root was the best: a path that folds back
     if raise_on_failure:
-        raise ConvergenceError(f"Newton did not reach max|f| < {tol:g} on {shape!r} "
-                               f"(best {out[OUT_ERROR]:.3g}; attempts {attempts})")
-    return _path.to_result(shape, O, I, out, Status.NEWTON_FAILED, iters, False, diag, diag["geodesic_h"])
+        what = "found only a path that folds back" if folded else f"did not reach max|f| < {newton_args[0]:g}"
+        raise ConvergenceError(f"Newton {what} on {shape!r} (best {out[OUT_ERROR]:.3g}; attempts {attempts})")
+    return _path.to_result(shape, O, I, out, Status.INVALID_PATH if folded else Status.NEWTON_FAILED, iters, False,
+                           diag, diag["geodesic_h"])
 
 
 def _diagnostics(out: np.ndarray, name: str, attempts: list, h0: float) -> dict:
