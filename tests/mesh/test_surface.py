@@ -189,3 +189,22 @@ def test_subdivided_keeps_the_polyhedron():
     assert s.subdivided(0).n_faces == s.n_faces
     with pytest.raises(wrapsim.InputError, match="levels must be a non-negative integer"):
         s.subdivided(-1)
+
+
+def test_turning_angles_of_a_cube_and_an_icosphere():
+    """Across each cube edge the normals turn by 90 degrees, across a face diagonal by 0;
+    on an icosphere of s subdivisions by about the central angle of an edge."""
+    V = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
+    import trimesh
+
+    cube = trimesh.convex.convex_hull(V)
+    s = wrapsim.Surface(cube.vertices, cube.faces)
+    angles = s.measures.turning_angles
+    assert angles.shape == (12, 3)
+    # each face has one diagonal (to its coplanar twin) and two cube edges
+    np.testing.assert_allclose(np.sort(angles, axis=1), np.tile([0.0, np.pi / 2, np.pi / 2], (12, 1)), atol=1e-12)
+    assert s.max_turning_angle == pytest.approx(np.pi / 2, abs=1e-12)
+    V, F = icosphere(3)
+    ico = wrapsim.Surface(V, F)
+    edge = np.linalg.norm(V[F[:, 1]] - V[F[:, 0]], axis=1).max()
+    assert 0.5 * edge < ico.max_turning_angle < 1.5 * edge  # unit sphere: the angle is about the edge length

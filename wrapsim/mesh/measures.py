@@ -103,6 +103,19 @@ class Measures:
         return _readonly(out)
 
     @cached_property
+    def turning_angles(self) -> np.ndarray:
+        """(m, 3) angles in radians between each face's normal and its neighbour's across the edge
+        opposite each corner: 0 where the surface is flat, pi/2 at the edge of a cube."""
+        n1 = self.face_normals[:, None, :]
+        n2 = self.face_normals[self.topology.face_adjacency]
+        return _readonly(np.arctan2(np.linalg.norm(np.cross(n1, n2), axis=2), np.einsum("mkc,mkc->mk", n1, n2)))
+
+    @cached_property
+    def max_turning_angle(self) -> float:
+        """The largest of :attr:`turning_angles` (radians): how sharp the sharpest edge is."""
+        return float(self.turning_angles.max())
+
+    @cached_property
     def is_convex(self) -> bool:
         """True when every edge is convex: the far corner of each face lies on or below the
         plane of its neighbour across every edge (to ``defaults.CONVEX_EDGE_RTOL`` of h)."""

@@ -179,6 +179,12 @@ class Surface:
         return self.measures.is_convex
 
     @property
+    def max_turning_angle(self) -> float:
+        """The largest angle between the normals of two neighbouring faces, in radians
+        (see :attr:`Measures.turning_angles`): small on a finely tessellated smooth shape."""
+        return self.measures.max_turning_angle
+
+    @property
     def edges(self) -> np.ndarray:
         """Undirected edges as sorted vertex pairs, (e, 2) int64."""
         return self.topology.edges
