@@ -325,3 +325,9 @@ MAX_COORDINATE = 1e9
 #: Newton on an analytic shape squares |f| per step near a root; a step that keeps more than this
 #: fraction of |f|^2 while max |f| is within the user's tolerance is at round-off: it stops there.
 ANALYTIC_NEWTON_ROUNDOFF_RATIO = 0.25
+#: A cold analytic solve without hint also tries the other sides (wrapsim.analytic.solver): one wins
+#: only when shorter by more than this (the same path found from two sides differs by round-off) ...
+ANALYTIC_SIDE_RTOL = 1e-9
+#: ... and a side is given up when its continuation needs more than this many Newton iterations in all
+#: (the sides that won on 600 random ellipsoid cases took 12-30; the slow ones, up to 2.7 s, thousands).
+ANALYTIC_OTHER_SIDE_ITERATIONS = 60

@@ -232,5 +232,45 @@ def test_a_warm_start_from_far_away_falls_back_to_the_cold_solve():
     assert warm.length == pytest.approx(cold.length, rel=1e-12)
 
 
+#: Ellipsoid cases whose default side (the outward normal at O-I's deepest point) was 0.6-3.2 % longer
+#: than the shortest path: cold solves without hint must take the shortest side.
+LONG_WAY_CASES = [
+    ([-0.9699585138806008, -1.426478856643861, -1.0349811182016049], [1.140945135692121, 2.13749477310759, 1.5117862952320165]),
+    ([0.49347313854434854, 1.7552487209500152, -1.9972112629938132], [-0.8419411653638097, -0.8645443880103169, 0.9901219665913713]),
+    ([-0.7770519175990719, -0.13707896331350955, 2.393253509902957], [0.6812711534754348, 0.09116847806741707, -1.8163844414504131]),
+]
+
+
+@pytest.fixture(scope="module")
+def ellipsoid_bound():
+    """The Steiner-graph upper bound over the ellipsoid's 2562-vertex mesh scaled to lie outside it
+    (tests/invariants: every graph path is a path outside the smooth ellipsoid)."""
+    from invariants import SteinerBound, circumscribed_mesh
+
+    mesh = wrapsim.load_surface("ellipsoid")
+    return mesh, SteinerBound(circumscribed_mesh(mesh.vertices, mesh.faces, wrapsim.ELLIPSOID_RADII))
+
+
+def test_cold_solves_without_hint_take_the_shortest_side(ellipsoid_bound):
+    from invariants import shell_cases
+
+    mesh, bound = ellipsoid_bound
+    shape = Ellipsoid(wrapsim.ELLIPSOID_RADII)
+    cases = LONG_WAY_CASES + shell_cases(mesh, 40, np.random.default_rng(17))
+    for O, I in cases:
+        O, I = np.asarray(O), np.asarray(I)
+        res = wrap_shape(shape, O, I)
+        assert res.status.value in ("converged", "no_contact")
+        assert res.length <= bound(O, I).length * (1 + 1e-3)  # the bound is 0.1 % over the smooth path at most
+        u = (I - O) / np.linalg.norm(I - O)
+        e1 = np.cross(u, [0.3, 1.0, 0.2])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(u, e1)
+        for a in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):  # any side asked for is no shorter
+            hinted = wrap_shape(shape, O, I, hint=0.5 * (O + I) + 3.0 * (np.cos(a) * e1 + np.sin(a) * e2))
+            if hinted.status.ok:
+                assert res.length <= hinted.length * (1 + 1e-9)
+
+
 def test_top_level_package_exposes_analytic():
     assert wrapsim.analytic.Sphere is Sphere

@@ -25,7 +25,13 @@ Initial guess, in this order
        the shape, a zero-length geodesic is placed there, and ``lam`` is
        stepped back to 0, each step warm-started from the previous one (the
        step is halved when Newton fails).  The cable so ends on the side of
-       ``d``.
+       ``d``.  Without a hint the default side need not be the shortest (on
+       the ellipsoid it was 0.2-3.3 % longer than another side in 4 of 300
+       random cases), so the continuation is run from ``d``, ``-d`` and the
+       two directions perpendicular to both, and the shortest valid path wins
+       (by more than ``ANALYTIC_SIDE_RTOL``: the same path found twice
+       differs by round-off); a side whose continuation needs more than
+       ``ANALYTIC_OTHER_SIDE_ITERATIONS`` Newton iterations is given up.
     Each guess that fails falls through to the next.
 
 Compiled and Python parts
@@ -50,7 +56,7 @@ from ..result import Status, WrapResult
 from . import path as _path
 from .closed_form import cylinder_params, sphere_params
 from .implicit import SPHERE, CYLINDER, deepest, project, tangent_at, value
-from .path import OUT_ERROR, OUT_GEODESIC, OUT_H, OUT_P, OUT_SIZE, OUT_STEPS, OUT_TP, PathEval, ShapeWarmState, evaluate, jacobian, summary, update
+from .path import OUT_ERROR, OUT_GEODESIC, OUT_H, OUT_LENGTH, OUT_P, OUT_SIZE, OUT_STEPS, OUT_TP, PathEval, ShapeWarmState, evaluate, jacobian, summary, update
 from .side import side_direction
 
 
@@ -319,16 +325,29 @@ def wrap_shape(shape, origin: Any, insertion: Any, *, warm_start: WrapResult | N
     best = (out.copy(), iterations, "warm", h0) if code in (FAILED, SOLVED) else None
     o, i = shape._to_local(O), shape._to_local(I)
     s = shape._deepest_local(o, i)[0]
+    shortest = None  # over the sides of a cold start without hint: (out, iterations, name, h0) of the shortest
     for name, guess in _guesses(shape, o, i, s, warm_start, h, newton_args):
-        ev, iters, ok, h1 = guess() if callable(guess) else _newton(shape, o, i, *guess, newton_args)
+        got = guess() if callable(guess) else _newton(shape, o, i, *guess, newton_args)
+        if got is None:  # a continuation that found no path on its side
+            attempts.append((name, 0, False))
+            continue
+        ev, iters, ok, h1 = got
         valid = summary(ev, shape.centre, shape.rotation, O, I, out)
         attempts.append((name, iters, ok))
         if best is None or out[OUT_ERROR] < best[0][OUT_ERROR]:
             best = (out.copy(), iters, name, h1)
+        if ok and valid and name in ("continuation", "other_side"):
+            if shortest is None or out[OUT_LENGTH] < shortest[0][OUT_LENGTH] * (1.0 - defaults.ANALYTIC_SIDE_RTOL):
+                shortest = (out.copy(), iters, name, h1)
+            continue
         if ok:
             diag = _diagnostics(out, name, attempts, h1)
             return _path.to_result(shape, O, I, out, Status.CONVERGED if valid else Status.INVALID_PATH, iters,
                                    valid, diag, diag["geodesic_h"])
+    if shortest is not None:
+        out, iters, name, h1 = shortest
+        diag = _diagnostics(out, name, attempts, h1)
+        return _path.to_result(shape, O, I, out, Status.CONVERGED, iters, True, diag, diag["geodesic_h"])
     out, iters, name, h1 = best
     diag = _diagnostics(out, name, attempts, h1)
     folded = invalid and name == "warm"  # the warm Newton's root was the best: a path that folds back
@@ -362,6 +381,13 @@ def _guesses(shape, o, i, s, warm_start, h, newton_args):
         yield "closed_form", (*params(shape.radius, o, i, side), None)
     else:
         yield "continuation", lambda: _continuation_or_touchdown(shape, o, i, s, h, newton_args)
+        if h is None:  # no side asked for: the other sides too, the shortest valid path wins
+            d, _ = side_direction(shape, o, i, None, s)
+            across = np.cross(i - o, d)
+            across /= np.linalg.norm(across)
+            for other in (-d, across, -across):
+                yield "other_side", lambda other=other: _continuation(
+                    shape, o, i, s, o + other, newton_args, defaults.ANALYTIC_OTHER_SIDE_ITERATIONS)
 
 
 def _zero_length(shape, o, i, s):
@@ -377,8 +403,9 @@ def _continuation_or_touchdown(shape, o, i, s, h, newton_args):
     return out
 
 
-def _continuation(shape, o, i, s, h, newton_args):
-    """Cold start by continuation from touch-down (module docstring).  Returns a solved guess or None."""
+def _continuation(shape, o, i, s, h, newton_args, budget: int | None = None):
+    """Cold start by continuation from touch-down (module docstring).  Returns a solved guess or None
+    (also when it needs more than ``budget`` Newton iterations in all)."""
     side, _ = side_direction(shape, o, i, h, s)
     scale = shape.length_scale
 
@@ -414,6 +441,8 @@ def _continuation(shape, o, i, s, h, newton_args):
         trial, iters, ok, h1 = _newton(shape, o + nxt * side, i + nxt * side, ev.P, ev.t, ev.length,
                                        h0, newton_args)
         total += iters
+        if budget is not None and total > budget:
+            return None
         if ok and _valid(trial):
             ev, lam, h0 = trial, nxt, h1
             if iters <= defaults.ANALYTIC_CONTINUATION_EASY_ITERATIONS:
