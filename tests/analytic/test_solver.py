@@ -272,5 +272,30 @@ def test_cold_solves_without_hint_take_the_shortest_side(ellipsoid_bound):
                 assert res.length <= hinted.length * (1 + 1e-9)
 
 
+#: Torus cases whose default side was 3.8-6.7 % longer than a path on a hinted side (the torus is not
+#: convex: paths through the hole and round the tube compete).
+TORUS_LONG_WAY_CASES = [
+    ([0.9035284155892481, -2.6010868366676076, -1.4622884552784854], [-0.8038783583064328, 2.70048011338859, 2.07379799042923]),
+    ([3.2998467889785292, 0.47626546836201517, 2.0112536037403004], [-1.91272963134584, 0.2109945684150355, -1.3625170919388212]),
+    ([-1.7381353169625287, -2.750431874851077, -1.6185398631769004], [0.9026073861313395, 1.5306123039303166, 0.35424618499397204]),
+    ([-2.507650904861945, -1.1977713153998206, 0.029162713313575388], [2.0850974010490915, 2.161333368036305, -0.035183964740878856]),
+]
+
+
+def test_torus_cold_solves_without_hint_are_no_longer_than_any_hinted_side():
+    shape = Torus(1.0, 0.4)
+    for O, I in TORUS_LONG_WAY_CASES:
+        O, I = np.asarray(O), np.asarray(I)
+        res = wrap_shape(shape, O, I)
+        assert res.status.value == "converged"
+        u = (I - O) / np.linalg.norm(I - O)
+        e1 = np.cross(u, [0.2, 0.3, 1.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(u, e1)
+        hinted = [wrap_shape(shape, O, I, hint=0.5 * (O + I) + 3.0 * (np.cos(a) * e1 + np.sin(a) * e2))
+                  for a in np.linspace(0.0, 2 * np.pi, 8, endpoint=False)]
+        assert res.length <= min(h.length for h in hinted if h.status.ok) * (1 + 1e-9)
+
+
 def test_top_level_package_exposes_analytic():
     assert wrapsim.analytic.Sphere is Sphere

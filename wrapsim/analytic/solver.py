@@ -28,7 +28,8 @@ Initial guess, in this order
        ``d``.  Without a hint the default side need not be the shortest (on
        the ellipsoid it was 0.2-3.3 % longer than another side in 4 of 300
        random cases), so the continuation is run from ``d``, ``-d`` and the
-       two directions perpendicular to both, and the shortest valid path wins
+       two directions perpendicular to both (on the torus also the four
+       diagonals between them), and the shortest valid path wins
        (by more than ``ANALYTIC_SIDE_RTOL``: the same path found twice
        differs by round-off); a side whose continuation needs more than
        ``ANALYTIC_OTHER_SIDE_ITERATIONS`` Newton iterations is given up.
@@ -55,7 +56,7 @@ from ..errors import ConvergenceError, InputError
 from ..result import Status, WrapResult
 from . import path as _path
 from .closed_form import cylinder_params, sphere_params
-from .implicit import SPHERE, CYLINDER, deepest, project, tangent_at, value
+from .implicit import SPHERE, CYLINDER, TORUS, deepest, project, tangent_at, value
 from .path import OUT_ERROR, OUT_GEODESIC, OUT_H, OUT_LENGTH, OUT_P, OUT_SIZE, OUT_STEPS, OUT_TP, PathEval, ShapeWarmState, evaluate, jacobian, summary, update
 from .side import side_direction
 
@@ -385,7 +386,11 @@ def _guesses(shape, o, i, s, warm_start, h, newton_args):
             d, _ = side_direction(shape, o, i, None, s)
             across = np.cross(i - o, d)
             across /= np.linalg.norm(across)
-            for other in (-d, across, -across):
+            sides = [-d, across, -across]
+            if shape._kind == TORUS:  # not convex: paths through the hole and round the tube compete
+                sides += [(d + across) / math.sqrt(2.0), (d - across) / math.sqrt(2.0),
+                          (-d + across) / math.sqrt(2.0), (-d - across) / math.sqrt(2.0)]
+            for other in sides:
                 yield "other_side", lambda other=other: _continuation(
                     shape, o, i, s, o + other, newton_args, defaults.ANALYTIC_OTHER_SIDE_ITERATIONS)
 
