@@ -37,7 +37,7 @@ from ..errors import ConvergenceError, InputError
 from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import graph_of, model_of
+from .cache import graph_of, model_of, union_graph_of
 from .global_stage import cable_candidates, inside, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
@@ -694,10 +694,9 @@ class _Solver:
             best = taut
         return best
 
-    def _taut_path(self, candidate) -> _Settled | None:
+    def _taut_path(self, candidate, offsets=(0,)) -> _Settled | None:
         """A polished global-stage candidate as a verified path (None when it fails verification)."""
-        contacts = tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)), (int(Q[0]), np.asarray(Q[1], float)))
-                         for P, Q in candidate.contacts)
+        contacts = _candidate_contacts(candidate, offsets)
         O, I = candidate.points[0], candidate.points[-1]
         chain = evaluate_chain(self.models, contacts, O, I)
         segments = _segments(chain, self.opts, self.surfaces)
@@ -749,8 +748,7 @@ class _Solver:
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
                 for cand in taut:
-                    yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
-                                                  (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
+                    yield "global", _candidate_contacts(cand)
                 # Then the cheap starts (Marching takes up to MARCHING_MAX_ITERATIONS evaluations).
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
@@ -766,6 +764,17 @@ class _Solver:
                 if crossing:
                     yield "crossing", tuple(crossing)
             return
+        # The global stage over all the meshes at once (one visibility graph over their union: its free
+        # moves also run from one mesh to the next); its taut paths bound the answer as on one mesh.
+        graph, offsets = union_graph_of(surfaces)
+        taut = sorted((polish(graph, O, I, c) for c in cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
+                       if c.contacts), key=lambda c: c.length)
+        for cand in taut:
+            path = self._taut_path(cand, offsets)
+            if path is not None and (self._taut is None or path.length < self._taut.length):
+                self._taut = path
+        for cand in taut:
+            yield "global", _candidate_contacts(cand, offsets)
         crossing = crossing_chain()
         if crossing:
             # Marching on each crossed obstacle alone, chained in the order O-I meets them.
@@ -775,6 +784,17 @@ class _Solver:
                 chained.append(Contact(c.obstacle, m.P, m.Q))
             yield "marching", tuple(chained)
             yield "crossing", tuple(crossing)
+
+
+def _candidate_contacts(candidate, offsets=(0,)) -> tuple[Contact, ...]:
+    """A global-stage candidate's contact segments as chain contacts; over several meshes the graph's
+    faces are the surfaces' faces stacked, surface k's first at ``offsets[k]``."""
+    out = []
+    for P, Q in candidate.contacts:
+        k = int(np.searchsorted(offsets, int(P[0]), side="right")) - 1
+        out.append(Contact(k, (int(P[0]) - offsets[k], np.asarray(P[1], float)),
+                           (int(Q[0]) - offsets[k], np.asarray(Q[1], float))))
+    return tuple(out)
 
 
 def _continuous(L: float, L_prev: float, O_prev, I_prev, O, I) -> bool:
