@@ -331,3 +331,7 @@ ANALYTIC_SIDE_RTOL = 1e-9
 #: ... and a side is given up when its continuation needs more than this many Newton iterations in all
 #: (the sides that won on 600 random ellipsoid cases took 12-30; the slow ones, up to 2.7 s, thousands).
 ANALYTIC_OTHER_SIDE_ITERATIONS = 60
+#: A convex mesh stands for a smooth shape (the paper's model: Marching first, heat-method lengths)
+#: only if no two neighbouring faces turn by more than this (radians; 30 degrees: the icospheres turn
+#: by 2-11 degrees, a box or a capped cylinder by 90).
+SMOOTH_TURNING_ANGLE = 0.5235987755982988

@@ -179,6 +179,16 @@ class Surface:
         return self.measures.is_convex
 
     @property
+    def is_smooth_convex(self) -> bool:
+        """Whether the mesh stands for a smooth convex shape: convex, and no two neighbouring faces
+        turning by more than ``defaults.SMOOTH_TURNING_ANGLE``.  The mesh solver keeps the paper's
+        model there (interpolated normals, Marching first, heat-method lengths, and a free segment
+        leaving a contact point cannot enter); a convex mesh with sharp edges (a box, a capped
+        cylinder) is solved like a non-convex one, since near a sharp edge the interpolated
+        normals' tangent enters the solid and the rounded path is longer than the polyhedral one."""
+        return self.is_convex and self.max_turning_angle <= defaults.SMOOTH_TURNING_ANGLE
+
+    @property
     def max_turning_angle(self) -> float:
         """The largest angle between the normals of two neighbouring faces, in radians
         (see :attr:`Measures.turning_angles`): small on a finely tessellated smooth shape."""

@@ -724,7 +724,7 @@ def chain_failure(obstacles: list, O: np.ndarray, I: np.ndarray, segments, lengt
         (a, on_a), (b, on_b) = ends[k], ends[k + 1]
         for index, o in enumerate(obstacles):
             if isinstance(o, Surface):
-                if o.is_convex and index in (on_a, on_b):
+                if o.is_smooth_convex and index in (on_a, on_b):
                     continue
                 depth, allowed = free_segment_depth(o, a, b, a_outside=k == 0)
                 if depth > allowed:

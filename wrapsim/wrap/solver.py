@@ -444,7 +444,7 @@ class _Solver:
             if k == last and k > 0:  # Q_m -> I as I -> Q_m: the outside endpoint first
                 (a, on_a), (b, on_b) = (b, on_b), (a, on_a)
             for index, surface in enumerate(self.surfaces):
-                if surface.is_convex and index in (on_a, on_b):
+                if surface.is_smooth_convex and index in (on_a, on_b):
                     continue  # tangent at one end to a convex surface: cannot enter it
                 outside = k == 0 or k == last
                 if _shallow(surface, a, b, on_a == index, on_b == index, outside):
@@ -673,7 +673,7 @@ class _Solver:
         """
         best = None
         tried = []
-        first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_convex
+        first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_smooth_convex
         self._taut = None
         for label, contacts in self._starts(O, I, hits):
             if tried and best is None:
@@ -733,7 +733,7 @@ class _Solver:
         if len(surfaces) == 1:
             surface = surfaces[0]
             silhouette = None
-            if not surface.is_convex:
+            if not surface.is_smooth_convex:
                 # The global stage: the shortest visibility-graph paths, pulled taut (each a chain of
                 # contacts), bound what the Newton starts must reach.  The silhouette start (tangent to the
                 # interpolated normals, as Newton's residual) goes first: it converges most often.
@@ -759,7 +759,7 @@ class _Solver:
             yield "marching", (Contact(0, m.P, m.Q),)
             for P, Q in silhouette_starts(surface, O, I) if silhouette is None else silhouette:
                 yield "silhouette", (Contact(0, P, Q),)
-            if surface.is_convex:
+            if surface.is_smooth_convex:
                 crossing = crossing_chain()
                 if crossing:
                     yield "crossing", tuple(crossing)
@@ -926,7 +926,7 @@ def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[Cont
         surface = surfaces[c.obstacle]
         if opts.length_interpolation == "linear":
             g = ev.linear_length
-        elif surface.is_convex:
+        elif surface.is_smooth_convex:
             g = ev.geodesic_length
         else:
             g = surface.strip_geodesics.shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length

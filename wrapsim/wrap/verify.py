@@ -324,7 +324,7 @@ def path_failure(surfaces: list[Surface], O: np.ndarray, I: np.ndarray, segments
                     f"{chord:.6g} m")
     for k, (a, b, on) in enumerate(() if free_checked else free_segments(O, I, segments)):
         for index, surface in enumerate(surfaces):
-            if surface.is_convex and index in on:
+            if surface.is_smooth_convex and index in on:
                 continue  # a segment tangent to a convex surface at one end does not enter it
             depth, allowed = free_segment_depth(surface, a, b, a_outside=k == 0)
             if depth > allowed:
