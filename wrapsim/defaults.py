@@ -335,3 +335,13 @@ ANALYTIC_OTHER_SIDE_ITERATIONS = 60
 #: only if no two neighbouring faces turn by more than this (radians; 30 degrees: the icospheres turn
 #: by 2-11 degrees, a box or a capped cylinder by 90).
 SMOOTH_TURNING_ANGLE = 0.5235987755982988
+
+# --- jointnewton ---
+#: Warm steps over chains of analytic shapes only are solved by one joint Newton over all contact
+#: points (wrapsim/wrap/joint.py) before the block Gauss-Seidel sweeps (off: the sweeps alone).
+JOINT_NEWTON = True
+#: Joint Newton iterations per warm step before falling back to the sweeps (measured on the OpenSim
+#: two-shape scenes: 2-4 per warm step; a step that needs more is a contact pattern change the sweeps handle).
+JOINT_NEWTON_MAX_ITERATIONS = 20
+#: Chains whose kernel arrays are kept between warm steps (one per list of obstacles in use).
+JOINT_CACHE_SIZE = 64

@@ -280,6 +280,8 @@ def sweeps_along(case, steps=12):
 
 
 def test_acceleration_cuts_the_sweeps(monkeypatch):
+    # the sweeps' own acceleration: warm steps over shapes only go to the joint Newton unless it is off
+    monkeypatch.setattr(wrapsim.defaults, "JOINT_NEWTON", False)
     case = two_cases()[0]
     accelerated, lengths = sweeps_along(case)
     monkeypatch.setattr(wrapsim.defaults, "MULTI_ANDERSON_DEPTH", 0)

@@ -57,13 +57,15 @@ from typing import Any, Sequence
 import numpy as np
 
 from .. import defaults
-from ..analytic.path import inside_limit
+from ..analytic import path as _path
+from ..analytic.path import OUT_Q, OUT_SIZE, ShapeWarmState, inside_limit
 from ..analytic.shapes import Shape
-from ..analytic.solver import wrap_shape
+from ..analytic.solver import newton_arguments, wrap_shape
 from ..checks import point, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactSegment, Event, Status, WrapResult
+from . import joint
 from .solver import MeshOptions, check_outside, wrap_meshes
 from .verify import free_segment_depth
 
@@ -248,7 +250,9 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     best = None
     side_switch = False
     if any(p is not None for p in warm_parts):
-        best = run.attempt("warm", warm_parts, hints, points=_predicted(warm_start.warm, warm_parts))
+        best = _joint_step(obstacles, groups, O, I, keys, warm_parts, opts, diagnostics)
+        if best is None:
+            best = run.attempt("warm", warm_parts, hints, points=_predicted(warm_start.warm, warm_parts))
         if best.failure or _jumped(warm_start, best, O, I):
             stepped = run.substeps(warm_start, warm_parts, hints)
             if stepped is not None:
@@ -277,6 +281,68 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     status = Status.CONVERGED if best.segments else Status.NO_CONTACT
     return WrapResult(O, I, status, best.segments, best.length, best.residual, iterations, True, events=events,
                       diagnostics=diagnostics, warm=warm)
+
+
+def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, keys: tuple, warm_parts: tuple,
+                opts: MultiOptions, diagnostics: dict) -> "_Attempt | None":
+    """The warm step of a chain of analytic shapes by one joint Newton over all contact points
+    (:mod:`wrapsim.wrap.joint`), with the warm start's contact pattern; None when it does not apply (a mesh
+    in the list, a group without a usable warm part) or cannot solve the step (the pattern changes, no
+    convergence): then the sweeps take over."""
+    if not defaults.JOINT_NEWTON or len(groups) != len(obstacles) or not all(g.is_shape for g in groups):
+        return None
+    n = len(obstacles)
+    contact = np.zeros(n, dtype=np.bool_)
+    previous = np.empty((n, OUT_SIZE))
+    for k, p in enumerate(warm_parts):
+        if p is None or not p.status.ok:
+            return None
+        if p.segments:
+            w = p.warm
+            if not isinstance(w, ShapeWarmState) or type(w.path) is not np.ndarray or w.path.shape != (OUT_SIZE,):
+                return None
+            contact[k] = True
+            previous[k] = w.path
+    arrays = joint.chain_arrays(obstacles, keys)
+    args = [newton_arguments(s, **{k: v for k, v in opts.shape_options.items() if k != "max_iterations"})
+            for s in obstacles]
+    tol, accept = min(a[0] for a in args), min(a[1] for a in args)
+    max_iterations = opts.shape_options.get("max_iterations", defaults.JOINT_NEWTON_MAX_ITERATIONS)
+    out = np.empty((n, OUT_SIZE))
+    O_, I_ = np.array(O, dtype=np.float64), np.array(I, dtype=np.float64)
+    tail = args[0][2:]  # roundoff, (max_iterations), cap, halvings, integrator settings: the same for all shapes
+    code, iterations, error, length = joint.joint_warm(
+        arrays.kinds, arrays.prms, arrays.scales, arrays.centres, arrays.rotations, O_, I_, contact, previous,
+        arrays.inside, arrays.clear, float(defaults.VERIFY_RTOL), tol, accept, tail[0], int(max_iterations), tail[2],
+        tail[3], tail[4], out)
+    diagnostics["joint"] = {"code": joint.CODE_TEXT[code], "iterations": int(iterations), "error": float(error)}
+    diagnostics["inner_iterations"] += int(iterations)
+    if code != joint.SOLVED:
+        return None
+    parts: list = []
+    used: list = []
+    before = O
+    inner = [k for k in range(n) if contact[k]]
+    for k, shape in enumerate(obstacles):
+        later = [j for j in inner if j > k]
+        after = I if not later else out[later[0], _path.OUT_P:_path.OUT_P + 3].copy()
+        used.append((before, after))
+        if contact[k]:
+            diag = {"method": "joint_newton", "init": "warm", "attempts": [("joint", int(iterations), True)],
+                    "geodesic_steps": int(out[k, _path.OUT_STEPS]), "geodesic_h": float(out[k, _path.OUT_H]) or None,
+                    "ambiguous_side": False}
+            parts.append(_path.to_result(shape, np.array(before), np.array(after), out[k].copy(), Status.CONVERGED,
+                                         int(iterations), True, diag, diag["geodesic_h"]))
+            before = out[k, OUT_Q:OUT_Q + 3].copy()
+        else:
+            parts.append(_path.no_contact(shape, np.array(before), np.array(after),
+                                          {"method": "joint_newton", "init": "none"}))
+    segments = tuple(ContactSegment._unchecked(k, p.segments[0].entry, p.segments[0].exit,
+                                               p.segments[0].geodesic_length)
+                     for k, p in enumerate(parts) if p.segments)
+    residual = np.concatenate([np.asarray(p.residual, float) for p in parts] or [np.zeros(0)])
+    diagnostics["starts"].append(("joint", "ok", float(length)))
+    return _Attempt(parts, used, "", Status.CONVERGED, segments, float(length), residual)
 
 
 @dataclass
