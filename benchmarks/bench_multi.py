@@ -7,10 +7,13 @@
    (OpenSim warm-starts its path from its last state: in the later repeats
    its first step jumps back from the motion's far end and lands 2e-6 of the
    speed off on the cylinder scene, where wrapsim's cold step is unchanged); the time per
-   warm step of both, interleaved motion by motion ``REPEATS`` times (median
-   [IQR] of the per-step times, and of the per-repeat ratio wrapsim /
-   OpenSim); wrapsim's cold solve at every fifth step of the motion; the
-   Gauss-Seidel sweeps per warm step with Anderson acceleration and without.
+   warm step of wrapsim (joint Newton on the warm steps), of OpenSim and of
+   wrapsim with the block Gauss-Seidel sweeps only, interleaved step by step
+   ``REPEATS`` times (median [IQR] of the per-step times, and of the
+   per-repeat ratio to OpenSim); how many warm steps the joint Newton solved
+   and its iterations; the sweeps per warm step of the sweeps-only path and
+   the largest length difference between the two; wrapsim's cold solve at
+   every fifth step of the motion.
 2. Shape + mesh: an analytic sphere and the 642-vertex twin of another, and a
    row shape - mesh - shape; cold and warm times (a 40-step motion), sweeps,
    and the length against the all-analytic chain and against the mesh-only
@@ -70,57 +73,80 @@ def timed(fn, *a, **k):
 
 
 # --- 1. OpenSim ------------------------------------------------------------------------------------
+def _motion(case, shapes, hints, scene, rep, w_rep, o_rep, s_rep, stats) -> tuple[float, float]:
+    """One pass of the motion, wrapsim (joint Newton), OpenSim and wrapsim (sweeps only) interleaved step by step."""
+    len_gap = rate_gap = 0.0
+    speed = float(np.linalg.norm(case.velocity))
+    r = s = None
+    for k in range(case.steps):
+        O = case.origin_at(k)
+        (L, v), dt_o = timed(scene.evaluate, O, case.velocity)
+        t0 = time.perf_counter()
+        r = wrapsim.wrap(shapes, O, case.insertion, warm_start=r, hint=hints)
+        rate = r.rate(case.velocity)
+        dt_w = time.perf_counter() - t0
+        defaults.JOINT_NEWTON = False
+        try:
+            t0 = time.perf_counter()
+            s = wrapsim.wrap(shapes, O, case.insertion, warm_start=s, hint=hints)
+            s.rate(case.velocity)
+            dt_s = time.perf_counter() - t0
+        finally:
+            defaults.JOINT_NEWTON = True
+        if k > 0:  # the first step is cold
+            w_rep.append(dt_w)
+            o_rep.append(dt_o)
+            s_rep.append(dt_s)
+            if rep == 0:
+                joint = r.diagnostics.get("joint", {})
+                stats["joint"] += joint.get("code") == "solved" and r.diagnostics["sweeps"] == 0
+                stats["iterations"].append(joint.get("iterations", 0))
+                stats["sweeps"].append(s.diagnostics["sweeps"])
+                stats["vs_sweeps"] = max(stats["vs_sweeps"], abs(r.length - s.length) / s.length)
+        if rep == 0:  # later repeats start OpenSim's warm-started path from the motion's far end
+            len_gap = max(len_gap, abs(r.length - L) / L)
+            rate_gap = max(rate_gap, abs(rate - v) / speed)
+    return len_gap, rate_gap
+
+
 def opensim_section(repeats: int) -> str:
     rows = []
     for case in two_cases():
         scene = OpenSimTwo(case)
         shapes, hints = list(case.shapes), list(case.hints)
-        speed = float(np.linalg.norm(case.velocity))
-        t_w, t_o, ratios, sweeps, len_gap, rate_gap = [], [], [], [], 0.0, 0.0
+        t_w, t_o, t_s, ratios, s_ratios = [], [], [], [], []
+        stats = {"joint": 0, "iterations": [], "sweeps": [], "vs_sweeps": 0.0}
+        len_gap = rate_gap = 0.0
         for rep in range(repeats):
-            w_rep, o_rep, r = [], [], None
-            for k in range(case.steps):
-                O = case.origin_at(k)
-                (L, v), dt_o = timed(scene.evaluate, O, case.velocity)
-                t0 = time.perf_counter()
-                r = wrapsim.wrap(shapes, O, case.insertion, warm_start=r, hint=hints)
-                rate = r.rate(case.velocity)
-                dt_w = time.perf_counter() - t0
-                if k > 0:  # the first step is cold
-                    w_rep.append(dt_w)
-                    o_rep.append(dt_o)
-                    if rep == 0:
-                        sweeps.append(r.diagnostics["sweeps"])
-                if rep == 0:  # later repeats start OpenSim's warm-started path from the motion's far end
-                    len_gap = max(len_gap, abs(r.length - L) / L)
-                    rate_gap = max(rate_gap, abs(rate - v) / speed)
+            w_rep, o_rep, s_rep = [], [], []
+            gaps = _motion(case, shapes, hints, scene, rep, w_rep, o_rep, s_rep, stats)
+            if rep == 0:
+                len_gap, rate_gap = gaps
             t_w += w_rep
             t_o += o_rep
+            t_s += s_rep
             ratios.append(np.median(w_rep) / np.median(o_rep))
+            s_ratios.append(np.median(s_rep) / np.median(o_rep))
         cold = [timed(wrapsim.wrap, shapes, case.origin_at(k), case.insertion, hint=hints)[1]
                 for k in range(0, case.steps, 5)]
-        previous = defaults.MULTI_ANDERSON_DEPTH
-        defaults.MULTI_ANDERSON_DEPTH = 0
-        try:
-            plain, r = [], None
-            for k in range(case.steps):
-                r = wrapsim.wrap(shapes, case.origin_at(k), case.insertion, warm_start=r, hint=hints)
-                if k > 0:
-                    plain.append(r.diagnostics["sweeps"])
-        finally:
-            defaults.MULTI_ANDERSON_DEPTH = previous
+        its = stats["iterations"]
         rows.append(f"| {case.name} | {len_gap:.1e} | {rate_gap:.1e} | {med_iqr(t_o, 1e6)} | {med_iqr(t_w, 1e6)} | "
-                    f"{med_iqr(ratios, digits=2)} | {med_iqr(cold, 1e3, 2)} | {np.median(sweeps):.0f} / {max(sweeps)} | "
-                    f"{np.median(plain):.0f} / {max(plain)} |")
+                    f"{med_iqr(ratios, digits=2)} | {stats['joint']}/{case.steps - 1} | {np.median(its):.0f} / "
+                    f"{max(its)} | {med_iqr(t_s, 1e6)} | {med_iqr(s_ratios, digits=2)} | "
+                    f"{np.median(stats['sweeps']):.0f} / {max(stats['sweeps'])} | {stats['vs_sweeps']:.1e} | "
+                    f"{med_iqr(cold, 1e3, 2)} |")
     return "\n".join([
         "### Two analytic shapes against OpenSim 4.6 (Scholz2015GeometryPath, two obstacles)",
-        f"50-step motions, {repeats} interleaved repeats; times per warm step (length and rate) in µs; cold in ms; "
-        "sweeps per warm step median / max (Anderson depth "
-        f"{defaults.MULTI_ANDERSON_DEPTH}; plain Gauss-Seidel for comparison).",
+        f"50-step motions, {repeats} interleaved repeats (step by step: wrapsim, OpenSim, wrapsim with the sweeps "
+        "only); times per warm step (length and rate) in µs, median [IQR] over all steps; ratio: median [IQR] over "
+        "the repeats of the per-repeat median ratio to OpenSim; joint: warm steps solved by the joint Newton, its "
+        "iterations median / max; sweeps: the block Gauss-Seidel path alone (`JOINT_NEWTON = False`, Anderson "
+        f"depth {defaults.MULTI_ANDERSON_DEPTH}), its sweeps per warm step median / max and the largest relative "
+        "length difference of the two; cold in ms.",
         "",
-        "| scene | max rel. length gap | max rate gap / speed | OpenSim µs | wrapsim µs | ratio | wrapsim cold ms "
-        "| sweeps | plain sweeps |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| scene | max rel. length gap | max rate gap / speed | OpenSim µs | wrapsim µs | ratio | joint | joint its "
+        "| sweeps µs | sweeps ratio | sweeps | joint vs sweeps | wrapsim cold ms |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *rows,
     ])
 
@@ -194,7 +220,7 @@ def random_section(n: int, steps: int) -> str:
     rng = np.random.default_rng(1)
     cold_t, warm_t, cold_sweeps, warm_sweeps = [], [], [], []
     counts = dict(ok=0, valid=0, warm=0, warm_ok=0, warm_valid=0, jumps=0, announced=0, switches=0, meshes=0,
-                  wins=0)
+                  wins=0, joint=0)
     for _ in range(n):
         shapes, O, I, d = random_scene(rng)
         counts["meshes"] += len(shapes) == 3
@@ -218,6 +244,7 @@ def random_section(n: int, steps: int) -> str:
             counts["warm_ok"] += 1
             counts["warm_valid"] += not violations(x, shapes, check_polylines=False)
             warm_sweeps.append(x.diagnostics["sweeps"])
+            counts["joint"] += x.diagnostics.get("joint", {}).get("code") == "solved" and x.diagnostics["sweeps"] == 0
             counts["switches"] += Event.SIDE_SWITCH in x.events
             results.append(x)
         for j in lipschitz_violations(results):
@@ -229,11 +256,11 @@ def random_section(n: int, steps: int) -> str:
         f"{steps} warm steps of 0.02 m each.",
         "",
         "| cold ok | cold valid | cold shorter on another side | cold ms | cold sweeps | warm steps ok | warm valid "
-        "| warm ms | warm sweeps | side_switch events | Lipschitz jumps (announced by side_switch) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| warm ms | warm by joint Newton | warm sweeps | side_switch events | Lipschitz jumps (announced by side_switch) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         f"| {counts['ok']}/{n} | {counts['valid']}/{counts['ok']} | {counts['wins']} | {med_iqr(cold_t, 1e3)} | "
         f"{np.median(cold_sweeps):.0f} / {max(cold_sweeps)} | {counts['warm_ok']}/{counts['warm']} | "
-        f"{counts['warm_valid']}/{counts['warm_ok']} | {med_iqr(warm_t, 1e3, 2)} | "
+        f"{counts['warm_valid']}/{counts['warm_ok']} | {med_iqr(warm_t, 1e3, 2)} | {counts['joint']} | "
         f"{np.median(warm_sweeps):.0f} / {max(warm_sweeps)} | {counts['switches']} | "
         f"{counts['jumps']} ({counts['announced']}) |",
     ])
@@ -250,8 +277,10 @@ def main() -> None:
     sections = [opensim_section(repeats), mixed_section(40), random_section(n_scenes, steps)]
     body = "\n\n".join([
         "## Several obstacles, analytic shapes and meshes mixed (issue 9 item 1)",
-        f"Measured at {library_commit()}: block Gauss-Seidel over the obstacle groups with Anderson acceleration "
-        f"(wrapsim/wrap/multi.py; tolerance {defaults.MULTI_TOL:g} on the junction directions); wall time "
+        f"Measured at {library_commit()}: warm steps over analytic shapes only by one joint Newton over all contact "
+        "points (wrapsim/wrap/joint.py), falling back to block Gauss-Seidel over the obstacle groups with Anderson "
+        f"acceleration (wrapsim/wrap/multi.py; tolerance {defaults.MULTI_TOL:g} on the junction directions), which "
+        "also solves every cold step and every chain with a mesh; wall time "
         f"{(time.perf_counter() - t0) / 60:.1f} min on a shared machine (times are noisy).",
         *sections,
     ])

@@ -408,9 +408,10 @@ def chain_arrays(shapes, key) -> ChainArrays:
     return got
 
 
-def evaluate_chain(shapes, O, I, P, T, L):
-    """The chain's residual (4m,) and Jacobian (4m, 4m) at local parameters of every shape in contact
-    (all of ``shapes``; P, T (m, 3) local, L (m,)); for tests."""
+def evaluate_chain(shapes, O, I, P, T, L, geodesic_tol: float | None = None):
+    """The chain's residual (4m,) and Jacobian (4m, 4m) with every shape of ``shapes`` in contact, at the
+    local parameters P, T (m, 3) and L (m,) (for tests and diagnosis; ``geodesic_tol`` as in
+    :func:`wrapsim.analytic.path.settings`)."""
     arrays = ChainArrays(shapes)
     m = len(shapes)
     P, T, L = (np.ascontiguousarray(x, dtype=np.float64) for x in (P, T, L))
@@ -418,5 +419,5 @@ def evaluate_chain(shapes, O, I, P, T, L):
             np.empty((m, 3, 4)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, OUT_SIZE)), np.empty(m)]
     chain_evaluate(arrays.kinds, arrays.prms, arrays.scales, arrays.centres, arrays.rotations,
                    np.arange(m, dtype=np.int64), np.asarray(O, float), np.asarray(I, float), P, T, L, np.zeros(m),
-                   _path.settings(), *bufs)
+                   _path.settings(geodesic_tol), *bufs)
     return bufs[0], chain_jacobian(bufs[1], bufs[2], bufs[3], bufs[4], bufs[5])

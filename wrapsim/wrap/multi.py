@@ -61,7 +61,7 @@ from ..analytic import path as _path
 from ..analytic.path import OUT_Q, OUT_SIZE, ShapeWarmState, inside_limit
 from ..analytic.shapes import Shape
 from ..analytic.solver import newton_arguments, wrap_shape
-from ..checks import point, positive, positive_int
+from ..checks import endpoint, point, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.surface import Surface
 from ..result import ContactSegment, Event, Status, WrapResult
@@ -234,13 +234,10 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
                          f"non-empty list); got {[type(o).__name__ for o in obstacles]}")
     groups = groups_of(obstacles)
     opts = MultiOptions.from_options(options, any(not g.is_shape for g in groups))
-    O = point("origin", origin)
-    I = point("insertion", insertion)
+    O = endpoint("origin", origin)
+    I = endpoint("insertion", insertion)
     if np.array_equal(O, I):
         raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
-    for k, o in enumerate(obstacles):
-        for name, x in (("origin", O), ("insertion", I)):
-            _check_outside(o, k, name, x)
     hints = _hints(hint, obstacles)
     keys = tuple(obstacle_key(o) for o in obstacles)
     warm_parts = _warm_parts(warm_start, keys, len(groups))
@@ -249,8 +246,25 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     run = _Run(obstacles, groups, O, I, opts, diagnostics)
     best = None
     side_switch = False
+    # a warm step over analytic shapes only: the joint Newton first (it tests the endpoints itself; when it
+    # cannot solve the step the tests below raise or the sweeps take over)
     if any(p is not None for p in warm_parts):
         best = _joint_step(obstacles, groups, O, I, keys, warm_parts, opts, diagnostics)
+        if best is not None and not _jumped(warm_start, best, O, I):
+            diagnostics["seconds"] = time.perf_counter() - start
+            O.setflags(write=False)
+            I.setflags(write=False)
+            segments = best.segments
+            directions = ((best.parts[segments[0].obstacle].directions[0],
+                           best.parts[segments[-1].obstacle].directions[1]) if segments else None)
+            warm = MultiWarmState(keys, tuple(best.parts), tuple(_ends_of(p) for p in warm_parts))
+            return WrapResult._unchecked(O, I, Status.CONVERGED if segments else Status.NO_CONTACT, segments,
+                                         best.length, best.residual, diagnostics["inner_iterations"], True,
+                                         diagnostics, warm, directions)
+    for k, o in enumerate(obstacles):
+        for name, x in (("origin", O), ("insertion", I)):
+            _check_outside(o, k, name, x)
+    if any(p is not None for p in warm_parts):
         if best is None:
             best = run.attempt("warm", warm_parts, hints, points=_predicted(warm_start.warm, warm_parts))
         if best.failure or _jumped(warm_start, best, O, I):
@@ -304,17 +318,22 @@ def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, key
             contact[k] = True
             previous[k] = w.path
     arrays = joint.chain_arrays(obstacles, keys)
-    args = [newton_arguments(s, **{k: v for k, v in opts.shape_options.items() if k != "max_iterations"})
-            for s in obstacles]
-    tol, accept = min(a[0] for a in args), min(a[1] for a in args)
-    max_iterations = opts.shape_options.get("max_iterations", defaults.JOINT_NEWTON_MAX_ITERATIONS)
+    shape_options = opts.shape_options
+    if "max_iterations" in shape_options:
+        shape_options = {k: v for k, v in shape_options.items() if k != "max_iterations"}
+        max_iterations = opts.shape_options["max_iterations"]
+    else:
+        max_iterations = defaults.JOINT_NEWTON_MAX_ITERATIONS
+    # (tol, accept, roundoff, max_iterations, cap, halvings, integrator settings); only tol depends on the shape:
+    # tighter where the geodesics are closed-form, so the chain's is the first shape's unless all are
+    tol, accept, roundoff, _, cap, halvings, cfg = newton_arguments(obstacles[0], **shape_options)
+    if not arrays.closed_form:
+        tol = accept
     out = np.empty((n, OUT_SIZE))
-    O_, I_ = np.array(O, dtype=np.float64), np.array(I, dtype=np.float64)
-    tail = args[0][2:]  # roundoff, (max_iterations), cap, halvings, integrator settings: the same for all shapes
     code, iterations, error, length = joint.joint_warm(
-        arrays.kinds, arrays.prms, arrays.scales, arrays.centres, arrays.rotations, O_, I_, contact, previous,
-        arrays.inside, arrays.clear, float(defaults.VERIFY_RTOL), tol, accept, tail[0], int(max_iterations), tail[2],
-        tail[3], tail[4], out)
+        arrays.kinds, arrays.prms, arrays.scales, arrays.centres, arrays.rotations, O, I, contact, previous,
+        arrays.inside, arrays.clear, float(defaults.VERIFY_RTOL), tol, accept, roundoff, int(max_iterations), cap,
+        halvings, cfg, out)
     diagnostics["joint"] = {"code": joint.CODE_TEXT[code], "iterations": int(iterations), "error": float(error)}
     diagnostics["inner_iterations"] += int(iterations)
     if code != joint.SOLVED:
@@ -511,7 +530,8 @@ def _jumped(previous: Any, got: _Attempt, O: np.ndarray, I: np.ndarray) -> bool:
     of the length) means the sweeps left the warm start's branch for another."""
     if got.failure or previous is None or not math.isfinite(previous.length):
         return False
-    step = float(np.linalg.norm(O - np.asarray(previous.origin)) + np.linalg.norm(I - np.asarray(previous.insertion)))
+    dO, dI = O - np.asarray(previous.origin), I - np.asarray(previous.insertion)
+    step = math.sqrt(float(dO @ dO)) + math.sqrt(float(dI @ dI))
     slack = defaults.MULTI_JUMP_RTOL * (step + max(got.length, previous.length))
     return abs(got.length - previous.length) > step + slack
 
