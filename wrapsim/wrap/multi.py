@@ -29,6 +29,14 @@ by block Gauss-Seidel:
    meshes: the dip allowance of :mod:`wrapsim.wrap.verify`), every geodesic
    at least its chord, the total at least |O - I|.
 
+Warm steps over analytic shapes only go first to one joint Newton over all
+contact points (:mod:`wrapsim.wrap.joint`: the 4 Scholz parameters of every
+contact of the warm start's pattern in one system, the free segments
+coupling neighbours; one compiled call), which replaces the sweeps where the
+contact pattern holds.  When it cannot solve the step (a shape touches down
+or lifts off, a contact folds, no convergence) the sweeps below take the
+step from the same warm start.  Chains with a mesh keep the sweeps.
+
 Cold solves start every group cold in the first sweep (the later groups see
 I as their far end until they have a contact), then try each analytic shape
 without a user hint on its other side (when that side is not much longer
@@ -218,7 +226,10 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
         :class:`MultiWarmState`; ``diagnostics`` holds ``sweeps``,
         ``residuals`` (each sweep's junction mismatch, inf when the contact
         pattern changed),
-        ``inner_iterations``, ``cold_retries``, ``groups`` and ``seconds``.
+        ``inner_iterations``, ``cold_retries``, ``groups`` and ``seconds``;
+        on warm steps over shapes only also ``joint`` (``code``: what the
+        joint Newton did, ``iterations``, ``error``: its max |f|); a step it
+        solved has ``sweeps`` 0.
 
     Raises
     ------
