@@ -55,9 +55,12 @@ import wrapsim  # noqa: E402
 from wrapsim import defaults  # noqa: E402
 from wrapsim.analytic import Ellipsoid, Sphere  # noqa: E402
 from wrapsim.result import Event  # noqa: E402
+from wrapsim.wrap import joint  # noqa: E402
 from wrapsim.wrap.solver import wrap_meshes  # noqa: E402
 
 REPEATS = 5
+#: Sub-steps of a jumping step that ends_at_a_fold follows the branch in.
+FOLD_SUBSTEPS = 200
 
 
 def med_iqr(x, scale=1.0, digits=1) -> str:
@@ -216,11 +219,45 @@ def random_scene(rng: np.random.Generator):
     return shapes, O, I, d / np.linalg.norm(d)
 
 
+def smallest_singular_value(shapes, r) -> float:
+    """The smallest singular value of the joint Newton's Jacobian at a result over analytic shapes."""
+    on = [s.obstacle for s in r.segments]
+    P = np.array([shapes[k]._to_local(s.entry.xyz) for k, s in zip(on, r.segments)])
+    T = np.array([s.entry.tangent @ shapes[k].rotation for k, s in zip(on, r.segments)])
+    L = np.array([s.geodesic_length for s in r.segments])
+    _, J = joint.evaluate_chain([shapes[k] for k in on], r.origin, r.insertion, P, T, L)
+    return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+
+def ends_at_a_fold(shapes, previous, O1, I, n: int = FOLD_SUBSTEPS) -> bool | None:
+    """Whether the branch of ``previous`` really ends within the step to O1: followed by warm steps of
+    1/n of the step, the joint Newton stops where the extrapolated square of its Jacobian's smallest
+    singular value reaches zero (a fold: the branch meets another critical path and both vanish; the
+    value falls like the square root of the distance to the end).  None for chains with a mesh."""
+    if any(not hasattr(s, "_kind") for s in shapes) or not previous.segments:
+        return None
+    O0 = np.asarray(previous.origin)
+    r, samples = previous, []
+    for j in range(1, n + 1):
+        x = wrapsim.wrap(shapes, O0 + (j / n) * (O1 - O0), I, warm_start=r)
+        if not (x.diagnostics.get("joint", {}).get("code") == "solved" and x.diagnostics["sweeps"] == 0):
+            if len(samples) < 2:
+                return False
+            (s1, v1), (s2, v2) = samples[-2], samples[-1]
+            if not v2 < v1:
+                return False
+            end = s2 + v2 ** 2 * (s2 - s1) / (v1 ** 2 - v2 ** 2)
+            return end <= (j + 2) / n
+        samples.append((j / n, smallest_singular_value(shapes, x)))
+        r = x
+    return False  # followed through the whole step: not a branch end
+
+
 def random_section(n: int, steps: int) -> str:
     rng = np.random.default_rng(1)
     cold_t, warm_t, cold_sweeps, warm_sweeps = [], [], [], []
     counts = dict(ok=0, valid=0, warm=0, warm_ok=0, warm_valid=0, jumps=0, announced=0, switches=0, meshes=0,
-                  wins=0, joint=0)
+                  wins=0, joint=0, folds=0, unclassified=0)
     for _ in range(n):
         shapes, O, I, d = random_scene(rng)
         counts["meshes"] += len(shapes) == 3
@@ -250,19 +287,27 @@ def random_section(n: int, steps: int) -> str:
         for j in lipschitz_violations(results):
             counts["jumps"] += 1
             counts["announced"] += Event.SIDE_SWITCH in results[j.step + 1].events
+            fold = ends_at_a_fold(shapes, results[j.step], np.asarray(results[j.step + 1].origin), I)
+            counts["folds"] += fold is True
+            counts["unclassified"] += fold is None
     return "\n".join([
         "### Random scenes (tests/invariants)",
         f"{n} scenes (two shapes; a 162-vertex sphere mesh between them in {counts['meshes']}), a cold solve and "
         f"{steps} warm steps of 0.02 m each.",
         "",
         "| cold ok | cold valid | cold shorter on another side | cold ms | cold sweeps | warm steps ok | warm valid "
-        "| warm ms | warm by joint Newton | warm sweeps | side_switch events | Lipschitz jumps (announced by side_switch) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| warm ms | warm by joint Newton | warm sweeps | side_switch events | Lipschitz jumps (announced by side_switch) "
+        "| jumps at a fold (branch ends) | jumps not classified (a mesh in the chain) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         f"| {counts['ok']}/{n} | {counts['valid']}/{counts['ok']} | {counts['wins']} | {med_iqr(cold_t, 1e3)} | "
         f"{np.median(cold_sweeps):.0f} / {max(cold_sweeps)} | {counts['warm_ok']}/{counts['warm']} | "
         f"{counts['warm_valid']}/{counts['warm_ok']} | {med_iqr(warm_t, 1e3, 2)} | {counts['joint']} | "
         f"{np.median(warm_sweeps):.0f} / {max(warm_sweeps)} | {counts['switches']} | "
-        f"{counts['jumps']} ({counts['announced']}) |",
+        f"{counts['jumps']} ({counts['announced']}) | {counts['folds']} | {counts['unclassified']} |",
+        "",
+        f"A jump is at a fold when, followed in {FOLD_SUBSTEPS} warm sub-steps, the branch's joint Newton stops "
+        "where the extrapolated square of its Jacobian's smallest singular value reaches zero (the branch meets "
+        "another critical path and both vanish; benchmarks/bench_multi.py ends_at_a_fold).",
     ])
 
 

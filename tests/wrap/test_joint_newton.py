@@ -212,3 +212,33 @@ def test_no_contact_warm_step_and_torus_chain():
     assert r1.length == pytest.approx(np.hypot(4.0, 0.1), rel=1e-15)
     np.testing.assert_allclose(r1.directions[0], np.array([4.0, -0.1, 0.0]) / np.hypot(4.0, 0.1), rtol=1e-15)
     assert r1.warm.parts[0].status is Status.NO_CONTACT
+
+
+# --- a branch that ends is a fold ---------------------------------------------------------------
+def smallest_singular_value(shapes, r) -> float:
+    on, P, T, L = local_parameters(shapes, r)
+    return float(np.linalg.svd(joint.evaluate_chain(on, r.origin, r.insertion, P, T, L)[1], compute_uv=False)[-1])
+
+
+def test_the_twisted_branch_ends_at_a_fold():
+    from test_multi_obstacle import TWISTED, scene
+
+    shapes = scene(TWISTED["shapes"], None)
+    O, I, d = np.array(TWISTED["O"]), np.array(TWISTED["I"]), np.array(TWISTED["d"])
+    r = wrapsim.wrap(shapes, O, I)
+    for k in range(1, 6):  # followed for five steps ...
+        r = wrapsim.wrap(shapes, O + 0.02 * k * d, I, warm_start=r)
+        assert solved_jointly(r)
+    n, samples = 100, []
+    for j in range(1, n + 1):  # ... and ends within the sixth: follow it in sub-steps of 1/100
+        x = wrapsim.wrap(shapes, O + 0.02 * (5 + j / n) * d, I, warm_start=r)
+        if not solved_jointly(x):
+            break
+        samples.append((j / n, smallest_singular_value(shapes, x)))
+        r = x
+    assert 5 <= len(samples) < n
+    s, v = np.array(samples).T
+    assert np.all(np.diff(v[-5:]) < 0)  # the Jacobian tends to singular as the branch nears its end
+    # a fold: v^2 falls linearly to zero; extrapolated from the last two samples, where the joint Newton stopped
+    end = s[-1] + v[-1] ** 2 * (s[-1] - s[-2]) / (v[-2] ** 2 - v[-1] ** 2)
+    assert s[-1] < end <= s[-1] + 2.0 / n, (s[-1], end)
