@@ -160,6 +160,8 @@ class MultiOptions:
     @classmethod
     def from_options(cls, options: dict, has_meshes: bool) -> "MultiOptions":
         """Check every option and fill in the defaults (read now from :mod:`wrapsim.defaults`)."""
+        if not options:  # the warm steps' usual case: the defaults, which need no checks
+            return cls(float(defaults.MULTI_TOL), int(defaults.MULTI_MAX_SWEEPS), False, {}, {})
         unknown = sorted(set(options) - set(OPTION_NAMES))
         if unknown:
             raise InputError(f"unknown option(s) {unknown} for several obstacles; expected some of "
@@ -308,6 +310,11 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
                       diagnostics=diagnostics, warm=warm)
 
 
+_NO_RESIDUAL = np.zeros(0)
+_NO_RESIDUAL.setflags(write=False)
+_NO_CONTACT_DIAGNOSTICS = {"method": "joint_newton", "init": "none"}
+
+
 def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, keys: tuple, warm_parts: tuple,
                 opts: MultiOptions, diagnostics: dict) -> "_Attempt | None":
     """The warm step of a chain of analytic shapes by one joint Newton over all contact points
@@ -349,28 +356,38 @@ def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, key
     diagnostics["inner_iterations"] += int(iterations)
     if code != joint.SOLVED:
         return None
+    # the parts as the sweeps would have made them: each shape between its neighbouring contact points (row
+    # views of ``out``, which the parts take over read-only)
+    out.setflags(write=False)
+    afters: list = [I] * n
+    nxt = I
+    for k in range(n - 1, -1, -1):
+        afters[k] = nxt
+        if contact[k]:
+            nxt = out[k, _path.OUT_P:_path.OUT_P + 3]
+    diag = {"method": "joint_newton", "init": "warm", "attempts": [("joint", int(iterations), True)],
+            "ambiguous_side": False}
     parts: list = []
     used: list = []
+    segments: list = []
     before = O
-    inner = [k for k in range(n) if contact[k]]
     for k, shape in enumerate(obstacles):
-        later = [j for j in inner if j > k]
-        after = I if not later else out[later[0], _path.OUT_P:_path.OUT_P + 3].copy()
+        after = afters[k]
         used.append((before, after))
         if contact[k]:
-            diag = {"method": "joint_newton", "init": "warm", "attempts": [("joint", int(iterations), True)],
-                    "geodesic_steps": int(out[k, _path.OUT_STEPS]), "geodesic_h": float(out[k, _path.OUT_H]) or None,
-                    "ambiguous_side": False}
-            parts.append(_path.to_result(shape, np.array(before), np.array(after), out[k].copy(), Status.CONVERGED,
-                                         int(iterations), True, diag, diag["geodesic_h"]))
-            before = out[k, OUT_Q:OUT_Q + 3].copy()
-        else:
-            parts.append(_path.no_contact(shape, np.array(before), np.array(after),
-                                          {"method": "joint_newton", "init": "none"}))
-    segments = tuple(ContactSegment._unchecked(k, p.segments[0].entry, p.segments[0].exit,
-                                               p.segments[0].geodesic_length)
-                     for k, p in enumerate(parts) if p.segments)
-    residual = np.concatenate([np.asarray(p.residual, float) for p in parts] or [np.zeros(0)])
+            h = float(out[k, _path.OUT_H]) or None
+            part = _path.to_result(shape, before, after, out[k], Status.CONVERGED, int(iterations), True, diag, h)
+            s0 = part.segments[0]
+            segments.append(ContactSegment._unchecked(k, s0.entry, s0.exit, s0.geodesic_length))
+            before = out[k, OUT_Q:OUT_Q + 3]
+        else:  # what analytic.path.no_contact makes, without the checked constructor
+            d = after - before
+            part = WrapResult._unchecked(before, after, Status.NO_CONTACT, (), math.sqrt(float(d @ d)), _NO_RESIDUAL,
+                                         0, True, _NO_CONTACT_DIAGNOSTICS, ShapeWarmState._of(shape.key, None, None))
+        parts.append(part)
+    segments = tuple(segments)
+    residual = out[contact, _path.OUT_F:_path.OUT_F + 4].ravel()
+    residual.setflags(write=False)
     diagnostics["starts"].append(("joint", "ok", float(length)))
     return _Attempt(parts, used, "", Status.CONVERGED, segments, float(length), residual)
 
