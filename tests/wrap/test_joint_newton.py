@@ -242,3 +242,36 @@ def test_the_twisted_branch_ends_at_a_fold():
     # a fold: v^2 falls linearly to zero; extrapolated from the last two samples, where the joint Newton stopped
     end = s[-1] + v[-1] ** 2 * (s[-1] - s[-2]) / (v[-2] ** 2 - v[-1] ** 2)
     assert s[-1] < end <= s[-1] + 2.0 / n, (s[-1], end)
+
+
+# --- the warm state -----------------------------------------------------------------------------
+def test_joint_warm_state_parts_are_the_single_shape_solutions(monkeypatch):
+    import pickle
+
+    from wrapsim.analytic import wrap_shape
+
+    case = two_cases()[0]
+    shapes = list(case.shapes)
+    r0 = wrapsim.wrap(shapes, case.origin_at(0), case.insertion, hint=list(case.hints))
+    r1 = wrapsim.wrap(shapes, case.origin_at(1), case.insertion, warm_start=r0)
+    w = r1.warm
+    assert isinstance(w, multi.JointWarmState) and isinstance(w, multi.MultiWarmState) and solved_jointly(r1)
+    assert "parts" not in w.__dict__  # built only when read
+    # each part is the shape alone between its neighbouring contact points, as wrap_shape solves it
+    ends = [r1.origin] + [x for s in r1.segments for x in (s.entry.xyz, s.exit.xyz)] + [r1.insertion]
+    for k, part in enumerate(w.parts):
+        np.testing.assert_array_equal(part.origin, ends[2 * k])
+        np.testing.assert_array_equal(part.insertion, ends[2 * k + 3])
+        alone = wrap_shape(shapes[k], part.origin, part.insertion, warm_start=part)
+        assert alone.length == pytest.approx(part.length, rel=1e-12)
+        np.testing.assert_allclose(alone.entry.xyz, part.entry.xyz, atol=1e-9)
+    # the next step reads the same whether or not the parts were built, and after pickling
+    again = pickle.loads(pickle.dumps(r1))
+    assert isinstance(again.warm, multi.JointWarmState)
+    steps = [wrapsim.wrap(shapes, case.origin_at(2), case.insertion, warm_start=x) for x in (r1, again)]
+    assert steps[0].length == steps[1].length
+    assert multi._state_ends(w)[0][0].tolist() == r1.segments[0].entry.xyz.tolist()
+    # a warm start the joint Newton cannot use goes to the sweeps with the built parts
+    monkeypatch.setattr(wrapsim.defaults, "JOINT_NEWTON_MAX_ITERATIONS", 0)
+    off = wrapsim.wrap(shapes, case.origin_at(2), case.insertion, warm_start=r1)
+    assert off.diagnostics["sweeps"] > 0 and off.length == pytest.approx(steps[0].length, rel=1e-12)

@@ -326,6 +326,14 @@ def to_result(shape, O: np.ndarray, I: np.ndarray, out: np.ndarray, status: Stat
                                  diagnostics, warm, (out[OUT_EO:OUT_EO + 3], out[OUT_EI:OUT_EI + 3]))
 
 
+def contact_segment(out: np.ndarray, obstacle: int) -> ContactSegment:
+    """The contact segment of a read-only :func:`summary` ``out`` (its points are views of it), on
+    obstacle ``obstacle`` of a list (the several-obstacle solvers' warm path)."""
+    entry = ContactPoint._unchecked(out[OUT_P:OUT_P + 3], out[OUT_NP:OUT_NP + 3], out[OUT_TP:OUT_TP + 3])
+    exit_ = ContactPoint._unchecked(out[OUT_Q:OUT_Q + 3], out[OUT_NQ:OUT_NQ + 3], out[OUT_TQ:OUT_TQ + 3])
+    return ContactSegment._unchecked(obstacle, entry, exit_, float(out[OUT_GEODESIC]))
+
+
 def no_contact(shape, O: np.ndarray, I: np.ndarray, diagnostics: dict) -> WrapResult:
     """The straight segment O-I (status NO_CONTACT)."""
     L = float(np.linalg.norm(I - O))

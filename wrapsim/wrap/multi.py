@@ -60,13 +60,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Sequence
 
 import numpy as np
 
 from .. import defaults
 from ..analytic import path as _path
-from ..analytic.path import OUT_Q, OUT_SIZE, ShapeWarmState, inside_limit
+from ..analytic.path import OUT_P, OUT_Q, OUT_SIZE, ShapeWarmState, inside_limit
 from ..analytic.shapes import Shape
 from ..analytic.solver import newton_arguments, wrap_shape
 from ..checks import endpoint, point, positive, positive_int
@@ -121,6 +122,65 @@ class MultiWarmState:
     obstacle_keys: tuple
     parts: tuple
     previous_ends: tuple | None = None
+
+
+class JointWarmState(MultiWarmState):
+    """The :class:`MultiWarmState` of a warm step the joint Newton solved (shapes only).
+
+    It holds the chain as the kernel left it -- per shape, the contact flag
+    and the world-frame :func:`~wrapsim.analytic.path.summary` between its
+    neighbouring contact points -- which the next joint step reads directly;
+    ``parts`` (one :class:`~wrapsim.WrapResult` per shape, as the sweeps
+    would have made them) is built when first read (by the sweeps, or a user).
+    """
+
+    def __init__(self, obstacle_keys: tuple, previous_ends: tuple | None, chain: "_Chain"):
+        self.__dict__.update(obstacle_keys=obstacle_keys, previous_ends=previous_ends, chain=chain)
+
+    @cached_property
+    def parts(self) -> tuple:  # type: ignore[override]
+        return self.chain.parts()
+
+
+@dataclass(frozen=True)
+class _Chain:
+    """A chain the joint Newton solved: the shapes, O, I, the kernel's per-shape summaries ``out`` (n, OUT_SIZE;
+    rows of shapes without contact unused) and contact flags, and its iterations."""
+
+    shapes: tuple
+    O: np.ndarray
+    I: np.ndarray
+    out: np.ndarray
+    contact: np.ndarray
+    iterations: int
+
+    def ends(self) -> list:
+        """Per shape, (entry, exit) as views of ``out``, or None without contact."""
+        out = self.out
+        return [(out[k, OUT_P:OUT_P + 3], out[k, OUT_Q:OUT_Q + 3]) if c else None for k, c in enumerate(self.contact)]
+
+    def spans(self) -> list:
+        """Per shape, the (before, after) contact points its part lies between."""
+        ends = self.ends()
+        return [(_before(ends, k, self.O), _after(ends, k, self.I)) for k in range(len(ends))]
+
+    def segments(self) -> tuple:
+        return tuple(_path.contact_segment(self.out[k], k) for k, c in enumerate(self.contact) if c)
+
+    def parts(self) -> tuple:
+        """One result per shape, as wrap_shape between its neighbours would have made it."""
+        diag = {"method": "joint_newton", "init": "warm", "attempts": [("joint", self.iterations, True)],
+                "ambiguous_side": False}
+        parts = []
+        for k, (shape, (A, B)) in enumerate(zip(self.shapes, self.spans())):
+            A, B = np.array(A), np.array(B)
+            if self.contact[k]:
+                h = float(self.out[k, _path.OUT_H]) or None
+                parts.append(_path.to_result(shape, A, B, self.out[k].copy(), Status.CONVERGED, self.iterations, True,
+                                             dict(diag), h))
+            else:
+                parts.append(_path.no_contact(shape, A, B, {"method": "joint_newton", "init": "none"}))
+        return tuple(parts)
 
 
 def obstacle_key(obstacle: Any) -> tuple:
@@ -249,11 +309,11 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     opts = MultiOptions.from_options(options, any(not g.is_shape for g in groups))
     O = endpoint("origin", origin)
     I = endpoint("insertion", insertion)
-    if np.array_equal(O, I):
+    if O[0] == I[0] and O[1] == I[1] and O[2] == I[2]:
         raise InputError(f"origin and insertion must differ; got both {O.tolist()}")
     hints = _hints(hint, obstacles)
     keys = tuple(obstacle_key(o) for o in obstacles)
-    warm_parts = _warm_parts(warm_start, keys, len(groups))
+    warm_state = _warm_state(warm_start, keys)
     diagnostics: dict[str, Any] = {"groups": [list(g.indices) for g in groups], "residuals": [], "sweeps": 0,
                                    "inner_iterations": 0, "cold_retries": 0, "starts": [], "fallbacks": []}
     run = _Run(obstacles, groups, O, I, opts, diagnostics)
@@ -261,19 +321,28 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     side_switch = False
     # a warm step over analytic shapes only: the joint Newton first (it tests the endpoints itself; when it
     # cannot solve the step the tests below raise or the sweeps take over)
-    if any(p is not None for p in warm_parts):
-        best = _joint_step(obstacles, groups, O, I, keys, warm_parts, opts, diagnostics)
-        if best is not None and not _jumped(warm_start, best, O, I):
-            diagnostics["seconds"] = time.perf_counter() - start
-            O.setflags(write=False)
-            I.setflags(write=False)
-            segments = best.segments
-            directions = ((best.parts[segments[0].obstacle].directions[0],
-                           best.parts[segments[-1].obstacle].directions[1]) if segments else None)
-            warm = MultiWarmState(keys, tuple(best.parts), tuple(_ends_of(p) for p in warm_parts))
-            return WrapResult._unchecked(O, I, Status.CONVERGED if segments else Status.NO_CONTACT, segments,
-                                         best.length, best.residual, diagnostics["inner_iterations"], True,
-                                         diagnostics, warm, directions)
+    if warm_state is not None:
+        chain = _joint_step(obstacles, groups, O, I, warm_state, opts, diagnostics)
+        if chain is not None:
+            length = diagnostics["joint"]["length"]
+            segments = chain.segments()
+            if not _jumped(warm_start, _Attempt((), (), "", Status.CONVERGED, segments, length), O, I):
+                diagnostics["seconds"] = time.perf_counter() - start
+                O.setflags(write=False)
+                I.setflags(write=False)
+                out = chain.out
+                directions = ((out[segments[0].obstacle, _path.OUT_EO:_path.OUT_EO + 3],
+                               out[segments[-1].obstacle, _path.OUT_EI:_path.OUT_EI + 3]) if segments else None)
+                residual = out[chain.contact, _path.OUT_F:_path.OUT_F + 4].ravel()
+                residual.setflags(write=False)
+                warm = JointWarmState(keys, _state_ends(warm_state), chain)
+                return WrapResult._unchecked(O, I, Status.CONVERGED if segments else Status.NO_CONTACT, segments,
+                                             length, residual, diagnostics["inner_iterations"], True, diagnostics,
+                                             warm, directions)
+            parts = chain.parts()
+            best = _Attempt(list(parts), chain.spans(), "", Status.CONVERGED, _assemble(groups, parts), length,
+                            np.concatenate([np.asarray(p.residual, float) for p in parts]))
+    warm_parts = warm_state.parts if warm_state is not None else (None,) * len(groups)
     for k, o in enumerate(obstacles):
         for name, x in (("origin", O), ("insertion", I)):
             _check_outside(o, k, name, x)
@@ -304,38 +373,36 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
         events = _events(warm_start, best.segments, len(obstacles))
         if side_switch or Event.SIDE_SWITCH in best.sub_events:
             events = events + (Event.SIDE_SWITCH,)
-    warm = MultiWarmState(keys, tuple(best.parts), tuple(_ends_of(p) for p in warm_parts) if warm_parts else None)
+    warm = MultiWarmState(keys, tuple(best.parts), _state_ends(warm_state) if warm_state is not None else None)
     status = Status.CONVERGED if best.segments else Status.NO_CONTACT
     return WrapResult(O, I, status, best.segments, best.length, best.residual, iterations, True, events=events,
                       diagnostics=diagnostics, warm=warm)
 
 
-_NO_RESIDUAL = np.zeros(0)
-_NO_RESIDUAL.setflags(write=False)
-_NO_CONTACT_DIAGNOSTICS = {"method": "joint_newton", "init": "none"}
-
-
-def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, keys: tuple, warm_parts: tuple,
-                opts: MultiOptions, diagnostics: dict) -> "_Attempt | None":
+def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, warm: MultiWarmState,
+                opts: MultiOptions, diagnostics: dict) -> _Chain | None:
     """The warm step of a chain of analytic shapes by one joint Newton over all contact points
-    (:mod:`wrapsim.wrap.joint`), with the warm start's contact pattern; None when it does not apply (a mesh
-    in the list, a group without a usable warm part) or cannot solve the step (the pattern changes, no
-    convergence): then the sweeps take over."""
+    (:mod:`wrapsim.wrap.joint`), with the warm start's contact pattern: the solved chain, or None when it
+    does not apply (a mesh in the list, a group without a usable warm part) or cannot solve the step (the
+    pattern changes, no convergence): then the sweeps take over."""
     if not defaults.JOINT_NEWTON or len(groups) != len(obstacles) or not all(g.is_shape for g in groups):
         return None
     n = len(obstacles)
-    contact = np.zeros(n, dtype=np.bool_)
-    previous = np.empty((n, OUT_SIZE))
-    for k, p in enumerate(warm_parts):
-        if p is None or not p.status.ok:
-            return None
-        if p.segments:
-            w = p.warm
-            if not isinstance(w, ShapeWarmState) or type(w.path) is not np.ndarray or w.path.shape != (OUT_SIZE,):
+    if isinstance(warm, JointWarmState):  # the last step was joint too: its chain as the kernel left it
+        contact, previous = warm.chain.contact, warm.chain.out
+    else:
+        contact = np.zeros(n, dtype=np.bool_)
+        previous = np.empty((n, OUT_SIZE))
+        for k, p in enumerate(warm.parts):
+            if p is None or not p.status.ok:
                 return None
-            contact[k] = True
-            previous[k] = w.path
-    arrays = joint.chain_arrays(obstacles, keys)
+            if p.segments:
+                w = p.warm
+                if not isinstance(w, ShapeWarmState) or type(w.path) is not np.ndarray or w.path.shape != (OUT_SIZE,):
+                    return None
+                contact[k] = True
+                previous[k] = w.path
+    arrays = joint.chain_arrays(obstacles, warm.obstacle_keys)
     shape_options = opts.shape_options
     if "max_iterations" in shape_options:
         shape_options = {k: v for k, v in shape_options.items() if k != "max_iterations"}
@@ -352,44 +419,21 @@ def _joint_step(obstacles: list, groups: list, O: np.ndarray, I: np.ndarray, key
         arrays.kinds, arrays.prms, arrays.scales, arrays.centres, arrays.rotations, O, I, contact, previous,
         arrays.inside, arrays.clear, float(defaults.VERIFY_RTOL), tol, accept, roundoff, int(max_iterations), cap,
         halvings, cfg, out)
-    diagnostics["joint"] = {"code": joint.CODE_TEXT[code], "iterations": int(iterations), "error": float(error)}
+    diagnostics["joint"] = {"code": joint.CODE_TEXT[code], "iterations": int(iterations), "error": float(error),
+                            "length": float(length)}
     diagnostics["inner_iterations"] += int(iterations)
     if code != joint.SOLVED:
         return None
-    # the parts as the sweeps would have made them: each shape between its neighbouring contact points (row
-    # views of ``out``, which the parts take over read-only)
     out.setflags(write=False)
-    afters: list = [I] * n
-    nxt = I
-    for k in range(n - 1, -1, -1):
-        afters[k] = nxt
-        if contact[k]:
-            nxt = out[k, _path.OUT_P:_path.OUT_P + 3]
-    diag = {"method": "joint_newton", "init": "warm", "attempts": [("joint", int(iterations), True)],
-            "ambiguous_side": False}
-    parts: list = []
-    used: list = []
-    segments: list = []
-    before = O
-    for k, shape in enumerate(obstacles):
-        after = afters[k]
-        used.append((before, after))
-        if contact[k]:
-            h = float(out[k, _path.OUT_H]) or None
-            part = _path.to_result(shape, before, after, out[k], Status.CONVERGED, int(iterations), True, diag, h)
-            s0 = part.segments[0]
-            segments.append(ContactSegment._unchecked(k, s0.entry, s0.exit, s0.geodesic_length))
-            before = out[k, OUT_Q:OUT_Q + 3]
-        else:  # what analytic.path.no_contact makes, without the checked constructor
-            d = after - before
-            part = WrapResult._unchecked(before, after, Status.NO_CONTACT, (), math.sqrt(float(d @ d)), _NO_RESIDUAL,
-                                         0, True, _NO_CONTACT_DIAGNOSTICS, ShapeWarmState._of(shape.key, None, None))
-        parts.append(part)
-    segments = tuple(segments)
-    residual = out[contact, _path.OUT_F:_path.OUT_F + 4].ravel()
-    residual.setflags(write=False)
     diagnostics["starts"].append(("joint", "ok", float(length)))
-    return _Attempt(parts, used, "", Status.CONVERGED, segments, float(length), residual)
+    return _Chain(tuple(obstacles), O, I, out, contact, int(iterations))
+
+
+def _state_ends(warm: MultiWarmState) -> tuple:
+    """Per group, the (first entry, last exit) of a warm state's solution, or None (no contact or solution)."""
+    if isinstance(warm, JointWarmState):
+        return tuple(warm.chain.ends())
+    return tuple(_ends_of(p) for p in warm.parts)
 
 
 @dataclass
@@ -627,9 +671,11 @@ def _hints(hint: Any, obstacles: list) -> list:
     return out
 
 
-def _warm_parts(warm_start: Any, keys: tuple, n_groups: int) -> tuple:
+def _warm_state(warm_start: Any, keys: tuple) -> MultiWarmState | None:
+    """The warm start's :class:`MultiWarmState` (None without a warm start); InputError when it was made
+    by another solver or over another list."""
     if warm_start is None:
-        return (None,) * n_groups
+        return None
     if not isinstance(warm_start, WrapResult):
         raise InputError(f"warm_start must be a WrapResult or None; got {type(warm_start).__name__}")
     warm = warm_start.warm
@@ -638,7 +684,7 @@ def _warm_parts(warm_start: Any, keys: tuple, n_groups: int) -> tuple:
                 else f"a single-solver state {type(warm).__name__}")
         raise InputError(f"warm_start must come from a solve over this list of {len(keys)} obstacles; got one "
                          f"made with {made}")
-    return warm.parts
+    return warm
 
 
 # --- the sweeps ------------------------------------------------------------------------------
