@@ -285,7 +285,7 @@ def wrap_obstacles(obstacles: Sequence[Any], origin: Any, insertion: Any, *,
     -------
     WrapResult
         ``ContactSegment.obstacle`` indexes ``obstacles``; ``warm`` is a
-        :class:`MultiWarmState`; ``diagnostics`` holds ``sweeps``,
+        :class:`MultiWarmState` (a :class:`JointWarmState` after a joint step); ``diagnostics`` holds ``sweeps``,
         ``residuals`` (each sweep's junction mismatch, inf when the contact
         pattern changed),
         ``inner_iterations``, ``cold_retries``, ``groups`` and ``seconds``;
