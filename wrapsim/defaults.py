@@ -316,3 +316,19 @@ LOCATE_LEAF_FACES = 4
 #: Segment queries grow every box by this fraction of the mesh's extent, so that round-off of the
 #: slab test (~1e-16 relative) cannot drop a face that Moller-Trumbore, with closed bounds, counts.
 LOCATE_BOX_PAD_RTOL = 1e-9
+
+# --- lipschitz ---------------------------------------------------------------------------------
+#: Warm steps on a non-convex mesh watch for a shorter branch every step (wrapsim/wrap/solver.py,
+#: ``_Solver._watch``): the shortest graph path from the moving endpoint to the other one's graph
+#: distance field tests its free moves in order of total length, this many at a time (the first
+#: clear one is the answer; one to a few tests on the shipped bones).
+WATCH_MOVE_CHUNK = 8
+#: A followed branch longer than the graph bound by more than this fraction of the step (|dO| + |dI|)
+#: ... (a shortest path's length is 1-Lipschitz, so a switch made while the two lengths differ by
+#: less than the step's slack is continuous; tests/invariants allow 2 % of the step) ...
+WATCH_STEP_RTOL = 1e-2
+#: ... plus this fraction of its length (round-off) is left for the graph path pulled taut.
+WATCH_LENGTH_RTOL = 1e-7
+#: The distance field of an endpoint is rebuilt once that endpoint has moved from where it was
+#: computed by more than this share of the allowed lag (the bound then adds the displacement).
+WATCH_FIELD_SHARE = 0.25

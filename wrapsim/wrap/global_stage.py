@@ -696,3 +696,104 @@ def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Cand
                 return polished
         step *= 0.5
     return candidate
+
+
+# --------------------------------------------------------------------------- warm steps: a per-step bound
+class DistanceField(NamedTuple):
+    """Graph distances from one endpoint to every node (:func:`distance_field`).
+
+    Attributes
+    ----------
+    source : (3,) float64
+        The endpoint the distances are measured from.
+    at_insertion : bool
+        Whether ``source`` is the cable's insertion I (else its origin O).
+    dist : (N,) float64
+        Length of the shortest graph path from ``source`` to each node (inf where the graph
+        does not reach).
+    pred : (N,) int64
+        The node before each node on that path (-1 at the nodes joined to ``source`` by a free move).
+    """
+
+    source: np.ndarray
+    at_insertion: bool
+    dist: np.ndarray
+    pred: np.ndarray
+
+
+def distance_field(graph: VisibilityGraph, X: Any, *, at_insertion: bool) -> DistanceField:
+    """The graph distances from endpoint X (outside the solid) to every node.
+
+    One unbounded Dijkstra search from the nodes X sees by a free move that
+    crosses no face (the same moves :func:`cable_candidates` uses).  With the
+    field of I, :func:`field_path` gives the shortest graph path from any
+    other point O in a few segment tests: what a warm step uses to know,
+    every step, whether a path shorter than the followed branch exists.
+    """
+    g = graph
+    X = _point("X", X)
+    moves = _FreeMoves(g, X)
+    moves.check_all()
+    src, length = moves.usable(verified=True)
+    if len(src) == 0:
+        return DistanceField(X, bool(at_insertion), np.full(g.n_nodes, np.inf), np.full(g.n_nodes, -1, np.int64))
+    dist, pred, _, _ = bounded_dijkstra(g.indptr, g.indices, g.data, src, length, np.zeros(0, np.int64),
+                                        np.zeros(0), 0.0)
+    return DistanceField(X, bool(at_insertion), dist, pred)
+
+
+def field_bound(graph: VisibilityGraph, field: DistanceField, Y: Any, below: float = np.inf
+                ) -> tuple[float, int] | None:
+    """The shortest graph path between Y and the field's source, if shorter than ``below``.
+
+    Over the nodes x on the contour seen from Y whose free move to Y crosses
+    no face, the least ``|Y - x| + field.dist[x]``: the length of a valid path
+    outside the solid, so an upper bound on the shortest cable.  Only the
+    nodes whose total is below ``below`` are looked at, in order of increasing
+    total, so the first clear move gives the answer.
+
+    Returns
+    -------
+    (length, node) or None
+        None when no such path is shorter than ``below``.
+    """
+    g = graph
+    Y = _point("Y", Y)
+    total = np.linalg.norm(g.nodes - Y, axis=1) + field.dist
+    nodes = np.flatnonzero(total < below)
+    if len(nodes) == 0:
+        return None
+    tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
+    faces = g.node_faces[nodes]
+    pad = faces < 0
+    facing = g.face_normals[np.where(pad, 0, faces)] @ Y - g.face_offsets[np.where(pad, 0, faces)]
+    nodes = nodes[_contour_mask(facing, pad, tol)]
+    nodes = nodes[np.argsort(total[nodes])]
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+    chunk = defaults.WATCH_MOVE_CHUNK
+    for lo in range(0, len(nodes), chunk):
+        part = nodes[lo:lo + chunk]
+        x = g.nodes[part]
+        d = Y - x
+        start = x + (delta / np.maximum(np.linalg.norm(d, axis=1), 1e-300))[:, None] * d
+        clear = segments_clear(g.V, g.F, g.centroids, g.radii, start, np.broadcast_to(Y, start.shape))
+        if clear.any():
+            node = int(part[int(np.argmax(clear))])
+            return float(total[node]), node
+    return None
+
+
+def field_path(graph: VisibilityGraph, field: DistanceField, Y: Any, found: tuple | None = None
+               ) -> Candidate | None:
+    """The shortest graph path between Y and the field's source (:func:`field_bound`) as a
+    :class:`Candidate` from O to I (Y is the other endpoint); None when there is none.
+    ``found``: what :func:`field_bound` returned for Y, when the caller has it."""
+    Y = _point("Y", Y)
+    found = field_bound(graph, field, Y) if found is None else found
+    if found is None:
+        return None
+    inner = _chain(found[1], field.pred)
+    if not field.at_insertion:
+        inner = inner[::-1]
+    O, I = (Y, field.source) if field.at_insertion else (field.source, Y)
+    return _candidate(graph, O, I, inner, float(np.linalg.norm(I - O)))

@@ -38,7 +38,7 @@ from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of
-from .global_stage import cable_candidates, inside, polish
+from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
@@ -114,6 +114,14 @@ class MeshWarmState:
     previous_contacts : tuple of (3,) float or None
         Positions of the contact points (P_1, Q_1, P_2, ...) of this solve's own warm start,
         for the next step's predictor.
+    field : DistanceField or None
+        One non-convex surface: the graph distances from one endpoint
+        (:func:`~wrapsim.wrap.global_stage.distance_field`) that the warm steps
+        use to bound the shortest path every step; shared between steps while
+        that endpoint stays near its source.
+    taut : bool
+        The path is the global stage's graph path pulled taut (no Newton root):
+        the next warm step takes the taut path again instead of Newton.
     """
 
     surface_keys: tuple[str, ...]
@@ -121,6 +129,8 @@ class MeshWarmState:
     segment_hits: tuple[int, ...] = ()
     contacts: tuple[Contact, ...] | None = None
     previous_contacts: tuple | None = None
+    field: Any = None
+    taut: bool = False
 
     @property
     def surface_key(self) -> str:
@@ -306,6 +316,7 @@ class _Settled:
     failure: str
     length: float = 0.0
     segments: tuple = ()
+    taut: bool = False  # the global stage's graph path pulled taut, not a Newton root
 
 
 class _Solver:
@@ -317,6 +328,8 @@ class _Solver:
         self.last_status = Status.NEWTON_FAILED
         self.last_residual = np.zeros(0)
         self._taut = None  # the shortest verified taut global-stage path of a cold solve
+        self.field = None  # the warm step's distance field, handed on in the warm state (_watch)
+        self._watched = None  # a warm step's path that is already the watch's taut path
 
     # --- settling one chain -------------------------------------------------------------
     def settle(self, contacts, O, I, chain: ChainEvaluation | None = None, *, follow: bool = False
@@ -514,9 +527,30 @@ class _Solver:
         solve there is taken if it continues the length continuously, and
         followed to the end (a side switch between branches of equal length).
         None when the branch is lost: the caller then solves cold.
+
+        On one non-convex mesh every followed path is then compared with the
+        shortest graph path (:meth:`_watch`): a followed branch that has become
+        longer than another path is left for the shortest one as soon as it is
+        (where their lengths meet), not when it ends.
         """
+        got = self._branch(seed, warm, warm_start, O, I)
+        if got is not None and got is not self._watched:
+            got = self._watch(got, warm, warm_start, O, I)
+        return got
+
+    def _branch(self, seed, warm: MeshWarmState, warm_start: WrapResult, O, I) -> _Settled | None:
+        """The warm start's branch followed to (O, I) (see :meth:`warm`), None when lost."""
         seed = tuple(seed)
         O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
+        reach = L0 + float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0)) * (1.0 + defaults.WARM_LIPSCHITZ_RTOL)
+        if seed and warm.taut:
+            # A taut warm start (P = Q on edges: Newton's residual is degenerate there): the taut path
+            # again, or the straight segment once O-I clears the obstacle.
+            got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
+            got = got or self._shortest(warm, warm_start, O, I, reach)
+            if got is not None and _continuous(got.length, L0, O0, I0, O, I):
+                self._watched = got
+                return got
         if seed:
             predicted = _predict(self.models, warm, seed, O, I)
             got = self.settle(predicted[0], O, I, predicted[1], follow=True)
@@ -525,6 +559,13 @@ class _Solver:
         if got is not None and _continuous(got.length, L0, O0, I0, O, I):
             return self._graze(got, L0, O0, I0, O, I)
         self.diagnostics["warm_refused"] = "failed" if got is None else f"jump {got.length - L0:+.3g} m"
+        # Before sub-steps: the shortest graph path pulled taut (what the watch compares with), when it
+        # continues the length (typically where Newton fails from a taut warm start: P = Q on an edge).
+        taut = None if warm.taut else self._shortest(warm, warm_start, O, I, reach)
+        if taut is not None and _continuous(taut.length, L0, O0, I0, O, I):
+            self.diagnostics["watch_taut"] = "newton failed" if got is None else "newton jumped"
+            self._watched = taut
+            return taut
         n, reached = 2, None
         while n <= self.opts.max_substeps:
             done, last = self._follow(seed, L0, O0, I0, O, I, 0, n)
@@ -535,6 +576,72 @@ class _Solver:
                 reached = (done, n, last)
             n *= 2
         return self._hand_over(reached, O0, I0, O, I)
+
+    def _watch(self, got: _Settled, warm: MeshWarmState, warm_start: WrapResult, O, I) -> _Settled:
+        """The followed path, or a shorter path when the followed branch has become longer.
+
+        A shortest path's length is 1-Lipschitz in the endpoints, but a
+        followed (locally shortest) branch can become longer than another one
+        as the endpoints move, and Newton's root on the heat-interpolated
+        normals drifts up to ~0.1 % longer than the polyhedral shortest path
+        on its own branch; switching only when the branch ends jumps by the
+        accumulated difference.  So every warm step bounds the shortest length
+        from above by the shortest path in the global stage's graph, found in
+        a few segment tests from a distance field of one endpoint
+        (:func:`~wrapsim.wrap.global_stage.field_bound`; the field is built
+        once and kept in the warm state while its endpoint stays where it was
+        computed).  When the followed path is longer than that bound by more
+        than ``WATCH_STEP_RTOL`` of the step (|dO| + |dI|), the graph path is
+        pulled taut (:func:`~wrapsim.wrap.global_stage.polish`) and, verified
+        and shorter, it is the step's path: the switch happens at the first
+        step where another path is shorter, so the length changes by less than
+        the step's bound.
+        """
+        step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
+        lag = defaults.WATCH_STEP_RTOL * step + defaults.WATCH_LENGTH_RTOL * got.length
+        taut = self._shortest(warm, warm_start, O, I, got.length - lag)
+        if taut is None or taut.length >= got.length - lag:
+            return got
+        self.diagnostics["watch_taut"] = got.length - taut.length
+        return taut
+
+    def _shortest(self, warm: MeshWarmState, warm_start: WrapResult, O, I, below: float) -> _Settled | None:
+        """The shortest graph path from O to I pulled taut and verified, if the graph path is
+        shorter than ``below`` (see :meth:`_watch`); None otherwise or off one non-convex mesh.
+
+        Keeps the distance field in ``self.field`` (handed on in the warm state).
+        """
+        if len(self.surfaces) != 1 or self.surfaces[0].is_convex:
+            return None
+        graph = graph_of(self.surfaces[0])
+        step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
+        field = warm.field
+        moved = 0.0
+        if field is not None:
+            moved = float(np.linalg.norm((I if field.at_insertion else O) - field.source))
+            if moved > defaults.WATCH_FIELD_SHARE * defaults.WATCH_STEP_RTOL * step:
+                field = None
+        if field is None:  # from the endpoint that moved less this step
+            at_insertion = bool(np.linalg.norm(I - warm_start.insertion) <= np.linalg.norm(O - warm_start.origin))
+            field = distance_field(graph, I if at_insertion else O, at_insertion=at_insertion)
+            moved = 0.0
+            self.diagnostics["watch_field"] = "I" if at_insertion else "O"
+        self.field = field
+        Y = O if field.at_insertion else I
+        bound = field_bound(graph, field, Y, below - moved)
+        if bound is None:
+            return None
+        self.diagnostics["watch"] = bound[0] + moved
+        if moved > 0.0:  # the field's source is off the endpoint: the graph path ends elsewhere
+            field = distance_field(graph, I if field.at_insertion else O, at_insertion=field.at_insertion)
+            self.field = field
+            bound = field_bound(graph, field, Y)
+            if bound is None:
+                return None
+        taut = self._taut_path(polish(graph, O, I, field_path(graph, field, Y, bound)), O, I)
+        if taut is not None:
+            self.diagnostics["taut"] = True
+        return taut
 
     def _follow(self, contacts, L, O0, I0, O, I, k0: int, n: int):
         """Sub-steps k0 + 1 .. n of n from (O0, I0) to (O, I), from ``contacts`` (length L at sub-step k0).
@@ -666,8 +773,9 @@ class _Solver:
         ``COLD_MAX_STARTS`` have been tried).  The taut
         candidate itself is a verified path outside the bone (an exact
         polyhedral one: straight moves on faces and tangent free moves), so it
-        is the answer when every Newton path is longer by more than
-        ``COLD_TAUT_RTOL`` or none verifies (``diagnostics["taut"]``): the
+        is the answer when every Newton path is longer or none verifies
+        (``diagnostics["taut"]``; the shorter of the two, as a warm step's watch
+        takes it, :meth:`_watch`, so that cold and warm results agree): the
         heat residual's discrete kinks and degenerate contact points (a cable
         grazing one edge) need not have a root near the shortest path.
         """
@@ -689,23 +797,29 @@ class _Solver:
                 break
         self.diagnostics["starts"] = tried
         taut = self._taut
-        if taut is not None and (best is None or best.length > taut.length * (1.0 + defaults.COLD_TAUT_RTOL)):
+        if taut is not None and (best is None or best.length > taut.length):
             self.diagnostics["taut"] = True
             best = taut
         return best
 
-    def _taut_path(self, candidate) -> _Settled | None:
-        """A polished global-stage candidate as a verified path (None when it fails verification)."""
+    def _taut_path(self, candidate, O=None, I=None) -> _Settled | None:
+        """A polished global-stage candidate as a verified path (None when it fails verification).
+
+        ``O``, ``I``: the endpoints as the caller has them (default: the candidate's own ends).
+        """
         contacts = tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)), (int(Q[0]), np.asarray(Q[1], float)))
                          for P, Q in candidate.contacts)
-        O, I = candidate.points[0], candidate.points[-1]
+        if O is None:
+            O, I = candidate.points[0], candidate.points[-1]
+        if not contacts:
+            return None
         chain = evaluate_chain(self.models, contacts, O, I)
         segments = _segments(chain, self.opts, self.surfaces)
         length = _length(O, I, segments)
         # The free moves were tested against every face (global_stage.segments_clear): outside exactly.
         if path_failure(self.surfaces, O, I, segments, length, free_checked=True):
             return None
-        return _Settled(contacts, chain, "", length, segments)
+        return _Settled(contacts, chain, "", length, segments, taut=True)
 
     def _march(self, index, O, I):
         """Marching on one obstacle from the surface points closest to O and I (paper §2.3)."""
