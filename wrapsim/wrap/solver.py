@@ -291,7 +291,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     if seed and after == before:
         previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
                                                     position(models[c.obstacle], c.Q)))
-    warm_out = MeshWarmState(keys, clearance, hits, outcome.contacts if after else (), previous)
+    warm_out = MeshWarmState(keys, clearance, hits, outcome.contacts if after else (), previous, solver.field,
+                             outcome.taut)
     if after == 0:
         return straight_result(O, I, diagnostics, warm_out, events)
     return _result(O, I, outcome, sum(diagnostics["newton_iterations"]), diagnostics, warm_out, events, opts)
