@@ -759,16 +759,13 @@ def field_bound(graph: VisibilityGraph, field: DistanceField, Y: Any, below: flo
     """
     g = graph
     Y = _point("Y", Y)
-    total = np.linalg.norm(g.nodes - Y, axis=1) + field.dist
-    nodes = np.flatnonzero(total < below)
+    tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
+    nodes, total = _field_candidates(g.nodes, field.dist, g.node_faces, g.face_normals, g.face_offsets, Y,
+                                     float(below), tol)
     if len(nodes) == 0:
         return None
-    tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
-    faces = g.node_faces[nodes]
-    pad = faces < 0
-    facing = g.face_normals[np.where(pad, 0, faces)] @ Y - g.face_offsets[np.where(pad, 0, faces)]
-    nodes = nodes[_contour_mask(facing, pad, tol)]
-    nodes = nodes[np.argsort(total[nodes])]
+    order = np.argsort(total)
+    nodes, total = nodes[order], total[order]
     delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
     chunk = defaults.WATCH_MOVE_CHUNK
     for lo in range(0, len(nodes), chunk):
@@ -778,9 +775,40 @@ def field_bound(graph: VisibilityGraph, field: DistanceField, Y: Any, below: flo
         start = x + (delta / np.maximum(np.linalg.norm(d, axis=1), 1e-300))[:, None] * d
         clear = segments_clear(g.V, g.F, g.centroids, g.radii, start, np.broadcast_to(Y, start.shape))
         if clear.any():
-            node = int(part[int(np.argmax(clear))])
-            return float(total[node]), node
+            k = int(np.argmax(clear))
+            return float(total[lo + k]), int(part[k])
     return None
+
+
+@kernel
+def _field_candidates(nodes, dist, node_faces, face_normals, face_offsets, Y, below, tol):  # pragma: no cover
+    """The nodes on the contour seen from Y (as :func:`_contour_mask`) with |Y - x| + dist[x] < below,
+    and those totals (compiled: one pass over the nodes)."""
+    n = nodes.shape[0]
+    out = np.empty(n, np.int64)
+    tot = np.empty(n)
+    count = 0
+    for i in range(n):
+        if not dist[i] < below:
+            continue
+        dx, dy, dz = nodes[i, 0] - Y[0], nodes[i, 1] - Y[1], nodes[i, 2] - Y[2]
+        t = dist[i] + np.sqrt(dx * dx + dy * dy + dz * dz)
+        if not t < below:
+            continue
+        big, small = -np.inf, np.inf
+        for c in range(node_faces.shape[1]):
+            f = node_faces[i, c]
+            if f < 0:
+                continue
+            h = (face_normals[f, 0] * Y[0] + face_normals[f, 1] * Y[1] + face_normals[f, 2] * Y[2]
+                 - face_offsets[f])
+            big = max(big, h)
+            small = min(small, h)
+        if big >= -tol and small <= tol:
+            out[count] = i
+            tot[count] = t
+            count += 1
+    return out[:count], tot[:count]
 
 
 def field_path(graph: VisibilityGraph, field: DistanceField, Y: Any, found: tuple | None = None
