@@ -230,11 +230,12 @@ def test_known_bad_cases(bones, bone, O, I):
                                                   abs=GEODESIC_ATOL_EDGES * surface.mean_edge_length)
 
 
-def test_femur_study_normal_motion_has_no_jump(bones, tmp_path):
-    """`wrapsim study --surface femur_r.vtp`'s normal motion (seed 0, 50 steps at 0.5 m/s): 1-Lipschitz."""
+@pytest.mark.parametrize("motion", MOTIONS)
+def test_femur_study_motions_have_no_jump(bones, tmp_path, motion):
+    """`wrapsim study --surface femur_r.vtp`'s motions (seed 0, 50 steps at 0.5 m/s): 1-Lipschitz."""
     import gymnasium
 
-    env = gymnasium.make("wrapsim:wrapsim/Wrap-v0", surface=bones["femur_r"], motion="normal", speed=0.5,
+    env = gymnasium.make("wrapsim:wrapsim/Wrap-v0", surface=bones["femur_r"], motion=motion, speed=0.5,
                          max_episode_steps=50, log_dir=str(tmp_path), disable_env_checker=True)
     _, info = env.reset(seed=0)
     states = [info]

@@ -565,6 +565,8 @@ class _Solver:
         taut = None if warm.taut else self._shortest(warm, warm_start, O, I, reach)
         if taut is not None and _continuous(taut.length, L0, O0, I0, O, I):
             self.diagnostics["watch_taut"] = "newton failed" if got is None else "newton jumped"
+            if seed:  # the followed branch is left for the shortest path: a side switch
+                self.diagnostics["shortcut"] = 0.0 if got is None else got.length - taut.length
             self._watched = taut
             return taut
         n, reached = 2, None
@@ -604,6 +606,8 @@ class _Solver:
         if taut is None or taut.length >= got.length - lag:
             return got
         self.diagnostics["watch_taut"] = got.length - taut.length
+        if not got.taut:  # the followed branch (a Newton root) is left for another: a side switch
+            self.diagnostics["shortcut"] = got.length - taut.length
         return taut
 
     def _shortest(self, warm: MeshWarmState, warm_start: WrapResult, O, I, below: float) -> _Settled | None:
