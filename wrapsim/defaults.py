@@ -340,3 +340,9 @@ WATCH_LENGTH_RTOL = 1e-7
 #: The distance field of an endpoint is rebuilt once that endpoint has moved from where it was
 #: computed by more than this share of the allowed lag (the bound then adds the displacement).
 WATCH_FIELD_SHARE = 0.25
+#: A cold solve also pulls taut this many local variants of the shortest graph path (paths through
+#: the nodes of least d_O + d_I off it, wrapsim/wrap/global_stage.py) and keeps the shortest: the
+#: Steiner zigzag can rank the taut-shortest path below another (pelvis: 1.6 % over the bound) ...
+GLOBAL_VARIANTS = 8
+#: ... among the nodes within this fraction of the shortest graph path's length.
+GLOBAL_VARIANT_EXCESS = 0.03

@@ -159,3 +159,59 @@ def test_pelvis_normal_motion_hands_over_where_the_lengths_meet(pelvis):
     for k in (10, 14, 17, 20):
         r = results[k]
         assert r.length <= shortest_allowance(r, bound(r.origin, r.insertion).length), k
+
+
+def test_pelvis_cold_case_finds_the_taut_shortest_variant(pelvis):
+    """bench_taut's pelvis muscle case (seed 9001) was 1.57 % over the Steiner bound: the graph's
+    shortest path (2 Steiner points per edge) pulled taut is longer than a variant 0.7 % longer in
+    the graph.  With the local variants pulled taut the cold solve is within the allowance."""
+    O = np.array([-0.07580503493880365, -0.05306852326013607, 0.026134847176965056])
+    I = np.array([-0.0525303447918327, -0.09534219434234656, 0.06721130839905366])
+    r = wrapsim.wrap(pelvis, O, I)
+    assert r.status.ok and not violations(r, pelvis)
+    assert r.length <= shortest_allowance(r, SteinerBound(pelvis)(O, I).length)
+    assert r.length <= 1.005 * SteinerBound(pelvis)(O, I).length
+
+
+def test_variants_are_distinct_paths_outside_the_bone(pelvis):
+    from invariants.geometry import triangle_distance, triangles, winding_number
+    from wrapsim.wrap.global_stage import cable_candidates
+
+    g = graph_of(pelvis)
+    T = triangles(pelvis.vertices, pelvis.faces)
+    for O, I in shell_cases(pelvis, 3, np.random.default_rng(12)):
+        best = cable_candidates(g, O, I, count=1)
+        cands = cable_candidates(g, O, I, count=1, variants=4)
+        assert 1 < len(cands) <= 5
+        assert min(c.length for c in cands) == pytest.approx(best[0].length, rel=1e-12)
+        assert len({tuple(c.nodes) for c in cands}) == len(cands)
+        for c in cands:
+            assert c.length <= best[0].length * (1 + wrapsim.defaults.GLOBAL_VARIANT_EXCESS) + 1e-12
+            assert c.length == pytest.approx(np.linalg.norm(np.diff(c.points, axis=0), axis=1).sum(), rel=1e-12)
+            t = np.linspace(0.0, 1.0, 11)[1:-1, None]
+            samples = np.concatenate([a + t * (b - a) for a, b in zip(c.points[:-1], c.points[1:])])
+            inside = winding_number(samples, T) > 0.5
+            if inside.any():
+                assert triangle_distance(samples[inside], T).max() < 1e-6 * pelvis.mean_edge_length
+
+
+def test_reroute_keeps_a_path_or_refuses_a_blocked_one(femur):
+    from wrapsim.wrap.global_stage import cable_candidates, reroute
+
+    g = graph_of(femur)
+    O, I = shell_cases(femur, 1, np.random.default_rng(3))[0]
+    c = cable_candidates(g, O, I, count=1)[0]
+    again = reroute(g, O, I, c.nodes)
+    assert again.length == pytest.approx(c.length, rel=1e-12)
+    np.testing.assert_array_equal(again.nodes, c.nodes)
+    # O moved round the bone: the first free move is clear from some places, crosses it from others
+    centre = femur.vertices.mean(axis=0)
+    x = g.nodes[c.nodes[0]]
+    outcomes = set()
+    for d in np.random.default_rng(5).normal(size=(12, 3)):
+        far = centre + 1.5 * np.linalg.norm(O - centre) * d / np.linalg.norm(d)
+        clear = segments_clear(g.V, g.F, g.centroids, g.radii, (x + 1e-9 * (far - x))[None], far[None])[0]
+        assert (reroute(g, far, I, c.nodes) is None) == (not clear)
+        outcomes.add(bool(clear))
+    assert outcomes == {True, False}
+    assert reroute(g, O, I, []) is None

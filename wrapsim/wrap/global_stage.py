@@ -433,7 +433,8 @@ def _chain(node: int, pred: np.ndarray) -> list[int]:
     return out
 
 
-def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | None = None) -> list[Candidate]:
+def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | None = None,
+                     variants: int = 0) -> list[Candidate]:
     """Candidate cable paths from O to I, shortest first.
 
     Parameters
@@ -444,6 +445,15 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
         Origin and insertion in metres, outside the solid (not checked here).
     count : int, optional
         At most this many candidates (default ``defaults.GLOBAL_CANDIDATES``).
+    variants : int
+        Also up to this many *local variants* of the shortest path: the graph
+        paths through the nodes of least ``d_O(x) + d_I(x)`` off the paths
+        already taken, within ``GLOBAL_VARIANT_EXCESS`` of the optimum.  They
+        run beside the shortest one over other edges; pulled taut
+        (:func:`polish`) one of them can be the shorter path, as the Steiner
+        zigzag ranks paths by their discretization, not by their taut length
+        (measured: a pelvis case whose shortest graph path polishes to 1.6 %
+        over a variant 0.7 % longer in the graph).
 
     Returns
     -------
@@ -501,9 +511,11 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
     path = _chain(last, p_o)[::-1]
     d_i, p_i, _, _ = bounded_dijkstra(g.indptr, g.indices, g.data, si, li, so, lo, excess)
     out = [_candidate(g, O, I, path, chord)]
-    if count == 1:
-        return out
     score = d_o + d_i
+    if variants:
+        out += _variants(g, O, I, path, score, p_o, p_i, best, chord, variants)
+    if count == 1:
+        return sorted(out, key=lambda c: c.length)
     limit = best * (1.0 + excess)
     sep = defaults.GLOBAL_SEPARATION_RTOL * g.mean_edge_length
     masked = ~(score <= limit)
@@ -532,6 +544,28 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
         out.append(_candidate(g, O, I, path, chord))
         chosen[hits] = True
     out.sort(key=lambda c: c.length)
+    return out
+
+
+def _variants(g: VisibilityGraph, O, I, path, score, p_o, p_i, best: float, chord: float, n: int) -> list:
+    """Up to n graph paths through the nodes of least score off the paths already taken (see
+    :func:`cable_candidates`), each distinct, within ``GLOBAL_VARIANT_EXCESS`` of ``best``."""
+    limit = best * (1.0 + defaults.GLOBAL_VARIANT_EXCESS)
+    near = np.flatnonzero(score <= limit)
+    used = set(path)
+    seen = {tuple(path)}
+    out = []
+    for x in near[np.argsort(score[near])]:
+        if len(out) >= n:
+            break
+        if int(x) in used:
+            continue
+        via = _chain(int(x), p_o)[::-1] + _chain(int(x), p_i)[1:]
+        used.update(via)
+        if tuple(via) in seen:
+            continue
+        seen.add(tuple(via))
+        out.append(_candidate(g, O, I, via, chord))
     return out
 
 
@@ -825,3 +859,26 @@ def field_path(graph: VisibilityGraph, field: DistanceField, Y: Any, found: tupl
         inner = inner[::-1]
     O, I = (Y, field.source) if field.at_insertion else (field.source, Y)
     return _candidate(graph, O, I, inner, float(np.linalg.norm(I - O)))
+
+
+def reroute(graph: VisibilityGraph, O: Any, I: Any, nodes: Any) -> Candidate | None:
+    """The graph path through ``nodes`` (a candidate's inner nodes) with new endpoints O and I, or
+    None when its free move from O or to I now meets a face (then it is no path outside the solid).
+
+    A warm step keeps its last taut path's nodes this way: pulled taut again
+    (:func:`polish`) it continues that path where the graph's shortest path
+    has moved to another edge sequence.
+    """
+    g = graph
+    O, I = _point("O", O), _point("I", I)
+    inner = np.asarray(nodes, np.int64)
+    if len(inner) == 0:
+        return None
+    X = g.nodes[inner[[0, -1]]]
+    ends = np.array([O, I])
+    d = ends - X
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+    starts = X + (delta / np.maximum(np.linalg.norm(d, axis=1), 1e-300))[:, None] * d
+    if not segments_clear(g.V, g.F, g.centroids, g.radii, starts, ends).all():
+        return None
+    return _candidate(g, O, I, inner, float(np.linalg.norm(I - O)))

@@ -38,7 +38,7 @@ from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of
-from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, polish
+from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, reroute, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
 from .marching import march
@@ -119,9 +119,11 @@ class MeshWarmState:
         (:func:`~wrapsim.wrap.global_stage.distance_field`) that the warm steps
         use to bound the shortest path every step; shared between steps while
         that endpoint stays near its source.
-    taut : bool
-        The path is the global stage's graph path pulled taut (no Newton root):
-        the next warm step takes the taut path again instead of Newton.
+    taut : Candidate or None
+        When the path is the global stage's graph path pulled taut (no Newton
+        root): that graph path; the next warm step takes the taut path again
+        instead of Newton, the shorter of the graph's shortest path and this
+        one through the same nodes, both pulled taut.
     """
 
     surface_keys: tuple[str, ...]
@@ -130,7 +132,7 @@ class MeshWarmState:
     contacts: tuple[Contact, ...] | None = None
     previous_contacts: tuple | None = None
     field: Any = None
-    taut: bool = False
+    taut: Any = None
 
     @property
     def surface_key(self) -> str:
@@ -317,7 +319,7 @@ class _Settled:
     failure: str
     length: float = 0.0
     segments: tuple = ()
-    taut: bool = False  # the global stage's graph path pulled taut, not a Newton root
+    taut: Any = None  # a global-stage Candidate when the path is it pulled taut, not a Newton root
 
 
 class _Solver:
@@ -544,7 +546,7 @@ class _Solver:
         seed = tuple(seed)
         O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
         reach = L0 + float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0)) * (1.0 + defaults.WARM_LIPSCHITZ_RTOL)
-        if seed and warm.taut:
+        if seed and warm.taut is not None:
             # A taut warm start (P = Q on edges: Newton's residual is degenerate there): the taut path
             # again, or the straight segment once O-I clears the obstacle.
             got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
@@ -562,7 +564,7 @@ class _Solver:
         self.diagnostics["warm_refused"] = "failed" if got is None else f"jump {got.length - L0:+.3g} m"
         # Before sub-steps: the shortest graph path pulled taut (what the watch compares with), when it
         # continues the length (typically where Newton fails from a taut warm start: P = Q on an edge).
-        taut = None if warm.taut else self._shortest(warm, warm_start, O, I, reach)
+        taut = None if warm.taut is not None else self._shortest(warm, warm_start, O, I, reach)
         if taut is not None and _continuous(taut.length, L0, O0, I0, O, I):
             self.diagnostics["watch_taut"] = "newton failed" if got is None else "newton jumped"
             if seed:  # the followed branch is left for the shortest path: a side switch
@@ -606,7 +608,7 @@ class _Solver:
         if taut is None or taut.length >= got.length - lag:
             return got
         self.diagnostics["watch_taut"] = got.length - taut.length
-        if not got.taut:  # the followed branch (a Newton root) is left for another: a side switch
+        if got.taut is None:  # the followed branch (a Newton root) is left for another: a side switch
             self.diagnostics["shortcut"] = got.length - taut.length
         return taut
 
@@ -633,20 +635,28 @@ class _Solver:
             self.diagnostics["watch_field"] = "I" if at_insertion else "O"
         self.field = field
         Y = O if field.at_insertion else I
+        candidates = []
         bound = field_bound(graph, field, Y, below - moved)
-        if bound is None:
-            return None
-        self.diagnostics["watch"] = bound[0] + moved
-        if moved > 0.0:  # the field's source is off the endpoint: the graph path ends elsewhere
-            field = distance_field(graph, I if field.at_insertion else O, at_insertion=field.at_insertion)
-            self.field = field
-            bound = field_bound(graph, field, Y)
-            if bound is None:
-                return None
-        taut = self._taut_path(polish(graph, O, I, field_path(graph, field, Y, bound)), O, I)
-        if taut is not None:
-            self.diagnostics["taut"] = True
-        return taut
+        if bound is not None:
+            self.diagnostics["watch"] = bound[0] + moved
+            if moved > 0.0:  # the field's source is off the endpoint: the graph path ends elsewhere
+                field = distance_field(graph, I if field.at_insertion else O, at_insertion=field.at_insertion)
+                self.field = field
+                bound = field_bound(graph, field, Y)
+            if bound is not None:
+                candidates.append(field_path(graph, field, Y, bound))
+        previous = warm.taut
+        if previous is not None and not (candidates and np.array_equal(candidates[0].nodes, previous.nodes)):
+            again = reroute(graph, O, I, previous.nodes)  # the last taut path's nodes: a variant kept warm
+            if again is not None:
+                candidates.append(again)
+        taut = sorted((polish(graph, O, I, c) for c in candidates), key=lambda c: c.length)
+        for cand in taut:
+            got = self._taut_path(cand, O, I)
+            if got is not None:
+                self.diagnostics["taut"] = True
+                return got
+        return None
 
     def _follow(self, contacts, L, O0, I0, O, I, k0: int, n: int):
         """Sub-steps k0 + 1 .. n of n from (O0, I0) to (O, I), from ``contacts`` (length L at sub-step k0).
@@ -824,7 +834,7 @@ class _Solver:
         # The free moves were tested against every face (global_stage.segments_clear): outside exactly.
         if path_failure(self.surfaces, O, I, segments, length, free_checked=True):
             return None
-        return _Settled(contacts, chain, "", length, segments, taut=True)
+        return _Settled(contacts, chain, "", length, segments, taut=candidate)
 
     def _march(self, index, O, I):
         """Marching on one obstacle from the surface points closest to O and I (paper §2.3)."""
@@ -858,12 +868,16 @@ class _Solver:
                 # contacts), bound what the Newton starts must reach.  The silhouette start (tangent to the
                 # interpolated normals, as Newton's residual) goes first: it converges most often.
                 graph = graph_of(surface)
-                cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
+                cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS, variants=defaults.GLOBAL_VARIANTS)
                 taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
-                for cand in taut:
+                for k, cand in enumerate(taut):  # the shortest that verifies is the taut path
                     path = self._taut_path(cand)
-                    if path is not None and (self._taut is None or path.length < self._taut.length):
+                    if path is not None:
                         self._taut = path
+                        taut = taut[k:k + defaults.GLOBAL_STARTS]
+                        break
+                else:
+                    taut = taut[:defaults.GLOBAL_STARTS]
                 silhouette = silhouette_starts(surface, O, I)
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
