@@ -37,7 +37,7 @@ from ..errors import ConvergenceError, InputError
 from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import graph_of, model_of
+from .cache import graph_of, model_of, union_graph_of
 from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, reroute, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
 from .contact_model import ContactModel
@@ -546,7 +546,7 @@ class _Solver:
         seed = tuple(seed)
         O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
         reach = L0 + float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0)) * (1.0 + defaults.WARM_LIPSCHITZ_RTOL)
-        if seed and warm.taut is not None:
+        if seed and warm.taut is not None and len(self.surfaces) == 1:
             # A taut warm start (P = Q on edges: Newton's residual is degenerate there): the taut path
             # again, or the straight segment once O-I clears the obstacle.
             got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
@@ -652,7 +652,7 @@ class _Solver:
                 candidates.append(again)
         taut = sorted((polish(graph, O, I, c) for c in candidates), key=lambda c: c.length)
         for cand in taut:
-            got = self._taut_path(cand, O, I)
+            got = self._taut_path(cand, O=O, I=I)
             if got is not None:
                 self.diagnostics["taut"] = True
                 return got
@@ -817,13 +817,13 @@ class _Solver:
             best = taut
         return best
 
-    def _taut_path(self, candidate, O=None, I=None) -> _Settled | None:
+    def _taut_path(self, candidate, offsets=(0,), O=None, I=None) -> _Settled | None:
         """A polished global-stage candidate as a verified path (None when it fails verification).
 
+        ``offsets``: over several meshes, where each surface's faces start in the union graph's;
         ``O``, ``I``: the endpoints as the caller has them (default: the candidate's own ends).
         """
-        contacts = tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)), (int(Q[0]), np.asarray(Q[1], float)))
-                         for P, Q in candidate.contacts)
+        contacts = _candidate_contacts(candidate, offsets)
         if O is None:
             O, I = candidate.points[0], candidate.points[-1]
         if not contacts:
@@ -882,8 +882,7 @@ class _Solver:
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
                 for cand in taut:
-                    yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
-                                                  (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
+                    yield "global", _candidate_contacts(cand)
                 # Then the cheap starts (Marching takes up to MARCHING_MAX_ITERATIONS evaluations).
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
@@ -899,6 +898,17 @@ class _Solver:
                 if crossing:
                     yield "crossing", tuple(crossing)
             return
+        # The global stage over all the meshes at once (one visibility graph over their union: its free
+        # moves also run from one mesh to the next); its taut paths bound the answer as on one mesh.
+        graph, offsets = union_graph_of(surfaces)
+        taut = sorted((polish(graph, O, I, c) for c in cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
+                       if c.contacts), key=lambda c: c.length)
+        for cand in taut:
+            path = self._taut_path(cand, offsets)
+            if path is not None and (self._taut is None or path.length < self._taut.length):
+                self._taut = path
+        for cand in taut:
+            yield "global", _candidate_contacts(cand, offsets)
         crossing = crossing_chain()
         if crossing:
             # Marching on each crossed obstacle alone, chained in the order O-I meets them.
@@ -908,6 +918,17 @@ class _Solver:
                 chained.append(Contact(c.obstacle, m.P, m.Q))
             yield "marching", tuple(chained)
             yield "crossing", tuple(crossing)
+
+
+def _candidate_contacts(candidate, offsets=(0,)) -> tuple[Contact, ...]:
+    """A global-stage candidate's contact segments as chain contacts; over several meshes the graph's
+    faces are the surfaces' faces stacked, surface k's first at ``offsets[k]``."""
+    out = []
+    for P, Q in candidate.contacts:
+        k = int(np.searchsorted(offsets, int(P[0]), side="right")) - 1
+        out.append(Contact(k, (int(P[0]) - offsets[k], np.asarray(P[1], float)),
+                           (int(Q[0]) - offsets[k], np.asarray(Q[1], float))))
+    return tuple(out)
 
 
 def _continuous(L: float, L_prev: float, O_prev, I_prev, O, I) -> bool:
