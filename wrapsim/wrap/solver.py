@@ -552,6 +552,8 @@ class _Solver:
             got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
             got = got or self._shortest(warm, warm_start, O, I, reach)
             if got is not None and _continuous(got.length, L0, O0, I0, O, I):
+                if got.taut is not None:
+                    self.diagnostics["taut"] = True
                 self._watched = got
                 return got
         if seed:
@@ -569,6 +571,7 @@ class _Solver:
             self.diagnostics["watch_taut"] = "newton failed" if got is None else "newton jumped"
             if seed:  # the followed branch is left for the shortest path: a side switch
                 self.diagnostics["shortcut"] = 0.0 if got is None else got.length - taut.length
+            self.diagnostics["taut"] = True
             self._watched = taut
             return taut
         n, reached = 2, None
@@ -602,12 +605,22 @@ class _Solver:
         step where another path is shorter, so the length changes by less than
         the step's bound.
         """
+        if len(self.surfaces) != 1 or self.surfaces[0].is_convex:
+            return got
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         lag = defaults.WATCH_STEP_RTOL * step + defaults.WATCH_LENGTH_RTOL * got.length
+        if got.contacts and float(np.linalg.norm(I - O)) < got.length - lag and _segment_hit(
+                self.surfaces[0], O, I) < 0:
+            # O-I clears the bone (a contact pinned at an edge can outlive that): the straight segment
+            straight = self.settle((), O, I)
+            if straight is not None:
+                self.diagnostics["shortcut"] = got.length - straight.length
+                return straight
         taut = self._shortest(warm, warm_start, O, I, got.length - lag)
         if taut is None or taut.length >= got.length - lag:
             return got
         self.diagnostics["watch_taut"] = got.length - taut.length
+        self.diagnostics["taut"] = True
         if got.taut is None:  # the followed branch (a Newton root) is left for another: a side switch
             self.diagnostics["shortcut"] = got.length - taut.length
         return taut
@@ -654,7 +667,6 @@ class _Solver:
         for cand in taut:
             got = self._taut_path(cand, O=O, I=I)
             if got is not None:
-                self.diagnostics["taut"] = True
                 return got
         return None
 
