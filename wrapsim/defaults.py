@@ -316,3 +316,15 @@ LOCATE_LEAF_FACES = 4
 #: Segment queries grow every box by this fraction of the mesh's extent, so that round-off of the
 #: slab test (~1e-16 relative) cannot drop a face that Moller-Trumbore, with closed bounds, counts.
 LOCATE_BOX_PAD_RTOL = 1e-9
+
+# --- heatfactor ---------------------------------------------------------------
+#: Nested dissection (wrapsim/geometry/ordering.py) stops cutting parts of at most this many vertices.
+#: Smaller leaves cut more (less fill, more tiny supernodes); the fill of sphere-2562's heat factor
+#: is within a few percent over 8-64 (benchmarks/bench_factor.py).
+ORDERING_LEAF_SIZE = 32
+#: Relaxed supernodes of the sparse Cholesky (wrapsim/geometry/factor.py), CHOLMOD's defaults: a
+#: supernode merges into its parent when the merged block has at most CHOLESKY_RELAX_COLUMNS[0]
+#: columns, or at most [1] columns and a fraction CHOLESKY_RELAX_ZEROS[0] of explicit zeros, or at
+#: most [2] columns and [1] zeros, or any size and [2] zeros.  Fewer, wider blocks: faster solves.
+CHOLESKY_RELAX_COLUMNS = (4, 16, 48)
+CHOLESKY_RELAX_ZEROS = (0.8, 0.1, 0.05)

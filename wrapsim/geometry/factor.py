@@ -1,28 +1,487 @@
 """Prefactored sparse Cholesky solves for the heat method's symmetric positive definite systems.
 
-Both systems of the heat method, ``M + t L`` and ``L + eps M``, are symmetric
-positive definite, so a Cholesky factor (CHOLMOD through ``cholespy``) holds
-half the non-zeros of an LU factor and solves 1.5-1.9x faster than SuperLU
-with identical results to round-off (docs/results.md, bench_factor).
+Both systems of the heat method, ``M + t L`` and ``L + eps M`` (and the
+underflow guard's ``M + t' L``), are symmetric positive definite on one
+sparsity pattern, that of the cotan Laplacian.  wrapsim factors them with its
+own supernodal Cholesky ``P A P^T = L L^T`` (numba kernels, this module) in two
+stages:
+
+*Analysis* (:class:`CholeskyAnalysis`, once per pattern): a fill-reducing
+order (nested dissection, :mod:`wrapsim.geometry.ordering`), postordered along
+the elimination tree; the column counts of L from the row subtrees; supernodes
+(runs of columns ``j, j + 1`` with ``parent(j) = j + 1`` and the same rows
+below, George & Liu 1981); each supernode's row indices; and where each entry
+of A lands in the factor.  Every matrix on the pattern shares it.
+
+*Numeric factor* (:class:`CholeskyFactor`): each supernode is a dense
+column-major block (its rows x its columns); the blocks are factored in order
+(a dense Cholesky of the block's columns), each sending its rank-k update to
+the ancestor supernodes it touches (right-looking, relative row indices by a
+merge of the two sorted row lists).
+
+*Solves* walk the supernodes once forward and once backward; within a
+supernode the row indices are gathered (or scattered) once per row, not once
+per non-zero, which is what makes a supernodal solve faster than a column by
+column one.  Several right-hand sides run together (innermost loop), which the
+distance table's batched solves use.
+
+Measured against CHOLMOD (cholespy, which fixes its own ordering and cannot
+reuse it between the two matrices) in docs/results.md, bench_factor.
 """
 
 from __future__ import annotations
 
-import cholespy
 import numpy as np
 import scipy.sparse as sp
 
+from .. import defaults
+from ..compiled import kernel
 from ..errors import InputError
+from .ordering import nested_dissection
+
+
+# -- analysis ---------------------------------------------------------------------------------------
+@kernel
+def _symbolic(indptr, indices, order, relax_cols, relax_zeros):  # pragma: no cover (compiled)
+    """Symbolic Cholesky of the symmetric pattern (indptr, indices) eliminated in ``order``
+    (new -> old), with supernodes relaxed by ``relax_cols`` (3,) and ``relax_zeros`` (3,)
+    (:data:`wrapsim.defaults.CHOLESKY_RELAX_COLUMNS`).  Returns (order postordered, supernode first columns (ns + 1,), supernode of
+    each column (n,), row pointers (ns + 1,), row indices, block pointers (ns + 1,), position of
+    each CSR entry of the pattern in the factor's values (-1: strictly upper))."""
+    n = order.shape[0]
+    inverse = np.empty(n, np.int64)
+    for k in range(n):
+        inverse[order[k]] = k
+    # Elimination tree (Liu's algorithm with path compression).
+    parent = np.full(n, -1, np.int64)
+    ancestor = np.full(n, -1, np.int64)
+    for k in range(n):
+        old = order[k]
+        for p in range(indptr[old], indptr[old + 1]):
+            i = inverse[indices[p]]
+            while i != -1 and i < k:
+                nxt = ancestor[i]
+                ancestor[i] = k
+                if nxt == -1:
+                    parent[i] = k
+                i = nxt
+    # Postorder: children before parents, each subtree contiguous.
+    head = np.full(n, -1, np.int64)
+    nxt = np.full(n, -1, np.int64)
+    for j in range(n - 1, -1, -1):
+        if parent[j] != -1:
+            nxt[j] = head[parent[j]]
+            head[parent[j]] = j
+    post = np.empty(n, np.int64)
+    stack = np.empty(n, np.int64)
+    k = 0
+    for root in range(n):
+        if parent[root] != -1:
+            continue
+        top = 0
+        stack[0] = root
+        while top >= 0:
+            v = stack[top]
+            child = head[v]
+            if child == -1:
+                top -= 1
+                post[k] = v
+                k += 1
+            else:
+                head[v] = nxt[child]
+                top += 1
+                stack[top] = child
+    relabel = np.empty(n, np.int64)
+    for k in range(n):
+        relabel[post[k]] = k
+    order2 = np.empty(n, np.int64)
+    parent2 = np.full(n, -1, np.int64)
+    for k in range(n):
+        order2[k] = order[post[k]]
+        if parent[post[k]] != -1:
+            parent2[k] = relabel[parent[post[k]]]
+    for k in range(n):
+        inverse[order2[k]] = k
+    # Column counts from the row subtrees: L(i, k) != 0 for every k on the tree paths from the
+    # columns of row i's lower entries up to i.
+    count = np.ones(n, np.int64)
+    mark = np.full(n, -1, np.int64)
+    for i in range(n):
+        mark[i] = i
+        old = order2[i]
+        for p in range(indptr[old], indptr[old + 1]):
+            k = inverse[indices[p]]
+            if k >= i:
+                continue
+            while mark[k] != i:
+                count[k] += 1
+                mark[k] = i
+                k = parent2[k]
+    # Fundamental supernodes: column j joins j - 1's when it is j - 1's parent with the same rows below.
+    head[:] = -1  # reused: the fundamental supernode of each column
+    ffirst = np.empty(n + 1, np.int64)
+    nf = 0
+    for j in range(n):
+        if j > 0 and parent2[j - 1] == j and count[j - 1] == count[j] + 1:
+            head[j] = nf - 1
+        else:
+            ffirst[nf] = j
+            head[j] = nf
+            nf += 1
+    ffirst[nf] = n
+    # Relaxed amalgamation (CHOLMOD's rule): a supernode whose last column's parent is the first
+    # column of the next one merges into it when the merged block stays small or holds few zeros.
+    group_first = np.empty(nf, np.int64)  # per group (named by its top fundamental supernode)
+    group_true = np.empty(nf, np.int64)  # non-zeros of L in the group's columns
+    group = np.empty(nf, np.int64)
+    for g in range(nf - 1, -1, -1):
+        f, last = ffirst[g], ffirst[g + 1] - 1
+        true = 0
+        for j in range(f, last + 1):
+            true += count[j]
+        top = g
+        if parent2[last] == last + 1:
+            top = group[head[last + 1]]
+            if group_first[top] == last + 1:
+                cols = ffirst[top + 1] - f
+                nrows = cols + count[ffirst[top + 1] - 1] - 1
+                dense = cols * nrows - cols * (cols - 1) // 2
+                zeros = (dense - true - group_true[top]) / dense
+                if not (cols <= relax_cols[0] or (cols <= relax_cols[1] and zeros <= relax_zeros[0])
+                        or (cols <= relax_cols[2] and zeros <= relax_zeros[1]) or zeros <= relax_zeros[2]):
+                    top = g
+            else:
+                top = g
+        group[g] = top
+        if top == g:
+            group_first[g] = f
+            group_true[g] = true
+        else:
+            group_first[top] = f
+            group_true[top] += true
+    snode = np.empty(n, np.int64)
+    first = np.empty(nf + 1, np.int64)
+    ns = 0
+    for g in range(nf):
+        if group[g] == g:
+            first[ns] = group_first[g]
+            for j in range(group_first[g], ffirst[g + 1]):
+                snode[j] = ns
+            ns += 1
+    first[ns] = n
+    first = first[:ns + 1].copy()
+    rowptr = np.zeros(ns + 1, np.int64)
+    blockptr = np.zeros(ns + 1, np.int64)
+    for s in range(ns):
+        nr = first[s + 1] - first[s] + count[first[s + 1] - 1] - 1
+        rowptr[s + 1] = rowptr[s] + nr
+        blockptr[s + 1] = blockptr[s] + nr * (first[s + 1] - first[s])
+    rows = np.empty(rowptr[ns], np.int64)
+    fill = np.empty(ns, np.int64)
+    for s in range(ns):
+        nc = first[s + 1] - first[s]
+        for c in range(nc):
+            rows[rowptr[s] + c] = first[s] + c
+        fill[s] = rowptr[s] + nc
+    # The rows below each supernode, in increasing order: row i is below supernode s when its
+    # row subtree passes s's last column.
+    mark[:] = -1
+    for i in range(n):
+        mark[i] = i
+        old = order2[i]
+        for p in range(indptr[old], indptr[old + 1]):
+            k = inverse[indices[p]]
+            if k >= i:
+                continue
+            while mark[k] != i:
+                mark[k] = i
+                s = snode[k]
+                if k == first[s + 1] - 1:
+                    rows[fill[s]] = i
+                    fill[s] += 1
+                k = parent2[k]
+    # Where every lower entry of the pattern goes in the blocks.
+    where = np.full(indices.shape[0], -1, np.int64)
+    for old in range(n):
+        i = inverse[old]
+        for p in range(indptr[old], indptr[old + 1]):
+            j = inverse[indices[p]]
+            if i < j:
+                continue
+            s = snode[j]
+            lo, hi = rowptr[s], rowptr[s + 1]
+            while lo < hi:  # binary search of i among s's rows
+                mid = (lo + hi) // 2
+                if rows[mid] < i:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            nr = rowptr[s + 1] - rowptr[s]
+            where[p] = blockptr[s] + (j - first[s]) * nr + (lo - rowptr[s])
+    return order2, first, snode, rowptr, rows, blockptr, where
+
+
+# -- numeric factor ---------------------------------------------------------------------------------
+@kernel
+def _factor(data, where, first, snode, rowptr, rows, blockptr, values):  # pragma: no cover (compiled)
+    """Supernodal right-looking Cholesky into ``values`` (the blocks, zero on entry) of the matrix
+    whose pattern entries are ``data``.  Returns -1, or the first column with a pivot that is not
+    positive (not positive definite)."""
+    for p in range(data.shape[0]):
+        if where[p] >= 0:
+            values[where[p]] += data[p]
+    ns = first.shape[0] - 1
+    maxrows = 0
+    for s in range(ns):
+        maxrows = max(maxrows, rowptr[s + 1] - rowptr[s])
+    w = np.empty(maxrows)
+    rel = np.empty(maxrows, np.int64)
+    for s in range(ns):
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        # Dense Cholesky of the block's columns (its diagonal block and the rows below).
+        for c in range(nc):
+            col = base + c * nr
+            d = values[col + c]
+            if not d > 0.0:
+                return f + c
+            d = np.sqrt(d)
+            values[col + c] = d
+            inv = 1.0 / d
+            for r in range(c + 1, nr):
+                values[col + r] *= inv
+            for c2 in range(c + 1, nc):
+                a = values[col + c2]
+                if a != 0.0:
+                    col2 = base + c2 * nr
+                    for r in range(c2, nr):
+                        values[col2 + r] -= values[col + r] * a
+        # Rank-nc update of the ancestors: rows nc.. grouped by the supernode they are columns of.
+        b = nc
+        while b < nr:
+            t = snode[rows[r0 + b]]
+            tlast = first[t + 1]
+            e = b
+            while e < nr and rows[r0 + e] < tlast:
+                e += 1
+            t0 = rowptr[t]
+            tnr = rowptr[t + 1] - t0
+            q = 0
+            for a in range(b, nr):  # relative indices: s's rows are among t's
+                row = rows[r0 + a]
+                while rows[t0 + q] < row:
+                    q += 1
+                rel[a] = q
+            for cc in range(b, e):
+                for a in range(cc, nr):
+                    w[a] = 0.0
+                for k in range(nc):
+                    col = base + k * nr
+                    lk = values[col + cc]
+                    if lk != 0.0:
+                        for a in range(cc, nr):
+                            w[a] += values[col + a] * lk
+                dst = blockptr[t] + (rows[r0 + cc] - first[t]) * tnr
+                for a in range(cc, nr):
+                    values[dst + rel[a]] -= w[a]
+            b = e
+    return -1
+
+
+@kernel
+def _solve_many(values, first, rowptr, rows, blockptr, order, B):  # pragma: no cover (compiled)
+    """``A^{-1} B`` for B (n, k): ``P^T L^-T L^-1 P B``, one forward sweep over the supernodes and
+    one backward, the loops over the k right-hand sides innermost."""
+    n, k = B.shape
+    ns = first.shape[0] - 1
+    Y = np.empty((n, k))
+    for i in range(n):
+        for t in range(k):
+            Y[i, t] = B[order[i], t]
+    maxrows = 0
+    for s in range(ns):
+        maxrows = max(maxrows, rowptr[s + 1] - rowptr[s])
+    W = np.empty((maxrows, k))
+    for s in range(ns):  # L y = P b
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        for c in range(nc):
+            for t in range(k):
+                W[c, t] = Y[f + c, t]
+        for r in range(nc, nr):
+            for t in range(k):
+                W[r, t] = 0.0
+        for c in range(nc):
+            col = base + c * nr
+            inv = 1.0 / values[col + c]
+            for t in range(k):
+                W[c, t] *= inv
+            for r in range(c + 1, nr):
+                lv = values[col + r]
+                for t in range(k):
+                    W[r, t] -= lv * W[c, t]
+        for c in range(nc):
+            for t in range(k):
+                Y[f + c, t] = W[c, t]
+        for r in range(nc, nr):
+            row = rows[r0 + r]
+            for t in range(k):
+                Y[row, t] += W[r, t]
+    for s in range(ns - 1, -1, -1):  # L^T x = y
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        for r in range(nr):
+            row = rows[r0 + r]
+            for t in range(k):
+                W[r, t] = Y[row, t]
+        for c in range(nc - 1, -1, -1):
+            col = base + c * nr
+            for r in range(c + 1, nr):
+                lv = values[col + r]
+                for t in range(k):
+                    W[c, t] -= lv * W[r, t]
+            inv = 1.0 / values[col + c]
+            for t in range(k):
+                W[c, t] *= inv
+        for c in range(nc):
+            for t in range(k):
+                Y[f + c, t] = W[c, t]
+    X = np.empty((n, k))
+    for i in range(n):
+        for t in range(k):
+            X[order[i], t] = Y[i, t]
+    return X
+
+
+@kernel
+def _solve_one(values, first, rowptr, rows, blockptr, order, b):  # pragma: no cover (compiled)
+    """``A^{-1} b`` for one right-hand side b (n,): the sweeps of :func:`_solve_many` with the loops
+    over a supernode's rows innermost (contiguous in the blocks) instead of those over the
+    right-hand sides."""
+    n = b.shape[0]
+    ns = first.shape[0] - 1
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = b[order[i]]
+    maxrows = 0
+    for s in range(ns):
+        maxrows = max(maxrows, rowptr[s + 1] - rowptr[s])
+    w = np.empty(maxrows)
+    for s in range(ns):  # L y = P b
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        for c in range(nc):
+            w[c] = y[f + c]
+        for r in range(nc, nr):
+            w[r] = 0.0
+        for c in range(nc):
+            col = base + c * nr
+            wc = w[c] / values[col + c]
+            w[c] = wc
+            for r in range(c + 1, nr):
+                w[r] -= values[col + r] * wc
+        for c in range(nc):
+            y[f + c] = w[c]
+        for r in range(nc, nr):
+            y[rows[r0 + r]] += w[r]
+    for s in range(ns - 1, -1, -1):  # L^T x = y
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        for r in range(nr):
+            w[r] = y[rows[r0 + r]]
+        for c in range(nc - 1, -1, -1):
+            col = base + c * nr
+            acc = w[c]
+            for r in range(c + 1, nr):
+                acc -= values[col + r] * w[r]
+            w[c] = acc / values[col + c]
+        for c in range(nc):
+            y[f + c] = w[c]
+    x = np.empty(n)
+    for i in range(n):
+        x[order[i]] = y[i]
+    return x
+
+
+# -- the classes ------------------------------------------------------------------------------------
+def _canonical(A: sp.spmatrix) -> sp.spmatrix:
+    """A as CSR or CSC with sorted, summed indices (A is symmetric: either form's arrays are the other's)."""
+    if A.shape[0] != A.shape[1]:
+        raise InputError(f"a Cholesky factor needs a square matrix; got shape {A.shape}")
+    C = A if sp.isspmatrix_csr(A) or sp.isspmatrix_csc(A) else sp.csr_matrix(A)
+    if not C.has_canonical_format:
+        C = C.copy()
+        C.sum_duplicates()
+    return C
+
+
+class CholeskyAnalysis:
+    """The symbolic half of a sparse Cholesky factorization, shared by every matrix on one pattern.
+
+    Parameters
+    ----------
+    A : (n, n) scipy.sparse matrix
+        Its sparsity pattern (both triangles stored) is analysed; the values are not read.
+
+    Attributes
+    ----------
+    n : int
+    order : (n,) int64
+        Elimination order (new -> old): nested dissection, postordered.
+    supernodes : int
+        How many supernodes (dense column blocks) the factor has.
+    nnz : int
+        Non-zeros of L (lower triangle with the diagonal).
+    """
+
+    def __init__(self, A: sp.spmatrix):
+        C = _canonical(A)
+        self.n = int(C.shape[0])
+        self.indptr, self.indices = C.indptr, C.indices
+        indptr = np.ascontiguousarray(C.indptr, dtype=np.int64)
+        indices = np.ascontiguousarray(C.indices, dtype=np.int64)
+        (self.order, self._first, self._snode, self._rowptr, self._rows, self._blockptr,
+         self._where) = _symbolic(indptr, indices, nested_dissection(indptr, indices),
+                                  np.array(defaults.CHOLESKY_RELAX_COLUMNS, dtype=np.int64),
+                                  np.array(defaults.CHOLESKY_RELAX_ZEROS, dtype=np.float64))
+        widths = np.diff(self._first)
+        self.supernodes = len(widths)
+        self.nnz = int(np.sum(np.diff(self._rowptr) * widths - widths * (widths - 1) // 2))
+
+    def matches(self, A: sp.spmatrix) -> bool:
+        """Whether ``A`` (CSR or CSC, canonical) has the analysed pattern."""
+        if A.shape != (self.n, self.n):
+            return False
+        if A.indices is self.indices and A.indptr is self.indptr:
+            return True
+        return bool(np.array_equal(A.indptr, self.indptr) and np.array_equal(A.indices, self.indices))
 
 
 class CholeskyFactor:
-    """``A = L L^T`` of a sparse symmetric positive definite matrix, factored once.
+    """``P A P^T = L L^T`` of a sparse symmetric positive definite matrix, factored once.
 
     Parameters
     ----------
     A : (n, n) scipy.sparse matrix
         Symmetric positive definite; both triangles must be stored (symmetry is
-        assumed, not checked: a CSR matrix is passed on as its own transpose).
+        assumed, not checked: the lower triangle is read).
+    analysis : CholeskyAnalysis, optional
+        The analysis of A's pattern, when it is shared with other matrices (made here when omitted).
 
     Notes
     -----
@@ -30,35 +489,35 @@ class CholeskyFactor:
     and returns a new array of the same shape; the input is never modified.
     """
 
-    def __init__(self, A: sp.spmatrix):
-        if A.shape[0] != A.shape[1]:
-            raise InputError(f"a Cholesky factor needs a square matrix; got shape {A.shape}")
-        # A is symmetric: the arrays of its CSR form are those of its CSC form (no conversion).
-        C = A if sp.isspmatrix_csr(A) or sp.isspmatrix_csc(A) else sp.csc_matrix(A)
-        if C.dtype != np.float64:
-            C = C.astype(np.float64)
-        if not C.has_canonical_format:
-            C = C.copy()
-            C.sum_duplicates()
-        self.n = int(C.shape[0])
-        # The arrays handed to cholespy live as long as the solver: with temporaries, glibc's
-        # MALLOC_CHECK_=3 aborted the test suite after a factorization of a voxel mesh (3 runs in 3;
-        # 0 in 3 with them kept), so cholespy evidently uses them after construction.
-        self._arrays = (C.indptr.astype(np.int32), C.indices.astype(np.int32), np.array(C.data, dtype=np.float64))
-        self._solver = cholespy.CholeskySolverD(self.n, *self._arrays, cholespy.MatrixType.CSC)
+    def __init__(self, A: sp.spmatrix, analysis: CholeskyAnalysis | None = None):
+        C = _canonical(A)
+        if analysis is None:
+            analysis = CholeskyAnalysis(C)
+        elif not analysis.matches(C):
+            raise InputError(f"the matrix must have the analysed sparsity pattern ({analysis.n} x {analysis.n}, "
+                             f"{len(analysis.indices)} entries); got {C.shape}, {C.nnz} entries")
+        self.analysis = analysis
+        self.n = analysis.n
+        a = analysis
+        self._values = np.zeros(a._blockptr[-1])
+        bad = _factor(np.ascontiguousarray(C.data, dtype=np.float64), a._where, a._first, a._snode,
+                      a._rowptr, a._rows, a._blockptr, self._values)
+        if bad >= 0:
+            raise InputError("a Cholesky factor needs a symmetric positive definite matrix; got a pivot that "
+                             f"is not positive at row {int(a.order[bad])}")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """``A^{-1} b`` for ``b`` of shape (n,) or (n, k)."""
-        b = np.ascontiguousarray(b, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
         if b.shape[0] != self.n or b.ndim not in (1, 2):
             raise InputError(f"right-hand side must have shape ({self.n},) or ({self.n}, k); got {b.shape}")
-        x = np.empty_like(b)
-        if b.ndim == 2 and b.shape[1] == 0:
-            return x
-        self._solver.solve(b, x)
-        return x
+        a = self.analysis
+        if b.ndim == 1:
+            return _solve_one(self._values, a._first, a._rowptr, a._rows, a._blockptr, a.order, b)
+        return _solve_many(self._values, a._first, a._rowptr, a._rows, a._blockptr, a.order,
+                           np.ascontiguousarray(b))
 
 
-def cholesky(A: sp.spmatrix) -> CholeskyFactor:
+def cholesky(A: sp.spmatrix, analysis: CholeskyAnalysis | None = None) -> CholeskyFactor:
     """The :class:`CholeskyFactor` of ``A`` (the default factorization of :class:`~wrapsim.geometry.heat.HeatSolver`)."""
-    return CholeskyFactor(A)
+    return CholeskyFactor(A, analysis)

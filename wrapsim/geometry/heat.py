@@ -1,7 +1,8 @@
 """Heat-method geodesic distance (Crane, Weischedel & Wardetzky 2013; paper §2.2).
 
 Three steps, both linear systems factored once per surface (sparse Cholesky,
-:mod:`wrapsim.geometry.factor`):
+:mod:`wrapsim.geometry.factor`; both matrices, and the underflow guard's, live
+on the cotan Laplacian's sparsity pattern and share one symbolic analysis):
 
 1. one backward-Euler heat step ``(M + t L) u = delta`` with ``t = c h**2``;
 2. the normalized face gradient ``X = -grad u / |grad u|``;
@@ -58,9 +59,9 @@ from scipy.sparse.csgraph import connected_components
 from .. import defaults
 from ..checks import positive
 from ..compiled import kernel
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, MeshError
 from . import operators
-from .factor import cholesky
+from .factor import CholeskyAnalysis, CholeskyFactor
 from .sources import HeatSource, OneRing
 
 __all__ = ["HeatSolver", "HeatSource"]
@@ -151,8 +152,9 @@ class HeatSolver:
         Apply the one-ring offset correction (module docstring).
     factor : callable, optional
         ``factor(A)`` returns an object whose ``solve(b)`` solves ``A x = b`` for ``b`` of shape
-        (n,) or (n, k); :func:`wrapsim.geometry.factor.cholesky` when omitted (benchmarks pass
-        SuperLU to compare).
+        (n,) or (n, k); when omitted, a :class:`~wrapsim.geometry.factor.CholeskyFactor` on one
+        :class:`~wrapsim.geometry.factor.CholeskyAnalysis` of the pattern shared by every matrix
+        (benchmarks pass SuperLU or cholespy to compare).
 
     Attributes
     ----------
@@ -178,10 +180,19 @@ class HeatSolver:
         self.V, self.F = V, F
         self.n, self.m = len(V), len(F)
         self.correct_offset = bool(correct_offset)
-        self._factor = cholesky if factor is None else factor
+        self._custom_factor = factor
+        self._analysis: CholeskyAnalysis | None = None
         ops = operators.heat_operators(V, F)
         self.L, self.M, self.G, self.D = ops["L"], ops["M"], ops["G"], ops["D"]
         self._basis, self._areas = ops["basis"], ops["areas"]
+        # Every matrix is built on L's arrays (no sparse sums): where L keeps its diagonal.
+        L = self.L
+        rows = np.repeat(np.arange(self.n), np.diff(L.indptr))
+        self._diagonal = np.flatnonzero(L.indices == rows)
+        if len(self._diagonal) != self.n:
+            raise MeshError(f"every vertex must belong to a face; got {self.n - len(self._diagonal)} of "
+                            f"{self.n} vertices in none")
+        self._rows = rows
         # The compiled pass takes one canonical type set (writable C arrays): one specialization to compile.
         self._faces = np.array(F, dtype=np.int64, order="C")
         self.ring = OneRing(V, F, pattern=self.L)
@@ -192,17 +203,17 @@ class HeatSolver:
         if count == 1:
             self.piece_times = np.array([self.t])
             self._vertex_times = None
-            shift = defaults.POISSON_SHIFT / float(self.M.sum())
-            poisson = self.L + shift * sp.diags(self.M)
+            shift = defaults.POISSON_SHIFT / float(self.M.sum()) * self.M
         else:  # each piece its own t and shift, as if it were alone (module docstring)
-            rows = labels[np.repeat(np.arange(self.n), np.diff(self.ring.indptr))]
-            edge = np.bincount(rows, weights=self.ring.lengths, minlength=count) / np.bincount(rows, minlength=count)
+            edge_rows = labels[np.repeat(np.arange(self.n), np.diff(self.ring.indptr))]
+            edge = (np.bincount(edge_rows, weights=self.ring.lengths, minlength=count)
+                    / np.bincount(edge_rows, minlength=count))
             self.piece_times = self.time_factor * edge**2
             self._vertex_times = self.piece_times[labels]
             area = np.bincount(labels, weights=self.M, minlength=count)
-            poisson = self.L + sp.diags(defaults.POISSON_SHIFT / area[labels] * self.M)
-        self._heat = {0: self._factor(self._heat_matrix(0))}
-        self._poisson = self._factor(poisson)
+            shift = defaults.POISSON_SHIFT / area[labels] * self.M
+        self._heat = {0: self._factorize(self._heat_matrix(0))}
+        self._poisson = self._factorize(self._on_pattern(L.data, shift))
         self.fallbacks_used = 0
 
     def _reached(self, source: HeatSource, u: np.ndarray) -> np.ndarray | None:
@@ -222,16 +233,30 @@ class HeatSolver:
         return self.ring.vertex(int(i))
 
     # -- the three steps -------------------------------------------------------
+    def _on_pattern(self, data: np.ndarray, diagonal: np.ndarray) -> sp.csr_matrix:
+        """The matrix with L's pattern and the values ``data`` (nnz,) plus ``diagonal`` (n,) on the diagonal."""
+        values = np.array(data, dtype=np.float64)
+        values[self._diagonal] += diagonal
+        return sp.csr_matrix((values, self.L.indices, self.L.indptr), shape=self.L.shape, copy=False)
+
+    def _factorize(self, A: sp.csr_matrix):
+        """The factor of ``A`` (L's pattern): the shared analysis' Cholesky, or the caller's ``factor``."""
+        if self._custom_factor is not None:
+            return self._custom_factor(A)
+        if self._analysis is None:
+            self._analysis = CholeskyAnalysis(A)
+        return CholeskyFactor(A, self._analysis)
+
     def _heat_matrix(self, level: int) -> sp.spmatrix:
         """``M + t L`` with ``t`` grown ``level`` times by ``defaults.HEAT_FALLBACK_GROWTH`` (per piece)."""
         growth = defaults.HEAT_FALLBACK_GROWTH**level
         if self._vertex_times is None:
-            return sp.diags(self.M) + (self.t * growth) * self.L
-        return sp.diags(self.M) + sp.diags(self._vertex_times * growth) @ self.L
+            return self._on_pattern((self.t * growth) * self.L.data, self.M)
+        return self._on_pattern((self._vertex_times * growth)[self._rows] * self.L.data, self.M)
 
     def _heat_factor(self, level: int):
         if level not in self._heat:
-            self._heat[level] = self._factor(self._heat_matrix(level))
+            self._heat[level] = self._factorize(self._heat_matrix(level))
         return self._heat[level]
 
     def _rhs(self, source: HeatSource) -> np.ndarray:
