@@ -222,6 +222,12 @@ def _symbolic(indptr, indices, order, relax_cols, relax_zeros):  # pragma: no co
 
 
 # -- numeric factor ---------------------------------------------------------------------------------
+# The inner loops index with unsigned integers (``U``): with signed ones numba adds the check for a
+# negative (wrap-around) index to every access, which keeps LLVM from vectorizing the loop (measured
+# 0.9 against 0.2 ns per entry on a dense column update).
+U = np.uint64
+
+
 @kernel
 def _factor(data, where, first, snode, rowptr, rows, blockptr, values):  # pragma: no cover (compiled)
     """Supernodal right-looking Cholesky into ``values`` (the blocks, zero on entry) of the matrix
@@ -235,29 +241,31 @@ def _factor(data, where, first, snode, rowptr, rows, blockptr, values):  # pragm
     for s in range(ns):
         maxrows = max(maxrows, rowptr[s + 1] - rowptr[s])
     w = np.empty(maxrows)
-    rel = np.empty(maxrows, np.int64)
+    rel = np.empty(maxrows, np.uint64)
     for s in range(ns):
         f = first[s]
         nc = first[s + 1] - f
         r0 = rowptr[s]
         nr = rowptr[s + 1] - r0
+        unr = U(nr)
         base = blockptr[s]
         # Dense Cholesky of the block's columns (its diagonal block and the rows below).
         for c in range(nc):
-            col = base + c * nr
-            d = values[col + c]
+            col = U(base + c * nr)
+            uc = U(c)
+            d = values[col + uc]
             if not d > 0.0:
                 return f + c
             d = np.sqrt(d)
-            values[col + c] = d
+            values[col + uc] = d
             inv = 1.0 / d
-            for r in range(c + 1, nr):
+            for r in range(uc + U(1), unr):
                 values[col + r] *= inv
             for c2 in range(c + 1, nc):
-                a = values[col + c2]
+                a = values[col + U(c2)]
                 if a != 0.0:
-                    col2 = base + c2 * nr
-                    for r in range(c2, nr):
+                    col2 = U(base + c2 * nr)
+                    for r in range(U(c2), unr):
                         values[col2 + r] -= values[col + r] * a
         # Rank-nc update of the ancestors: rows nc.. grouped by the supernode they are columns of.
         b = nc
@@ -274,99 +282,30 @@ def _factor(data, where, first, snode, rowptr, rows, blockptr, values):  # pragm
                 row = rows[r0 + a]
                 while rows[t0 + q] < row:
                     q += 1
-                rel[a] = q
+                rel[a] = U(q)
             for cc in range(b, e):
-                for a in range(cc, nr):
+                ucc = U(cc)
+                for a in range(ucc, unr):
                     w[a] = 0.0
                 for k in range(nc):
-                    col = base + k * nr
-                    lk = values[col + cc]
+                    col = U(base + k * nr)
+                    lk = values[col + ucc]
                     if lk != 0.0:
-                        for a in range(cc, nr):
+                        for a in range(ucc, unr):
                             w[a] += values[col + a] * lk
-                dst = blockptr[t] + (rows[r0 + cc] - first[t]) * tnr
-                for a in range(cc, nr):
+                dst = U(blockptr[t] + (rows[r0 + cc] - first[t]) * tnr)
+                for a in range(ucc, unr):
                     values[dst + rel[a]] -= w[a]
             b = e
     return -1
 
 
-@kernel
-def _solve_many(values, first, rowptr, rows, blockptr, order, B):  # pragma: no cover (compiled)
-    """``A^{-1} B`` for B (n, k): ``P^T L^-T L^-1 P B``, one forward sweep over the supernodes and
-    one backward, the loops over the k right-hand sides innermost."""
-    n, k = B.shape
-    ns = first.shape[0] - 1
-    Y = np.empty((n, k))
-    for i in range(n):
-        for t in range(k):
-            Y[i, t] = B[order[i], t]
-    maxrows = 0
-    for s in range(ns):
-        maxrows = max(maxrows, rowptr[s + 1] - rowptr[s])
-    W = np.empty((maxrows, k))
-    for s in range(ns):  # L y = P b
-        f = first[s]
-        nc = first[s + 1] - f
-        r0 = rowptr[s]
-        nr = rowptr[s + 1] - r0
-        base = blockptr[s]
-        for c in range(nc):
-            for t in range(k):
-                W[c, t] = Y[f + c, t]
-        for r in range(nc, nr):
-            for t in range(k):
-                W[r, t] = 0.0
-        for c in range(nc):
-            col = base + c * nr
-            inv = 1.0 / values[col + c]
-            for t in range(k):
-                W[c, t] *= inv
-            for r in range(c + 1, nr):
-                lv = values[col + r]
-                for t in range(k):
-                    W[r, t] -= lv * W[c, t]
-        for c in range(nc):
-            for t in range(k):
-                Y[f + c, t] = W[c, t]
-        for r in range(nc, nr):
-            row = rows[r0 + r]
-            for t in range(k):
-                Y[row, t] += W[r, t]
-    for s in range(ns - 1, -1, -1):  # L^T x = y
-        f = first[s]
-        nc = first[s + 1] - f
-        r0 = rowptr[s]
-        nr = rowptr[s + 1] - r0
-        base = blockptr[s]
-        for r in range(nr):
-            row = rows[r0 + r]
-            for t in range(k):
-                W[r, t] = Y[row, t]
-        for c in range(nc - 1, -1, -1):
-            col = base + c * nr
-            for r in range(c + 1, nr):
-                lv = values[col + r]
-                for t in range(k):
-                    W[c, t] -= lv * W[r, t]
-            inv = 1.0 / values[col + c]
-            for t in range(k):
-                W[c, t] *= inv
-        for c in range(nc):
-            for t in range(k):
-                Y[f + c, t] = W[c, t]
-    X = np.empty((n, k))
-    for i in range(n):
-        for t in range(k):
-            X[order[i], t] = Y[i, t]
-    return X
-
-
+# -- solves -----------------------------------------------------------------------------------------
 @kernel
 def _solve_one(values, first, rowptr, rows, blockptr, order, b):  # pragma: no cover (compiled)
-    """``A^{-1} b`` for one right-hand side b (n,): the sweeps of :func:`_solve_many` with the loops
-    over a supernode's rows innermost (contiguous in the blocks) instead of those over the
-    right-hand sides."""
+    """``A^{-1} b`` for one right-hand side b (n,): ``P^T L^-T L^-1 P b``, one forward sweep over
+    the supernodes and one backward, the loops over a block's rows innermost (the loop nest of
+    :func:`_solve_many` for k = 1 with the right-hand side loop dropped: 2.5x faster than with it)."""
     n = b.shape[0]
     ns = first.shape[0] - 1
     y = np.empty(n)
@@ -381,16 +320,17 @@ def _solve_one(values, first, rowptr, rows, blockptr, order, b):  # pragma: no c
         nc = first[s + 1] - f
         r0 = rowptr[s]
         nr = rowptr[s + 1] - r0
+        unr = U(nr)
         base = blockptr[s]
         for c in range(nc):
             w[c] = y[f + c]
         for r in range(nc, nr):
             w[r] = 0.0
         for c in range(nc):
-            col = base + c * nr
-            wc = w[c] / values[col + c]
+            col = U(base + c * nr)
+            wc = w[c] / values[col + U(c)]
             w[c] = wc
-            for r in range(c + 1, nr):
+            for r in range(U(c + 1), unr):
                 w[r] -= values[col + r] * wc
         for c in range(nc):
             y[f + c] = w[c]
@@ -401,21 +341,107 @@ def _solve_one(values, first, rowptr, rows, blockptr, order, b):  # pragma: no c
         nc = first[s + 1] - f
         r0 = rowptr[s]
         nr = rowptr[s + 1] - r0
+        unr = U(nr)
         base = blockptr[s]
         for r in range(nr):
             w[r] = y[rows[r0 + r]]
         for c in range(nc - 1, -1, -1):
-            col = base + c * nr
-            acc = w[c]
-            for r in range(c + 1, nr):
-                acc -= values[col + r] * w[r]
-            w[c] = acc / values[col + c]
+            col = U(base + c * nr)
+            # four partial sums: the additions of one dot product do not wait on each other
+            a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+            r = U(c + 1)
+            while r + U(3) < unr:
+                a0 += values[col + r] * w[r]
+                a1 += values[col + r + U(1)] * w[r + U(1)]
+                a2 += values[col + r + U(2)] * w[r + U(2)]
+                a3 += values[col + r + U(3)] * w[r + U(3)]
+                r += U(4)
+            while r < unr:
+                a0 += values[col + r] * w[r]
+                r += U(1)
+            w[c] = (w[c] - ((a0 + a1) + (a2 + a3))) / values[col + U(c)]
         for c in range(nc):
             y[f + c] = w[c]
     x = np.empty(n)
     for i in range(n):
         x[order[i]] = y[i]
     return x
+
+
+@kernel
+def _solve_many(values, first, rowptr, rows, blockptr, order, B):  # pragma: no cover (compiled)
+    """``A^{-1} B`` for B (n, k): ``P^T L^-T L^-1 P B``, one forward sweep over the supernodes and
+    one backward, the loops over the k right-hand sides innermost (rows of B contiguous)."""
+    n, k = B.shape
+    uk = U(k)
+    ns = first.shape[0] - 1
+    Y = np.empty(n * k)
+    for i in range(n):
+        src = order[i]
+        for t in range(k):
+            Y[i * k + t] = B[src, t]
+    maxrows = 0
+    for s in range(ns):
+        maxrows = max(maxrows, rowptr[s + 1] - rowptr[s])
+    W = np.empty(maxrows * k)
+    for s in range(ns):  # L y = P b
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        for i in range(nc * k):
+            W[i] = Y[f * k + i]
+        for i in range(nc * k, nr * k):
+            W[i] = 0.0
+        for c in range(nc):
+            col = base + c * nr
+            ck = U(c * k)
+            inv = 1.0 / values[col + c]
+            for t in range(uk):
+                W[ck + t] *= inv
+            for r in range(c + 1, nr):
+                lv = values[col + r]
+                rk = U(r * k)
+                for t in range(uk):
+                    W[rk + t] -= lv * W[ck + t]
+        for i in range(nc * k):
+            Y[f * k + i] = W[i]
+        for r in range(nc, nr):
+            yk = U(rows[r0 + r] * k)
+            rk = U(r * k)
+            for t in range(uk):
+                Y[yk + t] += W[rk + t]
+    for s in range(ns - 1, -1, -1):  # L^T x = y
+        f = first[s]
+        nc = first[s + 1] - f
+        r0 = rowptr[s]
+        nr = rowptr[s + 1] - r0
+        base = blockptr[s]
+        for r in range(nr):
+            yk = U(rows[r0 + r] * k)
+            rk = U(r * k)
+            for t in range(uk):
+                W[rk + t] = Y[yk + t]
+        for c in range(nc - 1, -1, -1):
+            col = base + c * nr
+            ck = U(c * k)
+            for r in range(c + 1, nr):
+                lv = values[col + r]
+                rk = U(r * k)
+                for t in range(uk):
+                    W[ck + t] -= lv * W[rk + t]
+            inv = 1.0 / values[col + c]
+            for t in range(uk):
+                W[ck + t] *= inv
+        for i in range(nc * k):
+            Y[f * k + i] = W[i]
+    X = np.empty((n, k))
+    for i in range(n):
+        dst = order[i]
+        for t in range(k):
+            X[dst, t] = Y[i * k + t]
+    return X
 
 
 # -- the classes ------------------------------------------------------------------------------------
