@@ -101,6 +101,8 @@ def test_femur_30k_is_guarded(femur, femur_30k):
     assert np.sum(small._heat_factor(0).solve(b) == 0.0) > 1000
     d = small.distance(s.heat_source(source))
     assert small.fallbacks_used == 1 and len(small._heat) > 2
+    # Every fallback heat matrix is factored on the one symbolic analysis of L's pattern.
+    assert all(f.analysis is small._poisson.analysis for f in small._heat.values())
     # Guarded: finite and not astronomically wrong (a small t is less accurate on this mesh:
     # 14 % mean deviation measured, against 2.8 % at the default t).
     assert np.all(np.isfinite(d)) and np.abs(d - robust).mean() < 0.2 * robust.mean()
@@ -207,6 +209,13 @@ def test_bad_time_factor():
     V, F = wrapsim.load_surface("sphere-162").vertices, wrapsim.load_surface("sphere-162").faces
     with pytest.raises(wrapsim.InputError, match="time_factor must be positive and finite"):
         HeatSolver(V, F, time_factor=0.0)
+
+
+def test_a_vertex_in_no_face_is_refused():
+    s = wrapsim.load_surface("sphere-162")
+    V = np.vstack([s.vertices, [[5.0, 0.0, 0.0]]])
+    with pytest.raises(wrapsim.MeshError, match=r"every vertex must belong to a face; got 1 of 163 vertices in none"):
+        HeatSolver(V, s.faces)
 
 
 def test_distance_matrix_matches_single_queries():

@@ -47,7 +47,8 @@ def _symbolic(indptr, indices, order, relax_cols, relax_zeros):  # pragma: no co
     (new -> old), with supernodes relaxed by ``relax_cols`` (3,) and ``relax_zeros`` (3,)
     (:data:`wrapsim.defaults.CHOLESKY_RELAX_COLUMNS`).  Returns (order postordered, supernode first columns (ns + 1,), supernode of
     each column (n,), row pointers (ns + 1,), row indices, block pointers (ns + 1,), position of
-    each CSR entry of the pattern in the factor's values (-1: strictly upper))."""
+    each CSR entry of the pattern in the factor's values (-1: strictly upper), non-zeros of each
+    column of L (n,))."""
     n = order.shape[0]
     inverse = np.empty(n, np.int64)
     for k in range(n):
@@ -218,7 +219,7 @@ def _symbolic(indptr, indices, order, relax_cols, relax_zeros):  # pragma: no co
                     hi = mid
             nr = rowptr[s + 1] - rowptr[s]
             where[p] = blockptr[s] + (j - first[s]) * nr + (lo - rowptr[s])
-    return order2, first, snode, rowptr, rows, blockptr, where
+    return order2, first, snode, rowptr, rows, blockptr, where, count
 
 
 # -- numeric factor ---------------------------------------------------------------------------------
@@ -471,8 +472,12 @@ class CholeskyAnalysis:
         Elimination order (new -> old): nested dissection, postordered.
     supernodes : int
         How many supernodes (dense column blocks) the factor has.
+    column_counts : (n,) int64
+        Non-zeros of each column of L (with the diagonal), from the elimination tree.
     nnz : int
-        Non-zeros of L (lower triangle with the diagonal).
+        Non-zeros of L (lower triangle with the diagonal): ``column_counts.sum()``.
+    stored : int
+        Entries the supernodal blocks hold: ``nnz`` and the explicit zeros of the relaxed supernodes.
     """
 
     def __init__(self, A: sp.spmatrix):
@@ -482,12 +487,13 @@ class CholeskyAnalysis:
         indptr = np.ascontiguousarray(C.indptr, dtype=np.int64)
         indices = np.ascontiguousarray(C.indices, dtype=np.int64)
         (self.order, self._first, self._snode, self._rowptr, self._rows, self._blockptr,
-         self._where) = _symbolic(indptr, indices, nested_dissection(indptr, indices),
+         self._where, self.column_counts) = _symbolic(indptr, indices, nested_dissection(indptr, indices),
                                   np.array(defaults.CHOLESKY_RELAX_COLUMNS, dtype=np.int64),
                                   np.array(defaults.CHOLESKY_RELAX_ZEROS, dtype=np.float64))
         widths = np.diff(self._first)
         self.supernodes = len(widths)
-        self.nnz = int(np.sum(np.diff(self._rowptr) * widths - widths * (widths - 1) // 2))
+        self.nnz = int(self.column_counts.sum())
+        self.stored = int(np.sum(np.diff(self._rowptr) * widths - widths * (widths - 1) // 2))
 
     def matches(self, A: sp.spmatrix) -> bool:
         """Whether ``A`` (CSR or CSC, canonical) has the analysed pattern."""

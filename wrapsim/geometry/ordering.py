@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import defaults
+from ..checks import positive_int
 from ..compiled import kernel
 
 
@@ -175,6 +176,6 @@ def nested_dissection(indptr: np.ndarray, indices: np.ndarray, leaf: int | None 
     (n,) int64
         ``order[k]`` is the original index of the k-th row and column eliminated.
     """
-    leaf = defaults.ORDERING_LEAF_SIZE if leaf is None else int(leaf)
+    leaf = positive_int("leaf", defaults.ORDERING_LEAF_SIZE if leaf is None else leaf)
     return _nested_dissection(np.ascontiguousarray(indptr, dtype=np.int64),
                               np.ascontiguousarray(indices, dtype=np.int64), leaf)
