@@ -13,7 +13,8 @@ Sections, each a table in docs/results.md:
    (potpourri3d's ``EdgeFlipGeodesicSolver``, shortened from the Dijkstra
    path; 8 sources x 40 targets).
 3. *Speed against potpourri3d*, interleaved in one process: build (wrapsim:
-   constructing ``HeatSolver(V, F)``: operators and two sparse Cholesky factors; potpourri3d:
+   constructing ``HeatSolver(V, F)``: operators, one symbolic analysis of L's pattern and two numeric
+   sparse Cholesky factorizations on it (wrapsim.geometry.factor); potpourri3d:
    ``MeshHeatMethodDistanceSolver``) and per-query time (wrapsim: ``Surface.distance(i)``'s work,
    ``heat.distance(parse_source(i, ...))``; potpourri3d: ``compute_distance(i)``).
    Rounds x queries, medians and IQRs; ratio = wrapsim / potpourri3d of the
@@ -63,7 +64,7 @@ from wrapsim.wrap.cases import bounding_sphere, shell_points  # noqa: E402
 
 #: Timings are CPU time of this process: the machine is shared (load 7-9 on 2 cores during the
 #: recorded runs), wall-clock medians of millisecond queries then measure the neighbours; both
-#: libraries are single-threaded here (BLAS pinned to one thread, CHOLMOD and potpourri3d serial).
+#: libraries are single-threaded here (BLAS pinned to one thread, wrapsim's factor and potpourri3d serial).
 clock = time.process_time
 
 FEMUR = Path(__file__).resolve().parents[1] / "tests" / "data" / "meshes" / "femur_r.vtp"

@@ -319,9 +319,10 @@ LOCATE_BOX_PAD_RTOL = 1e-9
 
 # --- heatfactor ---------------------------------------------------------------
 #: Nested dissection (wrapsim/geometry/ordering.py) stops cutting parts of at most this many vertices.
-#: Smaller leaves cut more (less fill, more tiny supernodes); the fill of sphere-2562's heat factor
-#: is within a few percent over 8-64 (benchmarks/bench_factor.py).
-ORDERING_LEAF_SIZE = 32
+#: Measured on the heat matrix of sphere-2562 / 10242 / 40962: non-zeros of L 75,116 / 387,634 /
+#: 1,884,292 with 8, against 81,385 / 412,444 / 1,983,088 with 32 (CHOLMOD's METIS ordering: 73,925
+#: at 2562); solves and factorizations within the noise of each other (IQRs overlap) over 8-32.
+ORDERING_LEAF_SIZE = 8
 #: Relaxed supernodes of the sparse Cholesky (wrapsim/geometry/factor.py), CHOLMOD's defaults: a
 #: supernode merges into its parent when the merged block has at most CHOLESKY_RELAX_COLUMNS[0]
 #: columns, or at most [1] columns and a fraction CHOLESKY_RELAX_ZEROS[0] of explicit zeros, or at

@@ -50,8 +50,8 @@ def test_bad_leaf_size_is_refused():
 @pytest.mark.parametrize("name", ["sphere-2562", "sphere-10242"])
 def test_fill_below_superlu_minimum_degree(name):
     """An independent ordering as the yardstick: SuperLU's multiple minimum degree on A^T + A (its L
-    holds the unit diagonal, as our count holds the diagonal).  Measured: 81,385 against 88,087 on
-    sphere-2562, 412,444 against 467,137 on sphere-10242."""
+    holds the unit diagonal, as our count holds the diagonal).  Measured: 75,116 against 88,087 on
+    sphere-2562, 387,634 against 467,137 on sphere-10242."""
     s = wrapsim.load_surface(name)
     A = (sp.diags(s.heat.M) + s.heat.t * s.heat.L).tocsc()
     ours = CholeskyAnalysis(A)
