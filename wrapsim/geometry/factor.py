@@ -540,14 +540,13 @@ class CholeskyFactor:
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """``A^{-1} b`` for ``b`` of shape (n,) or (n, k)."""
-        b = np.asarray(b, dtype=np.float64)
+        b = np.ascontiguousarray(b, dtype=np.float64)  # one compiled specialization per kernel
         if b.shape[0] != self.n or b.ndim not in (1, 2):
             raise InputError(f"right-hand side must have shape ({self.n},) or ({self.n}, k); got {b.shape}")
         a = self.analysis
         if b.ndim == 1:
             return _solve_one(self._values, a._first, a._rowptr, a._rows, a._blockptr, a.order, b)
-        return _solve_many(self._values, a._first, a._rowptr, a._rows, a._blockptr, a.order,
-                           np.ascontiguousarray(b))
+        return _solve_many(self._values, a._first, a._rowptr, a._rows, a._blockptr, a.order, b)
 
 
 def cholesky(A: sp.spmatrix, analysis: CholeskyAnalysis | None = None) -> CholeskyFactor:
