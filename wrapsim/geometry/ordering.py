@@ -19,15 +19,16 @@ from __future__ import annotations
 import numpy as np
 
 from .. import defaults
-from ..checks import positive_int
+from ..checks import number, positive_int
 from ..compiled import kernel
+from ..errors import InputError
 
 
 @kernel
-def _nested_dissection(indptr, indices, leaf):  # pragma: no cover (compiled)
+def _nested_dissection(indptr, indices, leaf, balance):  # pragma: no cover (compiled)
     """Elimination order (n,) int64, new -> old, of the symmetric pattern (indptr, indices)
     (CSR, both triangles; the diagonal is ignored); parts of at most ``leaf`` vertices keep
-    their breadth-first order."""
+    their breadth-first order; a cut leaves at least ``balance`` of a part on either side."""
     n = indptr.shape[0] - 1
     order = np.empty(n, np.int64)
     verts = np.arange(n).astype(np.int64)  # the vertices of every pending part, part by part
@@ -109,15 +110,28 @@ def _nested_dissection(indptr, indices, leaf):  # pragma: no cover (compiled)
                 level[queue[q]] = -1
                 owner[queue[q]] = -1
             continue
-        # The level where half the part lies below: its vertices that touch the level above
-        # separate the two sides.
+        # The narrowest level with at least ``balance`` of the part on either side (else the level
+        # where half the part lies below): its vertices that touch the level above separate the sides.
         half = size // 2
         mid = level[queue[half]]
         if mid == 0:
             mid = 1
         if mid >= depth:
             mid = depth - 1
-        low, high, sep = 0, 0, 0
+        for q in range(depth + 2):
+            scratch[q] = 0
+        for q in range(size):  # scratch[l + 1] = vertices at level l, then where level l starts
+            scratch[level[queue[q]] + 1] += 1
+        for q in range(1, depth + 2):
+            scratch[q] += scratch[q - 1]
+        least = scratch[mid + 1] - scratch[mid]
+        for lv in range(1, depth):
+            width = scratch[lv + 1] - scratch[lv]
+            if (width < least and scratch[lv] >= balance * size
+                    and size - scratch[lv + 1] >= balance * size):
+                least = width
+                mid = lv
+        low, high = 0, 0
         for q in range(size):
             v = queue[q]
             lv = level[v]
@@ -133,7 +147,6 @@ def _nested_dissection(indptr, indices, leaf):  # pragma: no cover (compiled)
                         touches = True
                         break
                 if touches:
-                    sep += 1
                     level[v] = -2  # separator mark
                 else:
                     low += 1
@@ -159,7 +172,8 @@ def _nested_dissection(indptr, indices, leaf):  # pragma: no cover (compiled)
     return order
 
 
-def nested_dissection(indptr: np.ndarray, indices: np.ndarray, leaf: int | None = None) -> np.ndarray:
+def nested_dissection(indptr: np.ndarray, indices: np.ndarray, leaf: int | None = None,
+                      balance: float | None = None) -> np.ndarray:
     """Fill-reducing elimination order of a symmetric sparsity pattern (module docstring).
 
     Parameters
@@ -170,6 +184,9 @@ def nested_dissection(indptr: np.ndarray, indices: np.ndarray, leaf: int | None 
     leaf : int, optional
         Parts of at most this many vertices are not cut further
         (``defaults.ORDERING_LEAF_SIZE`` when omitted).
+    balance : float, optional
+        A cut is the narrowest level set with at least this fraction of the part on either side
+        (``defaults.ORDERING_BALANCE`` when omitted; 0.5 cuts at the median level).
 
     Returns
     -------
@@ -177,5 +194,8 @@ def nested_dissection(indptr: np.ndarray, indices: np.ndarray, leaf: int | None 
         ``order[k]`` is the original index of the k-th row and column eliminated.
     """
     leaf = positive_int("leaf", defaults.ORDERING_LEAF_SIZE if leaf is None else leaf)
+    balance = number("balance", defaults.ORDERING_BALANCE if balance is None else balance)
+    if not 0.0 <= balance <= 0.5:
+        raise InputError(f"balance must be between 0 and 0.5; got {balance!r}")
     return _nested_dissection(np.ascontiguousarray(indptr, dtype=np.int64),
-                              np.ascontiguousarray(indices, dtype=np.int64), leaf)
+                              np.ascontiguousarray(indices, dtype=np.int64), leaf, balance)
