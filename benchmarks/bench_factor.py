@@ -144,7 +144,8 @@ def main() -> None:
                        for i, d in zip(sources, reference))
             ana = median_iqr(t[k]["analysis"]) if t[k]["analysis"] else "-"
             lines.append(f"| {name} | {k} | {ana} | {median_iqr(t[k]['factor'])} | {median_iqr(t[k]['one'])} "
-                         f"| {median_iqr(t[k]['batch'])} | {np.median(t[k]['one']) / ref:.2f} | {nnz[k]} | {diff:.1e} |")
+                         f"| {median_iqr(t[k]['batch'])} | {np.median(t[k]['one']) / ref:.2f} | {nnz[k]} "
+                         f"| {diff:.1e} |")
             print(lines[-1], flush=True)
     lines += ["", f"Times are CPU time of the process (`time.process_time`); load average {os.getloadavg()[0]:.1f} "
               f"at the end; total run {time.perf_counter() - start:.0f} s wall" + (" (--quick)" if args.quick else "") + "."]

@@ -10,8 +10,10 @@ stages:
 order (nested dissection, :mod:`wrapsim.geometry.ordering`), postordered along
 the elimination tree; the column counts of L from the row subtrees; supernodes
 (runs of columns ``j, j + 1`` with ``parent(j) = j + 1`` and the same rows
-below, George & Liu 1981); each supernode's row indices; and where each entry
-of A lands in the factor.  Every matrix on the pattern shares it.
+below), relaxed by CHOLMOD's rule (a supernode merges into its parent when the
+merged block stays narrow or holds few explicit zeros,
+``defaults.CHOLESKY_RELAX_COLUMNS``); each supernode's row indices; and where
+each entry of A lands in the factor.  Every matrix on the pattern shares it.
 
 *Numeric factor* (:class:`CholeskyFactor`): each supernode is a dense
 column-major block (its rows x its columns); the blocks are factored in order
@@ -25,8 +27,11 @@ per non-zero, which is what makes a supernodal solve faster than a column by
 column one.  Several right-hand sides run together (innermost loop), which the
 distance table's batched solves use.
 
-Measured against CHOLMOD (cholespy, which fixes its own ordering and cannot
-reuse it between the two matrices) in docs/results.md, bench_factor.
+Why not CHOLMOD (through cholespy, wrapsim's factorization before): it redoes
+its ordering in every factorization (about half of its 10 ms per matrix on the
+2562-vertex sphere) and cannot share it between matrices of one pattern.  Here
+the analysis is ~3 ms and each numeric factorization ~1.2 ms there; solves are
+1.2-1.3x CHOLMOD's, distances the same to 1e-14 (docs/results.md, bench_factor).
 """
 
 from __future__ import annotations
@@ -45,10 +50,10 @@ from .ordering import nested_dissection
 def _symbolic(indptr, indices, order, relax_cols, relax_zeros):  # pragma: no cover (compiled)
     """Symbolic Cholesky of the symmetric pattern (indptr, indices) eliminated in ``order``
     (new -> old), with supernodes relaxed by ``relax_cols`` (3,) and ``relax_zeros`` (3,)
-    (:data:`wrapsim.defaults.CHOLESKY_RELAX_COLUMNS`).  Returns (order postordered, supernode first columns (ns + 1,), supernode of
-    each column (n,), row pointers (ns + 1,), row indices, block pointers (ns + 1,), position of
-    each CSR entry of the pattern in the factor's values (-1: strictly upper), non-zeros of each
-    column of L (n,))."""
+    (``defaults.CHOLESKY_RELAX_COLUMNS``, ``CHOLESKY_RELAX_ZEROS``).  Returns (order postordered,
+    supernode first columns (ns + 1,), supernode of each column (n,), row pointers (ns + 1,), row
+    indices, block pointers (ns + 1,), position of each CSR entry of the pattern in the factor's
+    values (-1: strictly upper), non-zeros of each column of L (n,))."""
     n = order.shape[0]
     inverse = np.empty(n, np.int64)
     for k in range(n):
@@ -486,10 +491,10 @@ class CholeskyAnalysis:
         self.indptr, self.indices = C.indptr, C.indices
         indptr = np.ascontiguousarray(C.indptr, dtype=np.int64)
         indices = np.ascontiguousarray(C.indices, dtype=np.int64)
-        (self.order, self._first, self._snode, self._rowptr, self._rows, self._blockptr,
-         self._where, self.column_counts) = _symbolic(indptr, indices, nested_dissection(indptr, indices),
-                                  np.array(defaults.CHOLESKY_RELAX_COLUMNS, dtype=np.int64),
-                                  np.array(defaults.CHOLESKY_RELAX_ZEROS, dtype=np.float64))
+        relax_cols = np.array(defaults.CHOLESKY_RELAX_COLUMNS, dtype=np.int64)
+        relax_zeros = np.array(defaults.CHOLESKY_RELAX_ZEROS, dtype=np.float64)
+        (self.order, self._first, self._snode, self._rowptr, self._rows, self._blockptr, self._where,
+         self.column_counts) = _symbolic(indptr, indices, nested_dissection(indptr, indices), relax_cols, relax_zeros)
         widths = np.diff(self._first)
         self.supernodes = len(widths)
         self.nnz = int(self.column_counts.sum())
@@ -550,5 +555,5 @@ class CholeskyFactor:
 
 
 def cholesky(A: sp.spmatrix, analysis: CholeskyAnalysis | None = None) -> CholeskyFactor:
-    """The :class:`CholeskyFactor` of ``A`` (the default factorization of :class:`~wrapsim.geometry.heat.HeatSolver`)."""
+    """The :class:`CholeskyFactor` of ``A``, on ``analysis`` when given (else on its own analysis)."""
     return CholeskyFactor(A, analysis)
