@@ -328,14 +328,14 @@ ANALYTIC_NEWTON_ROUNDOFF_RATIO = 0.25
 
 # --- heatfactor ---------------------------------------------------------------
 #: Nested dissection (wrapsim/geometry/ordering.py) stops cutting parts of at most this many vertices.
-#: Measured on the heat matrix of sphere-2562 / 10242 / 40962 (median cuts): non-zeros of L 75,116 /
+#: Measured on the heat matrix of sphere-2562 / 10242 / 40962 (median cuts, 3 searches): nnz(L) 75,116 /
 #: 387,634 / 1,884,292 with 8, against 81,385 / 412,444 / 1,983,088 with 32; solves and
 #: factorizations within the noise of each other (IQRs overlap) over 8-32.
 ORDERING_LEAF_SIZE = 8
 #: ... and cuts a part at its narrowest breadth-first level with at least this fraction of the part on
-#: either side (0.5: always the median level).  Non-zeros of L, 0.5 / 0.3 / 0.2: sphere-2562 75,116 /
-#: 72,920 / 75,650 (CHOLMOD's METIS order 73,925), sphere-40962 1.88 / 1.79 / 1.87 M, femur x16
-#: (7266 vertices) 268 / 244 / 235 k (SuperLU's minimum degree 232 k), femur x64 1.34 / 1.19 / 1.15 M.
+#: either side (0.5: always the median level).  Non-zeros of L, 0.5 / 0.3 / 0.2: sphere-2562 76.3 /
+#: 74.2 / 75.9 k (CHOLMOD's METIS order 73.9 k), sphere-40962 1.93 / 1.81 / 1.88 M, femur x16 (7266
+#: vertices) 244 / 229 / 228 k (SuperLU's minimum degree 232 k), femur x64 1.24 / 1.15 / 1.16 M.
 ORDERING_BALANCE = 0.3
 #: Relaxed supernodes of the sparse Cholesky (wrapsim/geometry/factor.py), CHOLMOD's defaults: a
 #: supernode merges into its parent when the merged block has at most CHOLESKY_RELAX_COLUMNS[0]

@@ -90,8 +90,8 @@ def test_a_cut_takes_the_narrowest_balanced_level():
 @pytest.mark.parametrize("name", ["sphere-2562", "sphere-10242"])
 def test_fill_below_superlu_minimum_degree(name):
     """An independent ordering as the yardstick: SuperLU's multiple minimum degree on A^T + A (its L
-    holds the unit diagonal, as our count holds the diagonal).  Measured: 72,920 against 88,087 on
-    sphere-2562, 365,340 against 467,137 on sphere-10242."""
+    holds the unit diagonal, as our count holds the diagonal).  Measured: 74,181 against 88,087 on
+    sphere-2562, 373,413 against 467,137 on sphere-10242."""
     s = wrapsim.load_surface(name)
     A = (sp.diags(s.heat.M) + s.heat.t * s.heat.L).tocsc()
     ours = CholeskyAnalysis(A)

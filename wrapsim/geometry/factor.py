@@ -190,22 +190,23 @@ def _symbolic(indptr, indices, order, relax_cols, relax_zeros):  # pragma: no co
             rows[rowptr[s] + c] = first[s] + c
         fill[s] = rowptr[s] + nc
     # The rows below each supernode, in increasing order: row i is below supernode s when its
-    # row subtree passes s's last column.
+    # row subtree passes s (whose columns form a path of the tree: the walk jumps to s's last).
     mark[:] = -1
     for i in range(n):
-        mark[i] = i
         old = order2[i]
         for p in range(indptr[old], indptr[old + 1]):
             k = inverse[indices[p]]
             if k >= i:
                 continue
-            while mark[k] != i:
-                mark[k] = i
+            while True:
                 s = snode[k]
-                if k == first[s + 1] - 1:
-                    rows[fill[s]] = i
-                    fill[s] += 1
-                k = parent2[k]
+                last = first[s + 1] - 1
+                if last >= i or mark[last] == i:  # i's own supernode, or walked already
+                    break
+                mark[last] = i
+                rows[fill[s]] = i
+                fill[s] += 1
+                k = parent2[last]
     # Where every lower entry of the pattern goes in the blocks.
     where = np.full(indices.shape[0], -1, np.int64)
     for old in range(n):

@@ -51,11 +51,12 @@ def _nested_dissection(indptr, indices, leaf, balance):  # pragma: no cover (com
         for q in range(start, start + size):
             owner[verts[q]] = stamp
         # Breadth-first search from the first vertex, then again from the farthest vertex of
-        # least degree while that lengthens the search (a pseudo-peripheral start).
+        # least degree when that lengthens the search (a pseudo-peripheral start; a third search
+        # cost 40 % more time for 1-2 % less fill on the spheres and 4-6 % more on the femur).
         root = verts[start]
         depth = -1
         reached = 0
-        for sweep in range(3):
+        for sweep in range(2):
             queue[0] = root
             level[root] = 0
             head, tail = 0, 1
@@ -70,7 +71,7 @@ def _nested_dissection(indptr, indices, leaf, balance):  # pragma: no cover (com
                         tail += 1
             reached = tail
             new_depth = level[queue[tail - 1]]
-            if reached < size or sweep == 2 or new_depth <= depth:
+            if reached < size or sweep == 1 or new_depth <= depth:
                 depth = new_depth
                 break
             depth = new_depth
