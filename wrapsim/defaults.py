@@ -340,6 +340,8 @@ ORDERING_BALANCE = 0.3
 #: Relaxed supernodes of the sparse Cholesky (wrapsim/geometry/factor.py), CHOLMOD's defaults: a
 #: supernode merges into its parent when the merged block has at most CHOLESKY_RELAX_COLUMNS[0]
 #: columns, or at most [1] columns and a fraction CHOLESKY_RELAX_ZEROS[0] of explicit zeros, or at
-#: most [2] columns and [1] zeros, or any size and [2] zeros.  Fewer, wider blocks: faster solves.
+#: most [2] columns and [1] zeros, or any size and [2] zeros.  Fewer, wider blocks: faster solves
+#: (2.5x against none on sphere-2562); tighter (2, 8, 32) / (0.3, 0.03, 0.01) stores 10 % fewer zeros
+#: at the same solve and factor times (sphere-2562 to 40962, femur x16; medians within the IQRs).
 CHOLESKY_RELAX_COLUMNS = (4, 16, 48)
 CHOLESKY_RELAX_ZEROS = (0.8, 0.1, 0.05)
