@@ -10,7 +10,7 @@ solver code shared):
    invalidity; excess of the length L over the Steiner-graph upper bound B
    (L / B - 1: median, max, % of ok cases above 0.5 %, % above the
    allowance B (1 + 0.005) + 0.01 G); geodesic error against the exact
-   polyhedral geodesic (edge flips); ms per cold solve.
+   polyhedral geodesic (the shorter of potpourri3d's edge flips and pygeodesic's exact MMP); ms per cold solve.
 2. *Warm motions*: from the cold contact results in turn, the origin moves
    along the paper's tangent, normal and bitangent motions in 1 cm steps
    (0.5 m/s, 0.02 s), each warm-started from the previous ok result, until
@@ -114,7 +114,8 @@ def cold_table(per_bone: dict, surfaces: dict) -> str:
         "of parts).  *excess* = L / B - 1 over the ok cases, B the Steiner-graph bound (3 points per "
         "edge; every graph path is a path outside the bone); *> allowance* = L > B (1 + 0.005) + 0.01 G "
         "(G the geodesic length: the heat method's 1 % error).  *geodesic error* = |G_k - exact_k| / "
-        "exact_k per contact segment against potpourri3d's edge-flip geodesic (segments with exact "
+        "exact_k per contact segment against the exact polyhedral geodesic (the shorter of potpourri3d's edge-flip "
+        "geodesic and pygeodesic's exact MMP one; segments with exact "
         "geodesic ≥ 1 mm).  Issue 9's targets: 100 % ok and valid, 0 % above 0.5 %, geodesic ≤ 1 %.",
         "",
         "| bone (vertices) | cases shell + muscle | statuses | ok % | valid % of all | invalid: kinds "
