@@ -433,7 +433,8 @@ def _chain(node: int, pred: np.ndarray) -> list[int]:
     return out
 
 
-def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | None = None) -> list[Candidate]:
+def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | None = None,
+                     variants: int = 0) -> list[Candidate]:
     """Candidate cable paths from O to I, shortest first.
 
     Parameters
@@ -444,6 +445,15 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
         Origin and insertion in metres, outside the solid (not checked here).
     count : int, optional
         At most this many candidates (default ``defaults.GLOBAL_CANDIDATES``).
+    variants : int
+        Also up to this many *local variants* of the shortest path: the graph
+        paths through the nodes of least ``d_O(x) + d_I(x)`` off the paths
+        already taken, within ``GLOBAL_VARIANT_EXCESS`` of the optimum.  They
+        run beside the shortest one over other edges; pulled taut
+        (:func:`polish`) one of them can be the shorter path, as the Steiner
+        zigzag ranks paths by their discretization, not by their taut length
+        (measured: a pelvis case whose shortest graph path polishes to 1.6 %
+        over a variant 0.7 % longer in the graph).
 
     Returns
     -------
@@ -501,9 +511,11 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
     path = _chain(last, p_o)[::-1]
     d_i, p_i, _, _ = bounded_dijkstra(g.indptr, g.indices, g.data, si, li, so, lo, excess)
     out = [_candidate(g, O, I, path, chord)]
-    if count == 1:
-        return out
     score = d_o + d_i
+    if variants:
+        out += _variants(g, O, I, path, score, p_o, p_i, best, chord, variants)
+    if count == 1:
+        return sorted(out, key=lambda c: c.length)
     limit = best * (1.0 + excess)
     sep = defaults.GLOBAL_SEPARATION_RTOL * g.mean_edge_length
     masked = ~(score <= limit)
@@ -532,6 +544,28 @@ def cable_candidates(graph: VisibilityGraph, O: Any, I: Any, *, count: int | Non
         out.append(_candidate(g, O, I, path, chord))
         chosen[hits] = True
     out.sort(key=lambda c: c.length)
+    return out
+
+
+def _variants(g: VisibilityGraph, O, I, path, score, p_o, p_i, best: float, chord: float, n: int) -> list:
+    """Up to n graph paths through the nodes of least score off the paths already taken (see
+    :func:`cable_candidates`), each distinct, within ``GLOBAL_VARIANT_EXCESS`` of ``best``."""
+    limit = best * (1.0 + defaults.GLOBAL_VARIANT_EXCESS)
+    near = np.flatnonzero(score <= limit)
+    used = set(path)
+    seen = {tuple(path)}
+    out = []
+    for x in near[np.argsort(score[near])]:
+        if len(out) >= n:
+            break
+        if int(x) in used:
+            continue
+        via = _chain(int(x), p_o)[::-1] + _chain(int(x), p_i)[1:]
+        used.update(via)
+        if tuple(via) in seen:
+            continue
+        seen.add(tuple(via))
+        out.append(_candidate(g, O, I, via, chord))
     return out
 
 
@@ -696,3 +730,155 @@ def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Cand
                 return polished
         step *= 0.5
     return candidate
+
+
+# --------------------------------------------------------------------------- warm steps: a per-step bound
+class DistanceField(NamedTuple):
+    """Graph distances from one endpoint to every node (:func:`distance_field`).
+
+    Attributes
+    ----------
+    source : (3,) float64
+        The endpoint the distances are measured from.
+    at_insertion : bool
+        Whether ``source`` is the cable's insertion I (else its origin O).
+    dist : (N,) float64
+        Length of the shortest graph path from ``source`` to each node (inf where the graph
+        does not reach).
+    pred : (N,) int64
+        The node before each node on that path (-1 at the nodes joined to ``source`` by a free move).
+    """
+
+    source: np.ndarray
+    at_insertion: bool
+    dist: np.ndarray
+    pred: np.ndarray
+
+
+def distance_field(graph: VisibilityGraph, X: Any, *, at_insertion: bool) -> DistanceField:
+    """The graph distances from endpoint X (outside the solid) to every node.
+
+    One unbounded Dijkstra search from the nodes X sees by a free move that
+    crosses no face (the same moves :func:`cable_candidates` uses).  With the
+    field of I, :func:`field_path` gives the shortest graph path from any
+    other point O in a few segment tests: what a warm step uses to know,
+    every step, whether a path shorter than the followed branch exists.
+    """
+    g = graph
+    X = _point("X", X)
+    moves = _FreeMoves(g, X)
+    moves.check_all()
+    src, length = moves.usable(verified=True)
+    if len(src) == 0:
+        return DistanceField(X, bool(at_insertion), np.full(g.n_nodes, np.inf), np.full(g.n_nodes, -1, np.int64))
+    dist, pred, _, _ = bounded_dijkstra(g.indptr, g.indices, g.data, src, length, np.zeros(0, np.int64),
+                                        np.zeros(0), 0.0)
+    return DistanceField(X, bool(at_insertion), dist, pred)
+
+
+def field_bound(graph: VisibilityGraph, field: DistanceField, Y: Any, below: float = np.inf
+                ) -> tuple[float, int] | None:
+    """The shortest graph path between Y and the field's source, if shorter than ``below``.
+
+    Over the nodes x on the contour seen from Y whose free move to Y crosses
+    no face, the least ``|Y - x| + field.dist[x]``: the length of a valid path
+    outside the solid, so an upper bound on the shortest cable.  Only the
+    nodes whose total is below ``below`` are looked at, in order of increasing
+    total, so the first clear move gives the answer.
+
+    Returns
+    -------
+    (length, node) or None
+        None when no such path is shorter than ``below``.
+    """
+    g = graph
+    Y = _point("Y", Y)
+    tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
+    nodes, total = _field_candidates(g.nodes, field.dist, g.node_faces, g.face_normals, g.face_offsets, Y,
+                                     float(below), tol)
+    if len(nodes) == 0:
+        return None
+    order = np.argsort(total)
+    nodes, total = nodes[order], total[order]
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+    chunk = defaults.WATCH_MOVE_CHUNK
+    for lo in range(0, len(nodes), chunk):
+        part = nodes[lo:lo + chunk]
+        x = g.nodes[part]
+        d = Y - x
+        start = x + (delta / np.maximum(np.linalg.norm(d, axis=1), 1e-300))[:, None] * d
+        clear = segments_clear(g.V, g.F, g.centroids, g.radii, start, np.broadcast_to(Y, start.shape))
+        if clear.any():
+            k = int(np.argmax(clear))
+            return float(total[lo + k]), int(part[k])
+    return None
+
+
+@kernel
+def _field_candidates(nodes, dist, node_faces, face_normals, face_offsets, Y, below, tol):  # pragma: no cover
+    """The nodes on the contour seen from Y (as :func:`_contour_mask`) with |Y - x| + dist[x] < below,
+    and those totals (compiled: one pass over the nodes)."""
+    n = nodes.shape[0]
+    out = np.empty(n, np.int64)
+    tot = np.empty(n)
+    count = 0
+    for i in range(n):
+        if not dist[i] < below:
+            continue
+        dx, dy, dz = nodes[i, 0] - Y[0], nodes[i, 1] - Y[1], nodes[i, 2] - Y[2]
+        t = dist[i] + np.sqrt(dx * dx + dy * dy + dz * dz)
+        if not t < below:
+            continue
+        big, small = -np.inf, np.inf
+        for c in range(node_faces.shape[1]):
+            f = node_faces[i, c]
+            if f < 0:
+                continue
+            h = (face_normals[f, 0] * Y[0] + face_normals[f, 1] * Y[1] + face_normals[f, 2] * Y[2]
+                 - face_offsets[f])
+            big = max(big, h)
+            small = min(small, h)
+        if big >= -tol and small <= tol:
+            out[count] = i
+            tot[count] = t
+            count += 1
+    return out[:count], tot[:count]
+
+
+def field_path(graph: VisibilityGraph, field: DistanceField, Y: Any, found: tuple | None = None
+               ) -> Candidate | None:
+    """The shortest graph path between Y and the field's source (:func:`field_bound`) as a
+    :class:`Candidate` from O to I (Y is the other endpoint); None when there is none.
+    ``found``: what :func:`field_bound` returned for Y, when the caller has it."""
+    Y = _point("Y", Y)
+    found = field_bound(graph, field, Y) if found is None else found
+    if found is None:
+        return None
+    inner = _chain(found[1], field.pred)
+    if not field.at_insertion:
+        inner = inner[::-1]
+    O, I = (Y, field.source) if field.at_insertion else (field.source, Y)
+    return _candidate(graph, O, I, inner, float(np.linalg.norm(I - O)))
+
+
+def reroute(graph: VisibilityGraph, O: Any, I: Any, nodes: Any) -> Candidate | None:
+    """The graph path through ``nodes`` (a candidate's inner nodes) with new endpoints O and I, or
+    None when its free move from O or to I now meets a face (then it is no path outside the solid).
+
+    A warm step keeps its last taut path's nodes this way: pulled taut again
+    (:func:`polish`) it continues that path where the graph's shortest path
+    has moved to another edge sequence.
+    """
+    g = graph
+    O, I = _point("O", O), _point("I", I)
+    inner = np.asarray(nodes, np.int64)
+    if len(inner) == 0:
+        return None
+    X = g.nodes[inner[[0, -1]]]
+    ends = np.array([O, I])
+    d = ends - X
+    delta = defaults.GLOBAL_SEGMENT_SHIFT_RTOL * g.mean_edge_length
+    starts = X + (delta / np.maximum(np.linalg.norm(d, axis=1), 1e-300))[:, None] * d
+    if not segments_clear(g.V, g.F, g.centroids, g.radii, starts, ends).all():
+        return None
+    return _candidate(g, O, I, inner, float(np.linalg.norm(I - O)))
