@@ -28,8 +28,10 @@ Failures
 
 The loop
     :func:`solve_cable` is the one per-cable step and :func:`solve_cables`
-    the loop over it; a compiled loop over a surface's arrays can replace
-    :func:`solve_cables` without touching validation or the result.
+    the loop over it.  On one convex mesh, the warm steps of all cables run in
+    one kernel call (:func:`wrapsim.wrap.solver.compiled_warm_steps`), and only
+    the cables it hands back go through :func:`solve_cable`: the result of each
+    is the one ``wrap`` gives (``wrap`` runs the same kernel for one cable).
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ from .checks import points
 from .errors import ConvergenceError, InputError
 from .mesh.surface import Surface
 from .result import Status, WrapResult
+from .wrap.solver import compiled_warm_steps
 
 
 #: Characters of the longest status value (the dtype of :attr:`BatchResult.statuses`).
@@ -262,8 +265,20 @@ def solve_cable(obstacle: Any, index: int, origin: np.ndarray, insertion: np.nda
 
 def solve_cables(obstacle: Any, origins: np.ndarray, insertions: np.ndarray,
                  warm_starts: Sequence[WrapResult | None], hints: Sequence[Any], options: dict) -> list[WrapResult]:
-    """The batch loop: :func:`solve_cable` for every cable, in order (the part a compiled loop can replace)."""
-    return [solve_cable(obstacle, k, origins[k], insertions[k], warm_starts[k], hints[k], options)
+    """The batch loop: :func:`solve_cable` for every cable, in order.
+
+    Warm steps on one convex mesh run in one compiled call for all cables
+    (:func:`wrapsim.wrap.solver.compiled_warm_steps`, the same kernel a single
+    warm :func:`wrapsim.wrap` runs); a cable it hands back (no contacts to
+    follow, a topology change, a failed Newton, ...) is solved by
+    :func:`solve_cable`, as every cable is on other obstacles.
+    """
+    surface = obstacle[0] if isinstance(obstacle, (list, tuple)) and len(obstacle) == 1 else obstacle
+    done: Sequence[WrapResult | None] = (None,) * len(origins)
+    if isinstance(surface, Surface) and any(w is not None for w in warm_starts) and all(h is None for h in hints):
+        done = compiled_warm_steps(surface, origins, insertions, warm_starts, options) or done
+    return [done[k] if done[k] is not None else
+            solve_cable(obstacle, k, origins[k], insertions[k], warm_starts[k], hints[k], options)
             for k in range(len(origins))]
 
 

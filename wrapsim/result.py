@@ -119,14 +119,16 @@ class ContactPoint:
         return np.cross(self.tangent, self.normal)
 
     @classmethod
-    def _unchecked(cls, xyz: np.ndarray, normal: np.ndarray, tangent: np.ndarray) -> "ContactPoint":
-        """A point from read-only float64 (3,) arrays, taken as they are (no copy, no check).
+    def _unchecked(cls, xyz: np.ndarray, normal: np.ndarray, tangent: np.ndarray, face: int | None = None,
+                   bary: np.ndarray | None = None) -> "ContactPoint":
+        """A point from read-only float64 (3,) arrays (and an int face), taken as they are (no copy,
+        no check).
 
         For solvers on their warm path, which hand over arrays nobody else
         writes to; everyone else uses the constructor.
         """
         obj = object.__new__(cls)
-        obj.__dict__.update(xyz=xyz, normal=normal, tangent=tangent, face=None, bary=None)
+        obj.__dict__.update(xyz=xyz, normal=normal, tangent=tangent, face=face, bary=bary)
         return obj
 
 

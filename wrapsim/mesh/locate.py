@@ -323,6 +323,44 @@ def _crossings(V, F, boxes, nodes, order, pad, a0, a1, a2, d0, d1, d2):
 
 
 @kernel
+def _lowest_hit(V, F, boxes, nodes, order, pad, a0, a1, a2, d0, d1, d2):
+    """The lowest-numbered face the closed segment a + t d touches, or -1 (the first of
+    :func:`_crossings`, without collecting the others)."""
+    best = -1
+    stack = np.empty(128, np.int64)  # a median split is balanced: depth <= log2(m) + 1 < 128
+    stack[0], top = 0, 1
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        if not _box_meets(boxes, node, pad, a0, a1, a2, d0, d1, d2):
+            continue
+        if nodes[node, 0] < 0:
+            s = nodes[node, 1]
+            for i in range(s, s + nodes[node, 2]):
+                f = order[i]
+                if (best < 0 or f < best) and _segment_meets(V, F, f, a0, a1, a2, d0, d1, d2):
+                    best = f
+            continue
+        stack[top], stack[top + 1] = nodes[node, 0] + 1, nodes[node, 0]
+        top += 2
+    return best
+
+
+@kernel
+def segment_hit_kernel(V, F, boxes, nodes, order, pad, around_start, around, near, a0, a1, a2, b0, b1, b2):
+    """:meth:`PointLocator.segment_hit_face` of segment a-b with ``first_try`` the faces around face
+    ``near`` (none when ``near`` < 0)."""
+    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+    if np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) == 0.0:
+        return -1
+    if near >= 0:
+        for i in range(around_start[near], around_start[near + 1]):
+            if _segment_meets(V, F, around[i], a0, a1, a2, d0, d1, d2):
+                return around[i]
+    return _lowest_hit(V, F, boxes, nodes, order, pad, a0, a1, a2, d0, d1, d2)
+
+
+@kernel
 def _hit_mask(V, F, faces, a0, a1, a2, d0, d1, d2):
     """For each of ``faces``: does the closed segment touch it."""
     out = np.empty(faces.shape[0], np.bool_)
@@ -424,11 +462,12 @@ class PointLocator:
         self.vertex_start = frozen(np.concatenate([[0], np.cumsum(np.bincount(self.F.ravel(),
                                                                             minlength=len(self.V)))]), np.int64)
         start, flat = _faces_around_all(self.F, self.vertex_faces, self.vertex_start)
-        self._around_start, self._around = start.tolist(), frozen(flat, np.int64)
+        self.around_start, self.around = frozen(start, np.int64), frozen(flat, np.int64)
+        self._around_start = start.tolist()
 
     def faces_around(self, face: int) -> np.ndarray:
         """The faces that share a corner with ``face`` (itself included), ascending (read-only)."""
-        return self._around[self._around_start[face]:self._around_start[face + 1]]
+        return self.around[self._around_start[face]:self._around_start[face + 1]]
 
     def closest(self, x: np.ndarray) -> tuple[SurfacePoint, float, int]:
         """Closest surface point to ``x``, its distance and the feature region.
@@ -475,8 +514,13 @@ class PointLocator:
             hit = self._hits(a, d, first_try)
             if hit >= 0:
                 return hit
-        hits = self.segment_crossings(a, b)
-        return int(hits[0]) if len(hits) else -1
+        return int(_lowest_hit(self.V, self.F, *self._bvh, self._pad, float(a[0]), float(a[1]), float(a[2]),
+                               float(d[0]), float(d[1]), float(d[2])))
+
+    @property
+    def bvh(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """(boxes, nodes, order, pad): the face hierarchy and the box padding, as the kernels take them."""
+        return (*self._bvh, self._pad)
 
     def segment_crossings(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Every face the closed segment a-b touches, (k,) int64, ascending."""

@@ -51,8 +51,9 @@ residual, the frames, the lengths and the Jacobian, over plain arrays that
 :class:`ContactModel` prepares once per surface: vertices, faces, vertex and
 face normals, the barycentric inverse maps, the vertex-gradient operator in
 CSR form (its rows 3 v + c are the tangent stencils: component c of the
-gradient at vertex v of any per-vertex field) and the distance table's float32
-matrix, or, in row-cache mode, the six rows of the two faces' corners.
+gradient at vertex v of any per-vertex field) and distance rows with a map
+from vertex to row: the distance table's float32 matrix (row v is vertex v's),
+or, in row-cache mode, the rows fetched for the faces at hand.
 :meth:`ContactModel.jacobian` of an evaluation made without the Jacobian runs
 the kernel again on the same input (the residual part costs about as much as
 keeping its intermediates would).
@@ -105,13 +106,14 @@ def _unit_derivative(v, dv, out):
 
 
 @kernel
-def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows, weights, vertex, c):
+def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows, weights, vertex, c):
     """Component c of the vertex gradient at ``vertex`` of the field sum_j weights[j] dist[rows[j]]:
-    the vertex-gradient operator's row 3 vertex + c applied to the blended distance rows."""
+    the vertex-gradient operator's row 3 vertex + c applied to the blended distance rows (columns are
+    vertex indices less ``base``)."""
     r = 3 * vertex + c
     acc = 0.0
     for e in range(gv_ptr[r], gv_ptr[r + 1]):
-        col = gv_idx[e]
+        col = gv_idx[e] - base
         phi = (weights[0] * np.float64(dist[rows[0], col]) + weights[1] * np.float64(dist[rows[1], col])
                + weights[2] * np.float64(dist[rows[2], col]))
         acc += gv_val[e] * phi
@@ -119,13 +121,15 @@ def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows, weights, vertex, c):
 
 
 @kernel
-def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dist, by_vertex,
+def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dist, row_of, base,
                    face_P, face_Q, inputs, blend_lo, blend_width, want_jacobian, out):
     """The residual of eq. (2) at (P, Q), the sides' frames and lengths, and, if ``want_jacobian``,
     the exact Jacobian (module docstring); written into ``out`` (layout ``OUT_*``).
 
-    ``dist`` holds the distance rows: row v is vertex v's (``by_vertex``) or the six rows of
-    P's and then Q's corners in order.  ``inputs`` has the layout ``IN_*``.
+    ``dist`` holds distance rows: vertex v's row is ``dist[row_of[v]]`` (-1: not held), its columns
+    are the vertices ``base``, ``base + 1``, ... (the arrays of several surfaces stacked, see
+    :mod:`wrapsim.wrap.chain`; 0 for one surface).  ``inputs`` has the layout ``IN_*``.
+    Returns False, with ``out`` untouched, when a row of the two faces' corners is not held.
     """
     faces = (face_P, face_Q)
     index = np.empty(12, np.int64)
@@ -157,7 +161,9 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
         for k in range(3):
             v = F[faces[s], k]
             corners[s, k] = v
-            rows[s, k] = v if by_vertex else 3 * s + k
+            rows[s, k] = row_of[v]
+            if rows[s, k] < 0:
+                return False
             bary[s, k] = inputs[IN_BARY + 3 * s + k]
         for k in range(3):
             for c in range(3):
@@ -166,7 +172,8 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
     # Heat distance between the points (symmetrized block S between the corners), the chord, their blend.
     for i in range(3):
         for j in range(3):
-            S[i, j] = 0.5 * (np.float64(dist[rows[0, i], corners[1, j]]) + np.float64(dist[rows[1, j], corners[0, i]]))
+            S[i, j] = 0.5 * (np.float64(dist[rows[0, i], corners[1, j] - base])
+                             + np.float64(dist[rows[1, j], corners[0, i] - base]))
     heat = 0.0
     for j in range(3):
         heat += (bary[0, 0] * S[0, j] + bary[0, 1] * S[1, j] + bary[0, 2] * S[2, j]) * bary[1, j]
@@ -192,7 +199,7 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
             o = 1 - s
             for i in range(3):
                 for c in range(3):
-                    g[s, i, c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows[o], bary[o], corners[s, i], c)
+                    g[s, i, c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows[o], bary[o], corners[s, i], c)
                 gn[s, i] = np.sqrt(_dot(g[s, i], g[s, i]))
                 if gn[s, i] > 0:
                     for c in range(3):
@@ -239,20 +246,20 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
     out[OUT_F + 2] = _dot(D[1], N[1])
     out[OUT_F + 3] = _dot(D[1], B[1])
     for s in range(2):
-        base = OUT_SIDES + 21 * s
+        at_side = OUT_SIDES + 21 * s
         for c in range(3):
-            out[base + c] = X[s, c]
-            out[base + 3 + c] = N[s, c]
-            out[base + 6 + c] = T[s, c]
-            out[base + 9 + c] = B[s, c]
-            out[base + 12 + c] = D[s, c]
-            out[base + 15 + c] = Zu[s, c]
-            out[base + 18 + c] = Zv[s, c]
+            out[at_side + c] = X[s, c]
+            out[at_side + 3 + c] = N[s, c]
+            out[at_side + 6 + c] = T[s, c]
+            out[at_side + 9 + c] = B[s, c]
+            out[at_side + 12 + c] = D[s, c]
+            out[at_side + 15 + c] = Zu[s, c]
+            out[at_side + 18 + c] = Zv[s, c]
     out[OUT_LENGTH] = w * (heat + correction) + (1.0 - w) * chord
     out[OUT_LINEAR] = w * heat + (1.0 - w) * chord
     out[OUT_WEIGHT] = w
     if not want_jacobian:
-        return
+        return True
     # --- the Jacobian: forward derivatives along (u_P, v_P, u_Q, v_Q) -------------------------
     # Own barycentric and position rates: parameter d = 2 s + (0 for u, 1 for v) moves side s by Zu or Zv.
     dbary, at = work[at:at + 24].reshape((2, 4, 3)), at + 24
@@ -319,7 +326,7 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
                 if d // 2 == o:  # moving the other point changes the distance field, hence g and tau
                     for i in range(3):
                         for c in range(3):
-                            dg[c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, rows[o], dbary[o, d],
+                            dg[c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows[o], dbary[o, d],
                                                       corners[s, i], c)
                         scale = gn[s, i] if gn[s, i] > 0 else 1.0
                         a = 0.0
@@ -348,6 +355,7 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
             out[OUT_J + 4 * (2 * s) + d] = _dot(dD, N[s]) + _dot(dN[s, d], D[s])
             out[OUT_J + 4 * (2 * s + 1) + d] = _dot(dD, B[s]) + _dot(dB, D[s])
     assert at == _WORK_SIZE, at  # the work array's layout (an invariant of this code, not of its input)
+    return True
 
 
 class JacobianState(NamedTuple):
@@ -438,20 +446,31 @@ class ContactModel:
         """The surface's distance rows (a cached property of the surface)."""
         return self.surface.distance_table
 
-    def _distances(self, faces: tuple[int, int]) -> tuple[np.ndarray, bool]:
-        """The distance rows the kernel reads, and whether they are indexed by vertex (the matrix)."""
+    def matrix_rows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(dist, row_of) of the distance matrix as the kernels take it (row v is vertex v's), or
+        None in row-cache mode."""
         table = self.table
-        if table.matrix is not None:
-            if self._matrix[0] is not table:
-                self._matrix = (table, frozen(table.matrix, np.float32))
-            return self._matrix[1], True
-        return frozen(table.rows(self.F[list(faces)].ravel()), np.float32), False
+        if table.matrix is None:
+            return None
+        if self._matrix[0] is not table:
+            self._matrix = (table, (frozen(table.matrix, np.float32), frozen(np.arange(len(self.V)), np.int64)))
+        return self._matrix[1]
+
+    def rows_of(self, vertices) -> tuple[np.ndarray, np.ndarray]:
+        """(dist, row_of): the distance rows of ``vertices`` (at least) as the kernels take them."""
+        held = self.matrix_rows()
+        if held is not None:
+            return held
+        vertices = np.unique(np.asarray(vertices, dtype=np.int64))
+        row_of = np.full(len(self.V), -1, np.int64)
+        row_of[vertices] = np.arange(len(vertices))
+        return frozen(self.table.rows(vertices), np.float32), frozen(row_of, np.int64)
 
     def _run(self, faces: tuple[int, int], inputs: np.ndarray, jacobian: bool) -> np.ndarray:
         out = np.empty(OUT_SIZE)
-        dist, by_vertex = self._distances(faces)
+        dist, row_of = self.rows_of(self.F[list(faces)].ravel())
         contact_kernel(self.V, self.F, self.vertex_normals, self.face_normals, self.walker.bary_inverse,
-                       self.gv_ptr, self.gv_idx, self.gv_val, dist, by_vertex, faces[0], faces[1], inputs,
+                       self.gv_ptr, self.gv_idx, self.gv_val, dist, row_of, 0, faces[0], faces[1], inputs,
                        self._blend_lo, self._blend_width, jacobian, out)
         return out
 

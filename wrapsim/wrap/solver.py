@@ -40,6 +40,7 @@ from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of
 from .global_stage import cable_candidates, inside, polish
 from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
+from . import warm_kernel
 from .contact_model import ContactModel
 from .marching import march
 from .silhouette import silhouette_starts
@@ -66,7 +67,21 @@ class MeshOptions:
 
     @classmethod
     def from_options(cls, options: dict) -> "MeshOptions":
-        """Check every option (:mod:`wrapsim.checks`) and fill in the defaults, read now."""
+        """Check every option (:mod:`wrapsim.checks`) and fill in the defaults, read now.
+
+        Without options, the options of the defaults as they are now (kept while they stay so).
+        """
+        if not options:
+            key = (defaults.NEWTON_TOL, defaults.NEWTON_MAX_ITERATIONS, defaults.MARCHING_STEP, defaults.MARCHING_TOL,
+                   defaults.MARCHING_MAX_ITERATIONS, defaults.MAX_CONTACTS, defaults.WARM_MAX_SUBSTEPS,
+                   defaults.NEWTON_MIN_TOL)
+            if _DEFAULT_OPTIONS[0] != key:
+                _DEFAULT_OPTIONS[:] = [key, cls._checked({})]
+            return _DEFAULT_OPTIONS[1]
+        return cls._checked(options)
+
+    @classmethod
+    def _checked(cls, options: dict) -> "MeshOptions":
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(options) - known)
         if unknown:
@@ -94,6 +109,10 @@ class MeshOptions:
             max_contacts=positive_int("max_contacts", values["max_contacts"]),
             max_substeps=positive_int("max_substeps", values["max_substeps"]),
         )
+
+
+#: (defaults key, MeshOptions) of the last call without options.
+_DEFAULT_OPTIONS: list = [None, None]
 
 
 @dataclass(frozen=True)
@@ -228,6 +247,11 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     O = point("origin", origin)
     I = point("insertion", insertion)
     warm = _warm_state(surfaces, warm_start)
+    compiled = None
+    if warm is not None and warm.contacts is not None and len(surfaces) == 1 and surfaces[0].is_convex:
+        compiled = _compiled_warm_step(surfaces[0], O, I, warm_start, warm, opts, start)
+        if isinstance(compiled, WrapResult):
+            return compiled
     clearance = tuple(
         (check_outside(s, "origin", O, warm and (warm_start.origin, warm.clearance[k][0])),
          check_outside(s, "insertion", I, warm and (warm_start.insertion, warm.clearance[k][1])))
@@ -244,6 +268,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     keys = tuple(s.content_hash for s in surfaces)
     models = [model_of(s) for s in surfaces]
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": []}
+    if compiled is not None:
+        diagnostics["compiled_step"] = compiled  # why the compiled warm step handed over
     solver = _Solver(surfaces, models, opts, diagnostics)
     seed = warm.contacts if warm is not None else None
     events: tuple[Event, ...] = ()
@@ -285,6 +311,138 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     if after == 0:
         return straight_result(O, I, diagnostics, warm_out, events)
     return _result(O, I, outcome, sum(diagnostics["newton_iterations"]), diagnostics, warm_out, events, opts)
+
+
+def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_start: WrapResult,
+                        warm: MeshWarmState, opts: MeshOptions, start: float) -> WrapResult | str | None:
+    """The common warm step on one convex surface in one kernel (:mod:`wrapsim.wrap.warm_kernel`):
+    the result, or why the Python path must take over (then it runs from the same inputs), or
+    None where the kernel does not apply (row-cache mode)."""
+    model = model_of(surface)
+    if model.matrix_rows() is None:
+        return None
+    step = warm_kernel.prepare(surface, model, opts)
+    state, previous, has_previous, faces, barys = _packed_warm(O, I, warm_start, warm)
+    out = step.run(state, previous, has_previous, warm.segment_hits[0], faces, barys)
+    if isinstance(out, str):
+        return out
+    evals, inputs, geodesics, result, iresult = out
+    previous.setflags(write=False)
+    return _compiled_result(surface.content_hash, O, I, faces, barys, previous, evals, inputs, geodesics,
+                            result.tolist(), iresult.tolist(), result, start)
+
+
+def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.ndarray, warm_starts, options: dict
+                        ) -> list[WrapResult | None] | None:
+    """The warm steps of many cables on one convex surface in one kernel call
+    (:func:`wrapsim.wrap.warm_kernel.warm_steps_kernel`): per cable its result, or None where the
+    Python path must take over (a cable without contacts to follow, or anything but the plain case).
+    None when the kernel does not apply (not one convex surface in matrix mode, bad options: the
+    per-cable calls then say what is wrong)."""
+    start = time.perf_counter()
+    try:
+        opts = MeshOptions.from_options(options)
+    except InputError:
+        return None
+    model = model_of(surface)
+    if not surface.is_convex or model.matrix_rows() is None:
+        return None
+    key = surface.content_hash
+    n = len(origins)
+    packed, starts = [], [0]
+    for k in range(n):
+        w = warm_starts[k]
+        warm = w.warm if isinstance(w, WrapResult) else None
+        if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
+            packed.append(None)
+            starts.append(starts[-1])
+            continue
+        packed.append(_packed_warm(origins[k], insertions[k], w, warm))
+        starts.append(starts[-1] + len(warm.contacts))
+    live = [p for p in packed if p is not None]
+    if not live:
+        return [None] * n
+    alive = np.array([p is not None for p in packed], np.bool_)
+    states = np.zeros((n, warm_kernel.S_SIZE))
+    has_previous = np.zeros(n, np.bool_)
+    hits = np.full(n, -1, np.int64)
+    for k, p in enumerate(packed):
+        if p is not None:
+            states[k], has_previous[k] = p[0], p[2]
+            hits[k] = warm_starts[k].warm.segment_hits[0]
+    previous = np.concatenate([p[1] for p in live])
+    faces = np.concatenate([p[3] for p in live])
+    barys = np.concatenate([p[4] for p in live])
+    step = warm_kernel.prepare(surface, model, opts)
+    starts = np.array(starts, np.int64)
+    evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, hits, starts,
+                                                                faces, barys)
+    share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
+    for a in (faces, barys, previous, evals, inputs, geodesics, results):
+        a.setflags(write=False)
+    codes = iresults[:, warm_kernel.IR_CODE].tolist()
+    rows, irows = results.tolist(), iresults.tolist()
+    out: list[WrapResult | None] = []
+    bounds = starts.tolist()
+    for k in range(n):
+        a, b = bounds[k], bounds[k + 1]
+        if packed[k] is None or codes[k] != warm_kernel.OK:
+            out.append(None)
+            continue
+        O, I = origins[k].copy(), insertions[k].copy()
+        out.append(_compiled_result(key, O, I, faces[2 * a:2 * b], barys[2 * a:2 * b], previous[2 * a:2 * b],
+                                    evals[a:b], inputs[a:b], geodesics[a:b], rows[k], irows[k], results[k],
+                                    time.perf_counter() - share))
+    return out
+
+
+def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
+    """The warm start as the warm-step kernel takes it: (state, previous, has_previous, faces, barys)."""
+    seed = warm.contacts
+    m = len(seed)
+    faces = np.array([p[0] for c in seed for p in (c.P, c.Q)], np.int64)
+    barys = np.array([p[1] for c in seed for p in (c.P, c.Q)], np.float64).reshape(2 * m, 3)
+    before = warm.previous_contacts
+    has_previous = before is not None and len(before) == 2 * m
+    previous = np.array(before, np.float64) if has_previous else np.zeros((2 * m, 3))
+    state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
+    return state, previous, has_previous, faces, barys
+
+
+def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geodesics, r: list, ir: list, result,
+                     start: float) -> WrapResult:
+    """The :class:`WrapResult` of one cable's compiled warm step (read-only kernel output), as
+    :func:`wrap_meshes`'s Python path builds it for the same path."""
+    if not len(evals):  # still straight
+        warm_out = MeshWarmState((key,), ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),),
+                                 (ir[warm_kernel.IR_HIT],), (), None)
+        return straight_result(O, I, {"fallbacks": [], "newton_iterations": [], "seconds": time.perf_counter() - start},
+                               warm_out)
+    contacts, segments = [], []
+    at = warm_kernel.OUT_SIDES
+    for j in range(len(evals)):
+        sides = evals[j, at:at + 42].reshape(2, 7, 3)
+        P = (int(faces[2 * j]), barys[2 * j])
+        Q = (int(faces[2 * j + 1]), barys[2 * j + 1])
+        contacts.append(Contact(0, P, Q))
+        segments.append(ContactSegment._unchecked(
+            0, ContactPoint._unchecked(sides[0, 0], sides[0, 1], sides[0, 2], P[0], inputs[j, 0:3]),
+            ContactPoint._unchecked(sides[1, 0], sides[1, 1], sides[1, 2], Q[0], inputs[j, 3:6]), float(geodesics[j])))
+    it = ir[warm_kernel.IR_ITERATIONS]
+    diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
+    if ir[warm_kernel.IR_STALLED]:
+        diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
+    warm_out = MeshWarmState((key,), ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),),
+                             (ir[warm_kernel.IR_HIT],), tuple(contacts), tuple(previous))
+    diagnostics["seconds"] = time.perf_counter() - start
+    diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
+    O.setflags(write=False)
+    I.setflags(write=False)
+    directions = (result[warm_kernel.R_EO:warm_kernel.R_EO + 3], result[warm_kernel.R_EI:warm_kernel.R_EI + 3])
+    residual = evals[:, warm_kernel.OUT_F:warm_kernel.OUT_F + 4].ravel()
+    residual.setflags(write=False)
+    return WrapResult._unchecked(O, I, Status.CONVERGED, tuple(segments), r[warm_kernel.R_LENGTH], residual, it,
+                                 True, diagnostics, warm_out, directions)
 
 
 def _events(before: int, after: int) -> tuple[Event, ...]:

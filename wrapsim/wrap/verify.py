@@ -38,9 +38,28 @@ import weakref
 import numpy as np
 
 from .. import defaults
-from ..compiled import kernel
+from ..compiled import frozen, kernel
 from ..mesh.surface import Surface
 from .global_stage import inside
+
+
+@kernel
+def clip_kernel(bounds, a0, a1, a2, b0, b1, b2):
+    """The parameters (lo, hi) of the part of segment a-b inside the sphere ``bounds`` (centre, radius),
+    or (1, 0) when none is (or a = b)."""
+    c0, c1, c2, R = bounds[0], bounds[1], bounds[2], bounds[3]
+    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    if dd == 0.0:
+        return 1.0, 0.0
+    t0 = -((a0 - c0) * d0 + (a1 - c1) * d1 + (a2 - c2) * d2) / dd
+    t = min(max(t0, 0.0), 1.0)
+    e0, e1, e2 = a0 + t * d0 - c0, a1 + t * d1 - c1, a2 + t * d2 - c2
+    if np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) > R:
+        return 1.0, 0.0
+    e0, e1, e2 = a0 + t0 * d0 - c0, a1 + t0 * d1 - c1, a2 + t0 * d2 - c2
+    half = np.sqrt(max(R * R - (e0 * e0 + e1 * e1 + e2 * e2), 0.0) / dd)
+    return max(0.0, t0 - half), min(1.0, t0 + half)
 
 
 def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -49,25 +68,28 @@ def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.n
     Intersection tests sample the segment at the face scale; clipping first
     keeps them prompt for endpoints at any distance.
     """
-    c, R = _bounds(surface)
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    lo, hi = clip_kernel(bounds(surface), a0, a1, a2, b0, b1, b2)
+    if lo > hi:
+        return None
     d = b - a
-    dd = float(d @ d)
-    if dd == 0.0:
-        return None
-    t0 = float(-(a - c) @ d / dd)
-    closest = a + min(max(t0, 0.0), 1.0) * d
-    if np.linalg.norm(closest - c) > R:
-        return None
-    half = np.sqrt(max(R * R - float(np.linalg.norm(a + t0 * d - c)) ** 2, 0.0) / dd)
-    lo, hi = max(0.0, t0 - half), min(1.0, t0 + half)
     return a + lo * d, a + hi * d
 
 
-def _bounds(surface: Surface) -> tuple[np.ndarray, float]:
-    V = surface.vertices
-    c = V.mean(axis=0)
-    return c, float(np.linalg.norm(V - c, axis=1).max()) * (1.0 + defaults.BOUNDS_MARGIN) \
-        + surface.mean_edge_length
+_BOUNDS: "weakref.WeakKeyDictionary[Surface, np.ndarray]" = weakref.WeakKeyDictionary()
+
+
+def bounds(surface: Surface) -> np.ndarray:
+    """(c0, c1, c2, R): the surface's bounding sphere about its vertex mean, enlarged by
+    ``BOUNDS_MARGIN`` and one mean edge length; computed once per surface (read-only)."""
+    hit = _BOUNDS.get(surface)
+    if hit is None:
+        V = surface.vertices
+        c = V.mean(axis=0)
+        R = float(np.linalg.norm(V - c, axis=1).max()) * (1.0 + defaults.BOUNDS_MARGIN) + surface.mean_edge_length
+        hit = _BOUNDS[surface] = frozen(np.append(c, R), np.float64)
+    return hit
 
 
 def crossing_parameters(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

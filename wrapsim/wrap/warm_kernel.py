@@ -1,0 +1,333 @@
+"""The common warm step on one convex mesh, compiled: one kernel from the warm start to the path.
+
+A warm step of :func:`wrapsim.wrap.solver.wrap_meshes` whose contact topology
+does not change is, in order: the endpoints' clearance (:func:`check_outside`
+from the last step's bound), the face the segment O-I meets (kept for the next
+step and the cold fallback), the predictor (the contact points walked on by
+their last displacement when that lowers the residual, ``solver._predict``),
+Newton on the chain (:func:`~wrapsim.wrap.chain.newton_kernel`), the settle's
+checks (a contact folding back, D.T <= 0, or short enough to lift off while its
+neighbours see each other past it; on one convex surface no free segment can
+enter it, since each ends tangent to it), the verification with the free
+segments checked (``verify.path_failure``), the segments' lengths and the
+continuity test (``solver._continuous``).  On one convex surface the warm
+path's grazing probe never switches (``_Solver._shortcut`` skips convex
+surfaces), so that is the whole step.
+
+:func:`warm_step_kernel` does all of it over the arrays the contact, walk and
+locator kernels already take, and returns :data:`OK` with the path, or the
+first thing it met that is not the plain case (:data:`FALLBACK_REASONS`): then
+the caller runs the Python path from the same inputs, whose settle handles it
+(so the behaviour there is unchanged).  :func:`warm_steps_kernel` is the
+same over many cables (:func:`wrapsim.wrap_many`).
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from .. import defaults
+from ..compiled import frozen, kernel
+from ..mesh.locate import _signed, segment_hit_kernel
+from .chain import (CONVERGED, INFO_CODE, INFO_ITERATIONS, INFO_RESIDUAL, INFO_SIZE, INFO_STALLED, chain_arrays,
+                    chain_kernel, newton_kernel)
+from .contact_model import IN_SIZE, OUT_F, OUT_LENGTH, OUT_LINEAR, OUT_SIDES, OUT_SIZE, OUT_WEIGHT
+from .verify import bounds, clip_kernel
+from .walker import walk_kernel
+
+#: Outcome codes of :func:`warm_step_kernel`.
+OK, NEAR_SURFACE, NEWTON, TOPOLOGY, INVALID, JUMP = 0, 1, 2, 3, 4, 5
+#: What each code other than OK hands to the Python path.
+FALLBACK_REASONS = {NEAR_SURFACE: "an endpoint needs the exact inside test", NEWTON: "Newton did not converge",
+                    TOPOLOGY: "a contact folds back or lifts off", INVALID: "the path fails verification",
+                    JUMP: "the length jumped (another branch)"}
+
+# Layout of the float parameters ``fparams``.
+(P_TOL, P_STALL_TOL, P_LIMIT, P_H, P_ARMIJO, P_KINK_PROBE, P_LIFT_OFF, P_VERIFY_RTOL, P_LENGTH_SCALE, P_MARGIN,
+ P_LIPSCHITZ_RTOL, P_LIPSCHITZ_LTOL, P_SIZE) = range(13)
+# ... the integer ones ``iparams``.
+I_MAX_ITERATIONS, I_MAX_BACKTRACKS, I_MAX_CROSSINGS, I_LINEAR, I_SIZE = range(5)
+# ... per cable, the float state in ``state`` (inputs: O, I, O0, I0, L0, the two clearances) ...
+S_O, S_I, S_O0, S_I0, S_L0, S_CLEAR, S_SIZE = 0, 3, 6, 9, 12, 13, 15
+# ... and the float results in ``result``.
+(R_LENGTH, R_CLEAR, R_RESIDUAL, R_WEIGHT, R_EO, R_EI, R_SIZE) = 0, 1, 3, 4, 5, 8, 11
+# Integer results ``iresult``: code, segment-hit face, Newton iterations, stalled, predicted.
+IR_CODE, IR_HIT, IR_ITERATIONS, IR_STALLED, IR_SIZE = 0, 1, 2, 3, 4
+
+
+@kernel
+def _clearance(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, x, previous, clearance, margin):
+    """``check_outside``: a lower bound on x's distance to the surface from the last step's (``previous``
+    point, ``clearance``), else the exact signed distance; -1 when x is within ``margin`` of the
+    surface or inside (the Python path raises)."""
+    d0, d1, d2 = x[0] - previous[0], x[1] - previous[1], x[2] - previous[2]
+    bound = clearance - np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if bound > max(margin, 0.25 * clearance):
+        return bound
+    out = _signed(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, x[0], x[1], x[2])
+    d = out[9] * np.sqrt(out[5])
+    return d if d > margin else -1.0
+
+
+@kernel
+def _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, near, a, b):
+    """The face the clipped segment a-b meets (faces around ``near`` first), or -1 (``_segment_hit``)."""
+    lo, hi = clip_kernel(bounds, a[0], a[1], a[2], b[0], b[1], b[2])
+    if lo > hi:
+        return -1
+    d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    return segment_hit_kernel(V, F, boxes, nodes, order, pad, around_start, around, near,
+                              a[0] + lo * d0, a[1] + lo * d1, a[2] + lo * d2,
+                              a[0] + hi * d0, a[1] + hi * d1, a[2] + hi * d2)
+
+
+@kernel
+def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                     row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
+                     fparams, iparams, state, previous, has_previous, hit_before, faces, barys, evals, inputs,
+                     geodesics, result, iresult):
+    """One warm step on one convex surface (module docstring).
+
+    ``faces`` (2 m,) / ``barys`` (2 m, 3): the warm start's contacts on entry, the path's on return;
+    ``previous`` (2 m, 3): the positions of the warm start's own warm start (``has_previous``);
+    ``state``: layout ``S_*``; ``hit_before``: the face O-I met last step (-1: none).  On return
+    ``evals``/``inputs`` hold the chain's evaluations, ``geodesics`` (m,) the reported geodesic
+    lengths (``solver._segments``), ``result`` (``R_*``) and ``iresult``
+    (``IR_*``) the rest; ``previous`` is overwritten with the warm start's contact positions.
+    """
+    m = faces.shape[0] // 2
+    O, I = state[S_O:S_O + 3], state[S_I:S_I + 3]
+    iresult[IR_CODE], iresult[IR_HIT], iresult[IR_ITERATIONS], iresult[IR_STALLED] = NEAR_SURFACE, -1, 0, 0
+    margin = fparams[P_MARGIN]
+    for e in range(2):
+        x = O if e == 0 else I
+        x0 = state[S_O0:S_O0 + 3] if e == 0 else state[S_I0:S_I0 + 3]
+        c = _clearance(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, x, x0,
+                       state[S_CLEAR + e], margin)
+        if c < 0.0:
+            return
+        result[R_CLEAR + e] = c
+    same = O[0] == I[0] and O[1] == I[1] and O[2] == I[2]
+    iresult[IR_HIT] = -1 if same else _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, hit_before,
+                                           O, I)
+    if m == 0:  # a straight warm start: still straight unless O-I now meets the surface (a touch-down)
+        if iresult[IR_HIT] >= 0:
+            iresult[IR_CODE] = TOPOLOGY
+            return
+        result[R_LENGTH] = np.sqrt((I[0] - O[0]) ** 2 + (I[1] - O[1]) ** 2 + (I[2] - O[2]) ** 2)
+        iresult[IR_CODE] = OK
+        return
+    surf = np.zeros(m, np.int64)
+    # The predictor (solver._predict): walk each point on by its last displacement.
+    seed_faces = faces.copy()
+    seed_barys = barys.copy()
+    xs = np.zeros((2 * m, 3))
+    for p in range(2 * m):
+        for k in range(3):
+            v = F[faces[p], k]
+            for c in range(3):
+                xs[p, c] += barys[p, k] * V[v, c]
+    if has_previous:
+        moved = True
+        for p in range(2 * m):
+            z0, z1, z2 = xs[p, 0] - previous[p, 0], xs[p, 1] - previous[p, 1], xs[p, 2] - previous[p, 2]
+            if z0 == 0.0 and z1 == 0.0 and z2 == 0.0:
+                moved = False
+                break
+            f, b0, b1, b2, _ = walk_kernel(V, F, face_normals, adjacency, bary_inverse, faces[p], barys[p, 0],
+                                           barys[p, 1], barys[p, 2], z0, z1, z2, iparams[I_MAX_CROSSINGS])
+            faces[p] = f
+            barys[p, 0], barys[p, 1], barys[p, 2] = b0, b1, b2
+        if moved:
+            r_seed = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                                  row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, False, evals, inputs)
+            r_pred = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                                  row_of, vertex_base, blend, surf, faces, barys, O, I, False, evals, inputs)
+            if not r_pred < r_seed:
+                moved = False
+        if not moved:
+            faces[:] = seed_faces
+            barys[:, :] = seed_barys
+    previous[:, :] = xs
+    info = np.empty(INFO_SIZE)
+    newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                  row_of, vertex_base, blend, surf, faces, barys, O, I, fparams[P_TOL], iparams[I_MAX_ITERATIONS],
+                  fparams[P_STALL_TOL], fparams[P_LIMIT], fparams[P_H], fparams[P_ARMIJO], iparams[I_MAX_BACKTRACKS],
+                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], evals, inputs, info)
+    iresult[IR_ITERATIONS] = int(info[INFO_ITERATIONS])
+    iresult[IR_STALLED] = int(info[INFO_STALLED])
+    result[R_RESIDUAL] = info[INFO_RESIDUAL]
+    if info[INFO_CODE] != CONVERGED:
+        iresult[IR_CODE] = NEWTON
+        return
+    # The settle's lift-off test (following the branch): folds back, or short with a clear bypass.
+    for j in range(m):
+        P, Q = OUT_SIDES, OUT_SIDES + 21
+        dP = evals[j, P + 12] * evals[j, P + 6] + evals[j, P + 13] * evals[j, P + 7] + evals[j, P + 14] * evals[j, P + 8]
+        dQ = evals[j, Q + 12] * evals[j, Q + 6] + evals[j, Q + 13] * evals[j, Q + 7] + evals[j, Q + 14] * evals[j, Q + 8]
+        if dP <= 0.0 or dQ <= 0.0:
+            iresult[IR_CODE] = TOPOLOGY
+            return
+        if evals[j, OUT_LENGTH] > fparams[P_LIFT_OFF]:
+            continue
+        a = O if j == 0 else evals[j - 1, Q:Q + 3]
+        b = I if j == m - 1 else evals[j + 1, P:P + 3]
+        if _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, -1, a, b) < 0:
+            iresult[IR_CODE] = TOPOLOGY  # its neighbours see each other past it: it lifts off
+            return
+    # Verification (verify.path_failure; every free segment ends tangent to the convex surface), lengths.
+    rtol = fparams[P_VERIFY_RTOL]
+    iresult[IR_CODE] = INVALID
+    free = 0.0
+    geodesic = 0.0
+    for j in range(m):
+        for s in range(2):
+            p = 2 * j + s
+            at = OUT_SIDES + 21 * s
+            total = barys[p, 0] + barys[p, 1] + barys[p, 2]
+            if min(barys[p, 0], min(barys[p, 1], barys[p, 2])) < -rtol or abs(total - 1.0) > rtol:
+                return
+            e2 = 0.0
+            for c in range(3):
+                y = barys[p, 0] * V[F[faces[p], 0], c] + barys[p, 1] * V[F[faces[p], 1], c] \
+                    + barys[p, 2] * V[F[faces[p], 2], c]
+                e2 += (y - evals[j, at + c]) ** 2
+            if np.sqrt(e2) > rtol * fparams[P_LENGTH_SCALE]:
+                return
+        c0 = evals[j, OUT_SIDES + 21] - evals[j, OUT_SIDES]
+        c1 = evals[j, OUT_SIDES + 22] - evals[j, OUT_SIDES + 1]
+        c2 = evals[j, OUT_SIDES + 23] - evals[j, OUT_SIDES + 2]
+        chord = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        g = evals[j, OUT_LINEAR] if iparams[I_LINEAR] else evals[j, OUT_LENGTH]
+        g = max(g, chord)
+        geodesics[j] = g
+        geodesic += g
+        a = O if j == 0 else evals[j - 1, OUT_SIDES + 21:OUT_SIDES + 24]
+        b = evals[j, OUT_SIDES:OUT_SIDES + 3]
+        free += np.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+    last = evals[m - 1, OUT_SIDES + 21:OUT_SIDES + 24]
+    free += np.sqrt((I[0] - last[0]) ** 2 + (I[1] - last[1]) ** 2 + (I[2] - last[2]) ** 2)
+    length = free + geodesic
+    direct = np.sqrt((I[0] - O[0]) ** 2 + (I[1] - O[1]) ** 2 + (I[2] - O[2]) ** 2)
+    if length < direct * (1.0 - rtol):
+        return
+    # The continuity test (solver._continuous).
+    O0, I0 = state[S_O0:S_O0 + 3], state[S_I0:S_I0 + 3]
+    bound = np.sqrt((O[0] - O0[0]) ** 2 + (O[1] - O0[1]) ** 2 + (O[2] - O0[2]) ** 2) \
+        + np.sqrt((I[0] - I0[0]) ** 2 + (I[1] - I0[1]) ** 2 + (I[2] - I0[2]) ** 2)
+    L0 = state[S_L0]
+    if not abs(length - L0) <= bound * (1.0 + fparams[P_LIPSCHITZ_RTOL]) + fparams[P_LIPSCHITZ_LTOL] * L0:
+        iresult[IR_CODE] = JUMP
+        return
+    result[R_LENGTH] = length
+    weight = np.inf
+    for j in range(m):
+        weight = min(weight, evals[j, OUT_WEIGHT])
+    result[R_WEIGHT] = weight
+    first = evals[0, OUT_SIDES:OUT_SIDES + 3]
+    for e in range(2):
+        u0 = first[0] - O[0] if e == 0 else I[0] - last[0]
+        u1 = first[1] - O[1] if e == 0 else I[1] - last[1]
+        u2 = first[2] - O[2] if e == 0 else I[2] - last[2]
+        n = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        at = R_EO if e == 0 else R_EI
+        if n > 0.0:
+            result[at], result[at + 1], result[at + 2] = u0 / n, u1 / n, u2 / n
+        else:
+            result[at], result[at + 1], result[at + 2] = 0.0, 0.0, 0.0
+    iresult[IR_CODE] = OK
+
+
+@kernel
+def warm_steps_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                      row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
+                      fparams, iparams, live, states, previous, has_previous, hits_before, starts, faces, barys,
+                      evals, inputs, geodesics, results, iresults):
+    """:func:`warm_step_kernel` for every cable k of a batch with ``live[k]``: its contacts are
+    ``starts[k]:starts[k + 1]`` of the per-contact arrays (``evals``, ``inputs``, ``geodesics``; twice
+    that of the per-point ``faces``, ``barys``, ``previous``), its state and results row k of the others."""
+    for k in range(states.shape[0]):
+        a, b = starts[k], starts[k + 1]
+        if not live[k]:
+            iresults[k, IR_CODE] = TOPOLOGY  # no warm state to follow: the Python path
+            continue
+        warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                         row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
+                         fparams, iparams, states[k], previous[2 * a:2 * b], has_previous[k], hits_before[k],
+                         faces[2 * a:2 * b], barys[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], results[k],
+                         iresults[k])
+
+
+# -- Python interface --------------------------------------------------------------------------
+class WarmStep:
+    """The kernels' arrays and parameters for one surface and one set of options (:func:`prepare`)."""
+
+    def __init__(self, surface, model, opts):
+        arrays = chain_arrays([model])
+        dists, row_of = arrays.distances(np.zeros(0, np.int64), np.zeros(0, np.int64))
+        locator = surface.locator
+        boxes, nodes, order, pad = locator.bvh
+        self.arrays = (arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency,
+                       arrays.bary_inverse, arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of,
+                       arrays.vertex_base, arrays.blend, boxes, nodes, order, float(pad), locator.around_start,
+                       locator.around, bounds(surface))
+        h = surface.mean_edge_length
+        fparams = np.empty(P_SIZE)
+        fparams[P_TOL], fparams[P_STALL_TOL] = opts.tol, defaults.WARM_STALL_TOL
+        fparams[P_LIMIT], fparams[P_H] = defaults.NEWTON_MAX_STEP * surface.length_scale, h
+        fparams[P_ARMIJO], fparams[P_KINK_PROBE] = defaults.NEWTON_ARMIJO, defaults.NEWTON_KINK_PROBE
+        fparams[P_LIFT_OFF], fparams[P_VERIFY_RTOL] = defaults.LIFT_OFF_PROBE * h, defaults.VERIFY_RTOL
+        fparams[P_LENGTH_SCALE], fparams[P_MARGIN] = surface.length_scale, defaults.ON_SURFACE_RTOL * h
+        fparams[P_LIPSCHITZ_RTOL], fparams[P_LIPSCHITZ_LTOL] = defaults.WARM_LIPSCHITZ_RTOL, defaults.WARM_LIPSCHITZ_LTOL
+        iparams = np.empty(I_SIZE, np.int64)
+        iparams[I_MAX_ITERATIONS], iparams[I_MAX_BACKTRACKS] = opts.max_iterations, defaults.NEWTON_MAX_BACKTRACKS
+        iparams[I_MAX_CROSSINGS] = defaults.WALK_MAX_CROSSINGS
+        iparams[I_LINEAR] = opts.length_interpolation == "linear"
+        self.fparams, self.iparams = frozen(fparams, np.float64), frozen(iparams, np.int64)
+
+    def run(self, state, previous, has_previous: bool, hit_before: int, faces, barys):
+        """One cable: (evals, inputs, geodesics, result, iresult), read-only, or the reason (str) the
+        Python path takes over.  ``faces``, ``barys`` and ``previous`` are overwritten (module docstring)."""
+        m = len(faces) // 2
+        evals, inputs, geodesics = np.empty((m, OUT_SIZE)), np.empty((m, IN_SIZE)), np.empty(m)
+        result, iresult = np.empty(R_SIZE), np.empty(IR_SIZE, np.int64)
+        warm_step_kernel(*self.arrays, self.fparams, self.iparams, state, previous, bool(has_previous),
+                         int(hit_before), faces, barys, evals, inputs, geodesics, result, iresult)
+        code = int(iresult[IR_CODE])
+        if code != OK:
+            return FALLBACK_REASONS[code]
+        for a in (faces, barys, evals, inputs, geodesics, result):
+            a.setflags(write=False)
+        return evals, inputs, geodesics, result, iresult
+
+    def run_many(self, live, states, previous, has_previous, hits_before, starts, faces, barys):
+        """Every cable of a batch (:func:`warm_steps_kernel`): (evals, inputs, geodesics, results,
+        iresults), the cables' rows as in the kernel."""
+        n_contacts = int(starts[-1])
+        evals, inputs = np.empty((n_contacts, OUT_SIZE)), np.empty((n_contacts, IN_SIZE))
+        geodesics = np.empty(n_contacts)
+        results, iresults = np.empty((len(states), R_SIZE)), np.empty((len(states), IR_SIZE), np.int64)
+        warm_steps_kernel(*self.arrays, self.fparams, self.iparams, live, states, previous, has_previous, hits_before,
+                          starts, faces, barys, evals, inputs, geodesics, results, iresults)
+        return evals, inputs, geodesics, results, iresults
+
+
+_STEPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def prepare(surface, model, opts) -> WarmStep:
+    """The surface's :class:`WarmStep` for these options and the defaults as they are now (cached)."""
+    key = (opts, defaults.WARM_STALL_TOL, defaults.NEWTON_MAX_STEP, defaults.NEWTON_ARMIJO, defaults.NEWTON_KINK_PROBE,
+           defaults.LIFT_OFF_PROBE, defaults.VERIFY_RTOL, defaults.ON_SURFACE_RTOL, defaults.WARM_LIPSCHITZ_RTOL,
+           defaults.WARM_LIPSCHITZ_LTOL, defaults.NEWTON_MAX_BACKTRACKS, defaults.WALK_MAX_CROSSINGS,
+           model.matrix_rows()[0].ctypes.data)
+    hit = _STEPS.get(surface)
+    if hit is None or hit[0] != key:
+        hit = _STEPS[surface] = (key, WarmStep(surface, model, opts))
+    return hit[1]
+
+
+__all__ = ["warm_step_kernel", "warm_steps_kernel", "OK", "FALLBACK_REASONS", "IN_SIZE", "OUT_F", "OUT_SIZE",
+           "P_SIZE", "I_SIZE", "S_SIZE", "R_SIZE", "IR_SIZE", "prepare", "WarmStep"]
