@@ -23,7 +23,9 @@ load hits all three alike:
 - *wrapsim analytic*: the same on :class:`wrapsim.Ellipsoid` of those radii
   (per-cable hints as for OpenSim).
 
-Reported: time per 0.02 s step for all cables and per cable-step, median
+Reported: CPU time (this thread's, ``time.thread_time``, for OpenSim and
+wrapsim alike: on the shared machine wall time mostly measures the other
+processes) per 0.02 s step for all cables and per cable-step, median
 [IQR] over the warm steps; the ratio wrapsim / OpenSim per step, median
 [IQR]; the batch layer's own time (the step minus the per-cable solver
 times in ``diagnostics["seconds"]``), statuses, and the agreement of the
@@ -64,6 +66,9 @@ PERIOD = 1.0  # s
 SHELL = (1.1, 1.6)
 SEED = 238
 
+
+#: Per-step times are this thread's CPU time, for OpenSim and wrapsim alike (module docstring).
+clock = time.thread_time
 
 def joint(t: float) -> tuple[np.ndarray, float, float]:
     """Rotation about z at time t, the angle and its rate."""
@@ -128,9 +133,9 @@ def opensim_single(repeats: int = 3) -> np.ndarray:
         scene = OpenSimScene(case)
         scene.evaluate(case.origin, case.velocity)  # its cold solve, untimed
         for k in range(case.steps):
-            t0 = time.perf_counter()
+            t0 = clock()
             scene.evaluate(case.origin_at(k), case.velocity)
-            out.append(time.perf_counter() - t0)
+            out.append(clock() - t0)
     return np.asarray(out)
 
 
@@ -191,32 +196,34 @@ def main() -> None:
     t_ok, t_failed = [], []  # per-cable solver seconds of the mesh's ok and failed cable-steps
     mesh_status, an_status = Counter(), Counter()
     cold_fallbacks = 0
+    handed = 0  # mesh cable-steps the compiled warm step handed to the Python path
     dev_mesh, dev_an, dev_rate = [], [], []
     for k in range(1, steps + 1):
         I, V, theta, rate = insertions_at(I0, k * DT)
-        t0 = time.perf_counter()
+        t0 = clock()
         os_len, os_speed = opensim.evaluate(theta, rate)
-        t_os.append(time.perf_counter() - t0)
+        t_os.append(clock() - t0)
 
-        t0 = time.perf_counter()
+        t0 = clock()
         mesh = wrapsim.wrap_many(surface, O, I, warm_start=mesh)
         mesh_rates = mesh.rates(None, V)
-        t_mesh.append(time.perf_counter() - t0)
+        t_mesh.append(clock() - t0)
+        handed += sum("compiled_step" in r.diagnostics for r in mesh)
         for r in mesh:
             (t_ok if r.status.ok else t_failed).append(r.diagnostics["seconds"])
 
         def batch_step():
-            t0 = time.perf_counter()
+            t0 = clock()
             out = wrapsim.wrap_many(shape, O, I, warm_start=analytic)
             rates = out.rates(None, V)
-            t_an.append(time.perf_counter() - t0)
+            t_an.append(clock() - t0)
             return out, rates
 
         def loop_step():  # the same cables as a plain loop over wrapsim.wrap (what the batch layer adds)
-            t0 = time.perf_counter()
+            t0 = clock()
             out = [wrapsim.wrap(shape, O[j], I[j], warm_start=previous_loop[j]) for j in range(n)]
             rates = [r.rate((0.0, 0.0, 0.0), V[j]) for j, r in enumerate(out)]
-            t_loop.append(time.perf_counter() - t0)
+            t_loop.append(clock() - t0)
             return out, rates
 
         if k % 2:  # alternate which runs first: the first one meets caches the mesh batch has cooled
@@ -252,8 +259,8 @@ def main() -> None:
         "their rates of length change read (OpenSim 4.6: one model with "
         f"{n} `Scholz2015GeometryPath` s over one `ContactEllipsoid`, realizeVelocity, getLength and "
         "getLengtheningSpeed of every path; wrapsim: `wrap_many(..., warm_start=previous)` and "
-        "`batch.rates(None, v_insertions)`).  Times: median [IQR] over the steps; ratio = wrapsim / OpenSim "
-        "per step.  Issue 10's target: mesh ≤ 1.5x OpenSim per cable-step, about 10 ms per 0.02 s step.",
+        "`batch.rates(None, v_insertions)`).  Times: CPU time of the calling thread (the same clock for all), "
+        "median [IQR] over the steps; ratio = wrapsim / OpenSim per step.  Issue 10's target: mesh ≤ 1.5x OpenSim per cable-step, about 10 ms per 0.02 s step.",
         "",
         "| solver | ms per 0.02 s step | µs per cable-step | ratio to OpenSim | statuses over all cable-steps |",
         "| --- | --- | --- | --- | --- |",
@@ -270,11 +277,14 @@ def main() -> None:
         f"run: {cell(t_single, 1e6, 1)} µs; the mesh's per cable-step time is "
         f"{np.median(t_mesh) / n / np.median(t_single):.1f}x that, the analytic batch's "
         f"{np.median(t_an) / n / np.median(t_single):.2f}x.",
-        f"- Mesh per-cable solve time (`diagnostics['seconds']`), µs: ok cable-steps {cell(t_ok, 1e6, 0)} "
+        f"- Mesh per-cable solve time (`diagnostics['seconds']`, wall time; in the compiled batch each cable's "
+        f"share of the kernel call plus its own result), µs: ok cable-steps {cell(t_ok, 1e6, 0)} "
         f"({len(t_ok)}), failed ones {cell(t_failed, 1e6, 0) if len(t_failed) else '-'} ({len(t_failed)}: a "
         "failed cable has no contacts to warm-start from, so every step is a cold solve); the failed "
         f"cable-steps take {t_failed.sum() / max(t_mesh.sum(), 1e-300) * pct:.0f} % of the mesh time.",
-        f"- Mesh warm steps that fell back to a cold solve: {cold_fallbacks} of {n * steps} cable-steps.",
+        f"- Mesh warm steps that fell back to a cold solve: {cold_fallbacks} of {n * steps} cable-steps; "
+        f"handed by the compiled warm step (wrapsim/wrap/warm_kernel.py) to the Python path (a topology change, "
+        f"a failed Newton, ...): {handed}.",
         f"- Cold starts (untimed above): mesh {t_cold_mesh:.1f} s, analytic {t_cold_analytic:.1f} s, OpenSim "
         f"{t_cold_opensim:.1f} s (model build and first realize) for all {n}; mesh precompute "
         f"{t_precompute:.1f} s (distance table, from the disk cache when present).",

@@ -21,11 +21,11 @@ other processes.  Medians and interquartile ranges of the per-call times over
 all repeats; the ratio to OpenSim is per repeat (median over the 50 steps),
 median [IQR].
 
-Where a warm step's time goes: one more pass of the warm steps with
-``ContactModel.evaluate``, ``ContactModel.jacobian`` and ``SurfaceWalker.walk``
-wrapped in timers gives the calls per step and the share of the step spent in
-them (the kernels and their thin Python wrappers); a cProfile pass lists the
-functions with the largest own time outside them.
+Where a warm step's time goes: more passes of the warm steps with the
+compiled warm step (``warm_kernel.warm_step_kernel``) and its wrapper
+(``WarmStep.run``) wrapped in timers give the share of the step spent in the
+kernel, its wrapper and the Python around it; a cProfile pass lists the
+functions with the largest own time.
 
 Start-up: a fresh process on an empty numba cache folder loads the surface and
 runs one evaluate, jacobian and walk (compiling those kernels), then again on
@@ -64,7 +64,7 @@ from _record import library_commit, record  # noqa: E402
 from opensim_scene import OpenSimScene, cases  # noqa: E402
 
 import wrapsim  # noqa: E402
-from wrapsim.wrap import contact_model, walker  # noqa: E402
+from wrapsim.wrap import warm_kernel  # noqa: E402
 from wrapsim.wrap.cache import model_of  # noqa: E402
 
 REPEATS = 7
@@ -153,54 +153,47 @@ def time_walk(model, steps) -> np.ndarray:
 
 
 def split(surface, case, first, passes: int = 3) -> dict:
-    """Per warm step: calls of evaluate / jacobian / walk and the µs spent in each, and the step's µs;
-    medians over the steps of ``passes`` runs of the motion (the steps are timed as in ``time_wrap``)."""
-    names = ("evaluate", "jacobian", "walk")
-    calls = dict.fromkeys(names, 0)
-    spent = dict.fromkeys(names, 0.0)
-    originals = (contact_model.ContactModel.evaluate, contact_model.ContactModel.jacobian,
-                 walker.SurfaceWalker.walk)
-    depth = [0]
+    """Per warm step: µs in the compiled warm step (``warm_step_kernel``), in its wrapper
+    (``WarmStep.run``: output arrays, numba's dispatch of its arguments), and the rest (wrap_meshes'
+    checks, packing the warm start, building the result, ``rate``); medians over the steps of
+    ``passes`` runs of the motion (timed as in ``time_wrap``), and the steps handed to Python."""
+    spent = {"kernel": 0.0, "run": 0.0}
+    original_kernel, original_run = warm_kernel.warm_step_kernel, warm_kernel.WarmStep.run
 
-    def timed(name, fn):
-        def wrapper(*args, **kwargs):
-            if depth[0]:  # a jacobian inside evaluate(jacobian=True): counted in evaluate's time
-                return fn(*args, **kwargs)
-            depth[0] += 1
-            t0 = clock()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                depth[0] -= 1
-                calls[name] += 1
-                spent[name] += clock() - t0
-        return wrapper
+    def timed_kernel(*args):
+        t0 = clock()
+        try:
+            return original_kernel(*args)
+        finally:
+            spent["kernel"] += clock() - t0
 
-    rows = []  # per step: calls and µs of each part, then the whole step's µs
-    contact_model.ContactModel.evaluate = timed("evaluate", originals[0])
-    contact_model.ContactModel.jacobian = timed("jacobian", originals[1])
-    walker.SurfaceWalker.walk = timed("walk", originals[2])
+    def timed_run(self, *args):
+        t0 = clock()
+        try:
+            return original_run(self, *args)
+        finally:
+            spent["run"] += clock() - t0
+
+    rows, handed = [], 0
+    warm_kernel.warm_step_kernel, warm_kernel.WarmStep.run = timed_kernel, timed_run
     try:
         for _ in range(passes):
             r = first
             for k in range(case.steps):
-                c0, s0 = dict(calls), dict(spent)
+                s0 = dict(spent)
                 t0 = clock()
                 r = wrapsim.wrap(surface, case.origin_at(k), case.insertion, warm_start=r)
                 r.rate(case.velocity)
                 total = clock() - t0
-                rows.append([calls[n] - c0[n] for n in names] + [(spent[n] - s0[n]) * 1e6 for n in names]
-                            + [total * 1e6])
+                handed += "compiled_step" in r.diagnostics
+                kern, run = spent["kernel"] - s0["kernel"], spent["run"] - s0["run"]
+                rows.append([kern * 1e6, (run - kern) * 1e6, (total - run) * 1e6, total * 1e6])
     finally:
-        (contact_model.ContactModel.evaluate, contact_model.ContactModel.jacobian,
-         walker.SurfaceWalker.walk) = originals
+        warm_kernel.warm_step_kernel, warm_kernel.WarmStep.run = original_kernel, original_run
     rows = np.array(rows)
-    inside = rows[:, 3:6].sum(axis=1)
-    return {"calls": dict(zip(names, rows[:, :3].mean(axis=0).tolist())),
-            "us": dict(zip(names, np.median(rows[:, 3:6], axis=0).tolist())),
-            "inside_us": float(np.median(inside)), "step_us": float(np.median(rows[:, 6])),
-            "outside_us": float(np.median(rows[:, 6] - inside)),
-            "inside_share": float(np.median(inside / rows[:, 6]))}
+    return {"kernel_us": float(np.median(rows[:, 0])), "wrapper_us": float(np.median(rows[:, 1])),
+            "rest_us": float(np.median(rows[:, 2])), "step_us": float(np.median(rows[:, 3])),
+            "kernel_share": float(np.median(rows[:, 0] / rows[:, 3])), "steps": len(rows), "handed": handed}
 
 
 def profile(surface, case, first, top: int = 12) -> dict:
@@ -311,19 +304,17 @@ def report(now: dict, before: dict | None) -> str:
     sp = now["split"]
     lines += [
         "",
-        "Where a warm step goes (3 more passes of the motion with the calls timed; medians over the 150 steps; "
-        "`evaluate` includes the Jacobians it is asked for, `jacobian` is the chain's separate calls):",
+        f"Where a warm step goes ({sp['steps'] // 50} more passes of the motion with the parts timed; medians over "
+        f"the {sp['steps']} steps, of which {sp['handed']} were handed by the kernel to the Python path):",
         "",
-        "| part | calls per step (mean) | µs per step (median) |",
-        "| --- | --- | --- |",
-    ]
-    for k in ("evaluate", "jacobian", "walk"):
-        lines.append(f"| `{k}` | {sp['calls'][k]:.1f} | {sp['us'][k]:.1f} |")
-    lines += [
-        f"| the three together (kernels and their Python wrappers) | | {sp['inside_us']:.1f} "
-        f"({100 * sp['inside_share']:.0f} % of a step, median of the per-step shares) |",
-        f"| everything else (solver.py, chain.py, verify, locate, result) | | {sp['outside_us']:.1f} |",
-        f"| whole warm step | | {sp['step_us']:.1f} |",
+        "| part | µs per step (median) |",
+        "| --- | --- |",
+        f"| `warm_kernel.warm_step_kernel` (clearance, O-I hit, predictor, Newton, lift-off test, verification, "
+        f"lengths, continuity) | {sp['kernel_us']:.1f} ({100 * sp['kernel_share']:.0f} % of a step) |",
+        f"| `WarmStep.run` around it (output arrays, numba's argument dispatch) | {sp['wrapper_us']:.1f} |",
+        f"| the rest (`wrap` dispatch, option and endpoint checks, packing the warm start, building the "
+        f"`WrapResult`, `rate`) | {sp['rest_us']:.1f} |",
+        f"| whole warm step | {sp['step_us']:.1f} |",
     ]
     for key, title in (("cumulative", "wrapsim's functions by cumulative time (the phases of a step)"),
                        ("own", "largest own times, any function")):

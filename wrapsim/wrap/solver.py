@@ -39,7 +39,7 @@ from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of
 from .global_stage import cable_candidates, inside, polish
-from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
+from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
 from .marching import march
@@ -1106,26 +1106,34 @@ def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
     them on by it leaves an O(dt**2) residual instead of O(dt), which saves
     about one Newton iteration a step.  When the motion changes, the
     prediction is kept only if its residual is smaller than the warm start's.
+    The work is :func:`~wrapsim.wrap.warm_kernel.predict_kernel` (the compiled
+    warm step runs the same kernel).
     """
     before = warm.previous_contacts
     if before is None or len(before) != 2 * len(seed):
         return seed, None
-    moved = []
-    for j, c in enumerate(seed):
-        walker = models[c.obstacle].walker
-        new = []
-        for p, last in ((c.P, before[2 * j]), (c.Q, before[2 * j + 1])):
-            step = position(models[c.obstacle], p) - last
-            if not np.any(step):
-                return seed, None
-            new.append(walker.walk(p[0], p[1], step)[:2])
-        moved.append(Contact(c.obstacle, new[0], new[1]))
-    predicted = tuple(moved)
-    ev_seed = evaluate_chain(models, seed, O, I)
-    ev_pred = evaluate_chain(models, predicted, O, I)
-    if ev_pred.residual_norm < ev_seed.residual_norm:
-        return predicted, ev_pred
-    return seed, ev_seed
+    arrays = chain_arrays(list(models))
+    surf, faces0, barys0 = pack(arrays, seed)
+    previous = np.array(before, np.float64)
+    extra = np.zeros(0, np.int64)
+    m = len(seed)
+    while True:
+        faces, barys = faces0.copy(), barys0.copy()
+        evals, inputs = np.empty((m, warm_kernel.OUT_SIZE)), np.empty((m, warm_kernel.IN_SIZE))
+        dists, row_of = arrays.distances(faces, surf, extra)
+        code = warm_kernel.predict_kernel(
+            arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency, arrays.bary_inverse,
+            arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces,
+            barys, previous.copy(), True, np.asarray(O, np.float64), np.asarray(I, np.float64),
+            int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
+        if code >= 0:
+            break
+        j = -1 - code  # row-cache mode: the rows of both chains' faces at contact j, then again
+        extra = np.concatenate([extra, faces0[2 * j:2 * j + 2], faces[2 * j:2 * j + 2]])
+    if code == 0:
+        return seed, None
+    ev = unpack(arrays, surf, faces, barys, evals, inputs)
+    return (ev.contacts, ev) if code == 1 else (seed, ev)
 
 
 def _result(O, I, settled: _Settled, iterations: int, diagnostics: dict, warm: MeshWarmState, events,

@@ -84,6 +84,63 @@ def _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, near, a, 
 
 
 @kernel
+def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
+                   vertex_base, blend, surf, faces, barys, previous, has_previous, O, I, max_crossings, evals, inputs):
+    """The warm-start predictor (:func:`wrapsim.wrap.solver._predict`): walk each contact point on by
+    its last displacement (from ``previous``, when ``has_previous``) and keep that when it lowers the
+    chain's residual.
+
+    ``faces``/``barys`` hold the warm start's contacts on entry and the prediction or the warm start
+    on return; ``previous`` is overwritten with the warm start's positions.  Returns 1 (predicted;
+    ``evals``/``inputs`` hold its evaluation), 2 (the warm start kept, evaluated), 0 (no prediction:
+    no previous step or a point that did not move; nothing evaluated), or -1 - j when the distance
+    rows of contact j (of the warm start or the prediction left in ``faces``) were missing.
+    """
+    m = surf.shape[0]
+    xs = np.zeros((2 * m, 3))
+    for p in range(2 * m):
+        for k in range(3):
+            v = F[faces[p], k]
+            for c in range(3):
+                xs[p, c] += barys[p, k] * V[v, c]
+    seed_faces = faces.copy()
+    seed_barys = barys.copy()
+    code = 1 if has_previous else 0
+    if has_previous:
+        for p in range(2 * m):
+            z0, z1, z2 = xs[p, 0] - previous[p, 0], xs[p, 1] - previous[p, 1], xs[p, 2] - previous[p, 2]
+            if z0 == 0.0 and z1 == 0.0 and z2 == 0.0:
+                code = 0
+                break
+            f, b0, b1, b2, _ = walk_kernel(V, F, face_normals, adjacency, bary_inverse, faces[p], barys[p, 0],
+                                           barys[p, 1], barys[p, 2], z0, z1, z2, max_crossings)
+            faces[p] = f
+            barys[p, 0], barys[p, 1], barys[p, 2] = b0, b1, b2
+    if code == 1:
+        r_seed = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                              row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, False, evals, inputs)
+        if r_seed <= -1.0:
+            code = int(r_seed)
+        else:
+            trial = np.empty((m, OUT_SIZE))
+            trial_in = np.empty((m, IN_SIZE))
+            r_pred = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                                  row_of, vertex_base, blend, surf, faces, barys, O, I, False, trial, trial_in)
+            if r_pred <= -1.0:
+                code = int(r_pred)
+            elif r_pred < r_seed:
+                evals[:, :] = trial
+                inputs[:, :] = trial_in
+            else:
+                code = 2
+    if code == 0 or code == 2:
+        faces[:] = seed_faces
+        barys[:, :] = seed_barys
+    previous[:, :] = xs
+    return code
+
+
+@kernel
 def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                      row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
                      fparams, iparams, state, previous, has_previous, hit_before, faces, barys, evals, inputs,
@@ -120,37 +177,9 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         iresult[IR_CODE] = OK
         return
     surf = np.zeros(m, np.int64)
-    # The predictor (solver._predict): walk each point on by its last displacement.
-    seed_faces = faces.copy()
-    seed_barys = barys.copy()
-    xs = np.zeros((2 * m, 3))
-    for p in range(2 * m):
-        for k in range(3):
-            v = F[faces[p], k]
-            for c in range(3):
-                xs[p, c] += barys[p, k] * V[v, c]
-    if has_previous:
-        moved = True
-        for p in range(2 * m):
-            z0, z1, z2 = xs[p, 0] - previous[p, 0], xs[p, 1] - previous[p, 1], xs[p, 2] - previous[p, 2]
-            if z0 == 0.0 and z1 == 0.0 and z2 == 0.0:
-                moved = False
-                break
-            f, b0, b1, b2, _ = walk_kernel(V, F, face_normals, adjacency, bary_inverse, faces[p], barys[p, 0],
-                                           barys[p, 1], barys[p, 2], z0, z1, z2, iparams[I_MAX_CROSSINGS])
-            faces[p] = f
-            barys[p, 0], barys[p, 1], barys[p, 2] = b0, b1, b2
-        if moved:
-            r_seed = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                  row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, False, evals, inputs)
-            r_pred = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                  row_of, vertex_base, blend, surf, faces, barys, O, I, False, evals, inputs)
-            if not r_pred < r_seed:
-                moved = False
-        if not moved:
-            faces[:] = seed_faces
-            barys[:, :] = seed_barys
-    previous[:, :] = xs
+    predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
+                   vertex_base, blend, surf, faces, barys, previous, has_previous, O, I, iparams[I_MAX_CROSSINGS],
+                   evals, inputs)
     info = np.empty(INFO_SIZE)
     newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                   row_of, vertex_base, blend, surf, faces, barys, O, I, fparams[P_TOL], iparams[I_MAX_ITERATIONS],
