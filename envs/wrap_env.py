@@ -292,6 +292,10 @@ class WrapEnv(gym.Env):
             checks.choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
         self.render_mode = render_mode
         self.scene_every = checks.positive_int("scene_every", scene_every)
+        if log_dir is not None:
+            from wrapsim.logs.paths import log_folder  # lazy: only episodes that log load the log modules
+
+            log_dir = log_folder(log_dir)
         self.log_dir = log_dir
         self.solver_options = dict(solver_options or {})
         self._target = _Target(target_length, self.dt)
@@ -561,7 +565,8 @@ class WrapEnv(gym.Env):
             surface = {"name": ob.name, "source": self.source, "n_vertices": ob.n_vertices, "n_faces": ob.n_faces,
                        "content_hash": ob.content_hash, "analytic": repr(ob.analytic)}
         else:
-            surface = {"name": type(ob).__name__, "shape": repr(ob)}
+            # The shape as plain values: replay makes it again (wrapsim.analytic.shape_from_description).
+            surface = {"name": type(ob).__name__, "shape": repr(ob), "description": ob.description}
         return {
             "surface": surface,
             "solver": {"kind": "mesh" if self.is_mesh else "analytic", **self.solver_options},
