@@ -109,8 +109,11 @@ def test_no_contacts_is_converged():
     assert out.converged and out.iterations == 0 and len(out.chain.f) == 0
 
 
-def test_the_kernels_compile_one_signature_each(ellipsoid):
+def test_newton_compiles_one_signature(ellipsoid, sphere):
+    """Python scalars and arrays of one type whatever the caller passes: one compile serves all."""
     newton_chain([model_of(ellipsoid)], (_start(ellipsoid, O, I),), O, I, tol=1e-10, max_iterations=100)
-    newton_chain([model_of(ellipsoid)], (_start(ellipsoid, O, I),), O, I, tol=1e-6, max_iterations=3)
+    newton_chain([model_of(ellipsoid)], (_start(ellipsoid, O, I),), list(O), tuple(I), tol=1e-6, max_iterations=3)
+    c = _start(ellipsoid, O, I)
+    newton_chain([model_of(sphere), model_of(ellipsoid)], (Contact(1, c.P, c.Q),), O, I,
+                 tol=np.float32(1e-6), max_iterations=np.int64(3), stall_tol=0.05)
     assert len(chain.newton_kernel.signatures) == 1
-    assert len(chain.chain_kernel.signatures) <= 1  # called from Python only by evaluate_chain

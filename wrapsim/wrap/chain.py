@@ -78,11 +78,8 @@ class ChainEvaluation:
 
 
 def position(model: ContactModel, point: SurfacePointLike) -> np.ndarray:
-    """xyz of a (face, bary) point (summed corner by corner, as the kernels sum it)."""
-    a, b, c = model.F[point[0]].tolist()
-    b0, b1, b2 = point[1].tolist()
-    V = model.V
-    return b0 * V[a] + b1 * V[b] + b2 * V[c]
+    """xyz of a (face, bary) point (as :func:`positions` computes it in the kernels)."""
+    return point[1] @ model.V[model.F[point[0]]]
 
 
 # -- the stacked arrays ------------------------------------------------------------------------
@@ -176,6 +173,22 @@ def chain_arrays(models: list[ContactModel]) -> ChainArrays:
 
 # -- kernels -----------------------------------------------------------------------------------
 @kernel
+def positions(V, F, faces, barys):
+    """xyz (k, 3) of the surface points (faces[i], barys[i]): ``bary @ V[F[face]]``, the product
+    :func:`position` takes (numba's and numpy's go through the same BLAS: the same bits)."""
+    out = np.empty((faces.shape[0], 3))
+    for p in range(faces.shape[0]):
+        out[p] = np.dot(barys[p], V[F[faces[p]]])
+    return out
+
+
+@kernel
+def norm(a):
+    """|a| as ``np.linalg.norm`` computes it for a vector (sqrt of the BLAS dot: the same bits)."""
+    return np.sqrt(np.dot(a, a))
+
+
+@kernel
 def chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
                  vertex_base, blend, surf, faces, barys, O, I, want_jacobian, evals, inputs):
     """Every contact of the chain evaluated (``evals[j]``, the contact kernel's output layout, from
@@ -183,13 +196,8 @@ def chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_id
     barys[2 j]) to (faces[2 j + 1], barys[2 j + 1]) (global faces).  Returns |f| over the chain, or
     -1 - j when the distance rows of contact j's faces are missing."""
     m = surf.shape[0]
-    xs = np.zeros((2 * m, 3))
-    for p in range(2 * m):
-        for k in range(3):
-            v = F[faces[p], k]
-            for c in range(3):
-                xs[p, c] += barys[p, k] * V[v, c]
-    total = 0.0
+    xs = positions(V, F, faces, barys)
+    f = np.empty(4 * m)
     for j in range(m):
         k = surf[j]
         for c in range(3):
@@ -202,16 +210,15 @@ def chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_id
                               blend[k, 1], want_jacobian, evals[j]):
             return -1.0 - j
         for i in range(4):
-            total += evals[j, OUT_F + i] * evals[j, OUT_F + i]
-    return np.sqrt(total)
+            f[4 * j + i] = evals[j, OUT_F + i]
+    return norm(f)
 
 
 @kernel
 def _couple(J, row, side, neighbour, col):
     """Rows (D.N, D.B) of ``side`` against the (u, v) motions of the neighbouring point (module
     docstring); sides are the contact kernel's 21 values x, N, T, B, D, Zu, Zv."""
-    d0, d1, d2 = side[0] - neighbour[0], side[1] - neighbour[1], side[2] - neighbour[2]
-    dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    dist = norm(side[0:3] - neighbour[0:3])
     if dist == 0.0:
         # Two contact points on top of each other: the free segment between them has no direction,
         # so the coupling is undefined; NaN makes Newton stop on this chain.
@@ -219,17 +226,13 @@ def _couple(J, row, side, neighbour, col):
             for b in range(2):
                 J[row + a, col + b] = np.nan
         return
-    DN = side[12] * side[3] + side[13] * side[4] + side[14] * side[5]
-    DB = side[12] * side[9] + side[13] * side[10] + side[14] * side[11]
+    D, N, B = side[12:15], side[3:6], side[9:12]
+    normal_part = N - np.dot(D, N) * D  # (the products as numpy's: the same bits as the formulas there)
+    binormal_part = B - np.dot(D, B) * D
     for k in range(2):
-        z = 15 + 3 * k
-        a = 0.0
-        b = 0.0
-        for c in range(3):
-            a += (side[3 + c] - DN * side[12 + c]) * neighbour[z + c]
-            b += (side[9 + c] - DB * side[12 + c]) * neighbour[z + c]
-        J[row, col + k] = -a / dist
-        J[row + 1, col + k] = -b / dist
+        Z = neighbour[15 + 3 * k:18 + 3 * k]
+        J[row, col + k] = -np.dot(normal_part, Z) / dist
+        J[row + 1, col + k] = -np.dot(binormal_part, Z) / dist
 
 
 @kernel
@@ -518,5 +521,5 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
             break
         # Row-cache mode: the rows of the faces Newton reached, then the same run again.
         extra = np.concatenate([extra, info[INFO_MISSING:INFO_MISSING + 2].astype(np.int64)])
-    return NewtonOutcome(unpack(arrays, surf, faces, barys, evals, inputs), info[INFO_CODE] == CONVERGED,
+    return NewtonOutcome(unpack(arrays, surf, faces, barys, evals, inputs), bool(info[INFO_CODE] == CONVERGED),
                          int(info[INFO_ITERATIONS]), bool(info[INFO_STALLED]))

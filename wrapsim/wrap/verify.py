@@ -44,21 +44,25 @@ from .global_stage import inside
 
 
 @kernel
-def clip_kernel(bounds, a0, a1, a2, b0, b1, b2):
+def _norm(a):
+    """|a| as ``np.linalg.norm`` computes it for a vector (sqrt of the BLAS dot: the same bits)."""
+    return np.sqrt(np.dot(a, a))
+
+
+@kernel
+def clip_kernel(bounds, a, b):
     """The parameters (lo, hi) of the part of segment a-b inside the sphere ``bounds`` (centre, radius),
-    or (1, 0) when none is (or a = b)."""
-    c0, c1, c2, R = bounds[0], bounds[1], bounds[2], bounds[3]
-    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
-    dd = d0 * d0 + d1 * d1 + d2 * d2
+    or (1, 0) when none is (or a = b); with numpy's products, so the same bits as numpy's formulas."""
+    c, R = bounds[0:3], bounds[3]
+    d = b - a
+    dd = np.dot(d, d)
     if dd == 0.0:
         return 1.0, 0.0
-    t0 = -((a0 - c0) * d0 + (a1 - c1) * d1 + (a2 - c2) * d2) / dd
-    t = min(max(t0, 0.0), 1.0)
-    e0, e1, e2 = a0 + t * d0 - c0, a1 + t * d1 - c1, a2 + t * d2 - c2
-    if np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) > R:
+    t0 = np.dot(-(a - c), d) / dd
+    closest = a + min(max(t0, 0.0), 1.0) * d
+    if _norm(closest - c) > R:
         return 1.0, 0.0
-    e0, e1, e2 = a0 + t0 * d0 - c0, a1 + t0 * d1 - c1, a2 + t0 * d2 - c2
-    half = np.sqrt(max(R * R - (e0 * e0 + e1 * e1 + e2 * e2), 0.0) / dd)
+    half = np.sqrt(max(R * R - _norm(a + t0 * d - c) ** 2, 0.0) / dd)
     return max(0.0, t0 - half), min(1.0, t0 + half)
 
 
@@ -68,9 +72,9 @@ def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.n
     Intersection tests sample the segment at the face scale; clipping first
     keeps them prompt for endpoints at any distance.
     """
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    lo, hi = clip_kernel(bounds(surface), a0, a1, a2, b0, b1, b2)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    lo, hi = clip_kernel(bounds(surface), a, b)
     if lo > hi:
         return None
     d = b - a

@@ -32,7 +32,7 @@ from .. import defaults
 from ..compiled import frozen, kernel
 from ..mesh.locate import _signed, segment_hit_kernel
 from .chain import (CONVERGED, INFO_CODE, INFO_ITERATIONS, INFO_RESIDUAL, INFO_SIZE, INFO_STALLED, chain_arrays,
-                    chain_kernel, newton_kernel)
+                    chain_kernel, newton_kernel, norm, positions)
 from .contact_model import IN_SIZE, OUT_F, OUT_LENGTH, OUT_LINEAR, OUT_SIDES, OUT_SIZE, OUT_WEIGHT
 from .verify import bounds, clip_kernel
 from .walker import walk_kernel
@@ -62,8 +62,7 @@ def _clearance(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacenc
     """``check_outside``: a lower bound on x's distance to the surface from the last step's (``previous``
     point, ``clearance``), else the exact signed distance; -1 when x is within ``margin`` of the
     surface or inside (the Python path raises)."""
-    d0, d1, d2 = x[0] - previous[0], x[1] - previous[1], x[2] - previous[2]
-    bound = clearance - np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    bound = clearance - norm(x - previous)
     if bound > max(margin, 0.25 * clearance):
         return bound
     out = _signed(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, x[0], x[1], x[2])
@@ -74,7 +73,7 @@ def _clearance(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacenc
 @kernel
 def _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, near, a, b):
     """The face the clipped segment a-b meets (faces around ``near`` first), or -1 (``_segment_hit``)."""
-    lo, hi = clip_kernel(bounds, a[0], a[1], a[2], b[0], b[1], b[2])
+    lo, hi = clip_kernel(bounds, a, b)
     if lo > hi:
         return -1
     d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
@@ -97,12 +96,7 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
     rows of contact j (of the warm start or the prediction left in ``faces``) were missing.
     """
     m = surf.shape[0]
-    xs = np.zeros((2 * m, 3))
-    for p in range(2 * m):
-        for k in range(3):
-            v = F[faces[p], k]
-            for c in range(3):
-                xs[p, c] += barys[p, k] * V[v, c]
+    xs = positions(V, F, faces, barys)
     seed_faces = faces.copy()
     seed_barys = barys.copy()
     code = 1 if has_previous else 0
@@ -173,7 +167,7 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         if iresult[IR_HIT] >= 0:
             iresult[IR_CODE] = TOPOLOGY
             return
-        result[R_LENGTH] = np.sqrt((I[0] - O[0]) ** 2 + (I[1] - O[1]) ** 2 + (I[2] - O[2]) ** 2)
+        result[R_LENGTH] = norm(I - O)
         iresult[IR_CODE] = OK
         return
     surf = np.zeros(m, np.int64)
@@ -192,17 +186,17 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         iresult[IR_CODE] = NEWTON
         return
     # The settle's lift-off test (following the branch): folds back, or short with a clear bypass.
+    xs = positions(V, F, faces, barys)  # the contact points as the settle's _ends computes them
     for j in range(m):
         P, Q = OUT_SIDES, OUT_SIDES + 21
-        dP = evals[j, P + 12] * evals[j, P + 6] + evals[j, P + 13] * evals[j, P + 7] + evals[j, P + 14] * evals[j, P + 8]
-        dQ = evals[j, Q + 12] * evals[j, Q + 6] + evals[j, Q + 13] * evals[j, Q + 7] + evals[j, Q + 14] * evals[j, Q + 8]
-        if dP <= 0.0 or dQ <= 0.0:
+        if np.dot(evals[j, P + 12:P + 15], evals[j, P + 6:P + 9]) <= 0.0 or \
+                np.dot(evals[j, Q + 12:Q + 15], evals[j, Q + 6:Q + 9]) <= 0.0:
             iresult[IR_CODE] = TOPOLOGY
             return
         if evals[j, OUT_LENGTH] > fparams[P_LIFT_OFF]:
             continue
-        a = O if j == 0 else evals[j - 1, Q:Q + 3]
-        b = I if j == m - 1 else evals[j + 1, P:P + 3]
+        a = O if j == 0 else xs[2 * j - 1]
+        b = I if j == m - 1 else xs[2 * j + 2]
         if _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, -1, a, b) < 0:
             iresult[IR_CODE] = TOPOLOGY  # its neighbours see each other past it: it lifts off
             return
@@ -218,34 +212,25 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
             total = barys[p, 0] + barys[p, 1] + barys[p, 2]
             if min(barys[p, 0], min(barys[p, 1], barys[p, 2])) < -rtol or abs(total - 1.0) > rtol:
                 return
-            e2 = 0.0
-            for c in range(3):
-                y = barys[p, 0] * V[F[faces[p], 0], c] + barys[p, 1] * V[F[faces[p], 1], c] \
-                    + barys[p, 2] * V[F[faces[p], 2], c]
-                e2 += (y - evals[j, at + c]) ** 2
-            if np.sqrt(e2) > rtol * fparams[P_LENGTH_SCALE]:
+            if norm(xs[p] - evals[j, at:at + 3]) > rtol * fparams[P_LENGTH_SCALE]:
                 return
-        c0 = evals[j, OUT_SIDES + 21] - evals[j, OUT_SIDES]
-        c1 = evals[j, OUT_SIDES + 22] - evals[j, OUT_SIDES + 1]
-        c2 = evals[j, OUT_SIDES + 23] - evals[j, OUT_SIDES + 2]
-        chord = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        chord = norm(evals[j, OUT_SIDES + 21:OUT_SIDES + 24] - evals[j, OUT_SIDES:OUT_SIDES + 3])
         g = evals[j, OUT_LINEAR] if iparams[I_LINEAR] else evals[j, OUT_LENGTH]
         g = max(g, chord)
         geodesics[j] = g
         geodesic += g
         a = O if j == 0 else evals[j - 1, OUT_SIDES + 21:OUT_SIDES + 24]
         b = evals[j, OUT_SIDES:OUT_SIDES + 3]
-        free += np.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+        free += norm(b - a)
     last = evals[m - 1, OUT_SIDES + 21:OUT_SIDES + 24]
-    free += np.sqrt((I[0] - last[0]) ** 2 + (I[1] - last[1]) ** 2 + (I[2] - last[2]) ** 2)
+    free += norm(I - last)
     length = free + geodesic
-    direct = np.sqrt((I[0] - O[0]) ** 2 + (I[1] - O[1]) ** 2 + (I[2] - O[2]) ** 2)
+    direct = norm(I - O)
     if length < direct * (1.0 - rtol):
         return
     # The continuity test (solver._continuous).
     O0, I0 = state[S_O0:S_O0 + 3], state[S_I0:S_I0 + 3]
-    bound = np.sqrt((O[0] - O0[0]) ** 2 + (O[1] - O0[1]) ** 2 + (O[2] - O0[2]) ** 2) \
-        + np.sqrt((I[0] - I0[0]) ** 2 + (I[1] - I0[1]) ** 2 + (I[2] - I0[2]) ** 2)
+    bound = norm(O - O0) + norm(I - I0)
     L0 = state[S_L0]
     if not abs(length - L0) <= bound * (1.0 + fparams[P_LIPSCHITZ_RTOL]) + fparams[P_LIPSCHITZ_LTOL] * L0:
         iresult[IR_CODE] = JUMP
@@ -256,16 +241,11 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         weight = min(weight, evals[j, OUT_WEIGHT])
     result[R_WEIGHT] = weight
     first = evals[0, OUT_SIDES:OUT_SIDES + 3]
-    for e in range(2):
-        u0 = first[0] - O[0] if e == 0 else I[0] - last[0]
-        u1 = first[1] - O[1] if e == 0 else I[1] - last[1]
-        u2 = first[2] - O[2] if e == 0 else I[2] - last[2]
-        n = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    for e in range(2):  # WrapResult.directions
+        u = first - O if e == 0 else I - last
+        n = norm(u)
         at = R_EO if e == 0 else R_EI
-        if n > 0.0:
-            result[at], result[at + 1], result[at + 2] = u0 / n, u1 / n, u2 / n
-        else:
-            result[at], result[at + 1], result[at + 2] = 0.0, 0.0, 0.0
+        result[at:at + 3] = u / n if n > 0.0 else np.zeros(3)
     iresult[IR_CODE] = OK
 
 
