@@ -196,15 +196,17 @@ def chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_id
     barys[2 j]) to (faces[2 j + 1], barys[2 j + 1]) (global faces).  Returns |f| over the chain, or
     -1 - j when the distance rows of contact j's faces are missing."""
     m = surf.shape[0]
-    xs = positions(V, F, faces, barys)
     f = np.empty(4 * m)
     for j in range(m):
         k = surf[j]
+        # The free segments' far ends: O, I or the neighbouring contact points (as ``position`` has them).
+        before = O if j == 0 else np.dot(barys[2 * j - 1], V[F[faces[2 * j - 1]]])
+        after = I if j == m - 1 else np.dot(barys[2 * j + 2], V[F[faces[2 * j + 2]]])
         for c in range(3):
             inputs[j, c] = barys[2 * j, c]
             inputs[j, 3 + c] = barys[2 * j + 1, c]
-            inputs[j, 6 + c] = O[c] if j == 0 else xs[2 * j - 1, c]
-            inputs[j, 9 + c] = I[c] if j == m - 1 else xs[2 * j + 2, c]
+            inputs[j, 6 + c] = before[c]
+            inputs[j, 9 + c] = after[c]
         if not contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists[k],
                               row_of, vertex_base[k], faces[2 * j], faces[2 * j + 1], inputs[j], blend[k, 0],
                               blend[k, 1], want_jacobian, evals[j]):
