@@ -63,6 +63,14 @@ class Contact:
     P: SurfacePointLike
     Q: SurfacePointLike
 
+    @classmethod
+    def _unchecked(cls, obstacle: int, P: SurfacePointLike, Q: SurfacePointLike) -> "Contact":
+        """The same contact as ``Contact(obstacle, P, Q)``, without the frozen dataclass's per-field
+        ``object.__setattr__`` (the kernels' wrappers build one per contact per step)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(obstacle=obstacle, P=P, Q=Q)
+        return obj
+
 
 @dataclass
 class ChainEvaluation:
@@ -297,11 +305,12 @@ def _move(V, F, face_normals, adjacency, bary_inverse, faces, barys, frame, delt
 @kernel
 def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                   row_of, vertex_base, blend, surf, faces, barys, O, I, tol, max_iterations, stall_tol, limit, h,
-                  armijo, max_backtracks, kink_probe, max_crossings, evals, inputs, info):
+                  armijo, max_backtracks, kink_probe, max_crossings, evaluated, evals, inputs, info):
     """Newton with backtracking on |f| over every contact point of the chain (:func:`newton_chain`).
 
     ``faces`` (2 m,) and ``barys`` (2 m, 3) hold the start and, on return, the last chain, whose
-    evaluations (no Jacobian) are in ``evals`` (m, OUT_SIZE) from ``inputs`` (m, IN_SIZE); ``info``
+    evaluations (no Jacobian) are in ``evals`` (m, OUT_SIZE) from ``inputs`` (m, IN_SIZE); with
+    ``evaluated`` they hold the start's on entry too (as :func:`chain_kernel` made them).  ``info``
     (layout ``INFO_*``) says how it ended.
     """
     m = surf.shape[0]
@@ -320,8 +329,14 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
     trial_barys = np.empty((2 * m, 3))
     trial = np.empty((m, OUT_SIZE))
     trial_in = np.empty((m, IN_SIZE))
-    r = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                     vertex_base, blend, surf, faces, barys, O, I, False, evals, inputs)
+    if evaluated:
+        for j in range(m):
+            for i in range(4):
+                f[4 * j + i] = evals[j, OUT_F + i]
+        r = norm(f)
+    else:
+        r = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
+                         vertex_base, blend, surf, faces, barys, O, I, False, evals, inputs)
     if r < 0.0:
         j = int(-r - 1.0)
         info[INFO_CODE], info[INFO_MISSING], info[INFO_MISSING + 1] = ROWS_MISSING, faces[2 * j], faces[2 * j + 1]
@@ -433,7 +448,7 @@ def unpack(arrays: ChainArrays, surf, faces, barys, evals, inputs) -> ChainEvalu
         out, ins = evals[j], inputs[j]
         sides = out[OUT_SIDES:OUT_SIDES + 42].reshape(2, 7, 3)
         fP, fQ = local[2 * j], local[2 * j + 1]
-        contacts.append(Contact(k, (fP, barys[2 * j]), (fQ, barys[2 * j + 1])))
+        contacts.append(Contact._unchecked(k, (fP, barys[2 * j]), (fQ, barys[2 * j + 1])))
         length, linear, weight = out[OUT_SIZE - 3:OUT_SIZE].tolist()
         evs.append(Evaluation(out[OUT_F:OUT_F + 4], None, Side(fP, ins[0:3], sides[0]), Side(fQ, ins[3:6], sides[1]),
                               length, linear, weight, JacobianState((fP, fQ), ins)))
@@ -518,7 +533,7 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
                       arrays.vertex_base, arrays.blend, surf, faces, barys, O, I, float(tol), int(max_iterations),
                       float(stall_tol), float(limit), float(h), float(defaults.NEWTON_ARMIJO),
                       int(defaults.NEWTON_MAX_BACKTRACKS), float(defaults.NEWTON_KINK_PROBE),
-                      int(defaults.WALK_MAX_CROSSINGS), evals, inputs, info)
+                      int(defaults.WALK_MAX_CROSSINGS), False, evals, inputs, info)
         if info[INFO_CODE] != ROWS_MISSING:
             break
         # Row-cache mode: the rows of the faces Newton reached, then the same run again.

@@ -468,7 +468,8 @@ class ContactModel:
 
     def _run(self, faces: tuple[int, int], inputs: np.ndarray, jacobian: bool) -> np.ndarray:
         out = np.empty(OUT_SIZE)
-        dist, row_of = self.rows_of(self.F[list(faces)].ravel())
+        held = self.matrix_rows()
+        dist, row_of = held if held is not None else self.rows_of(self.F[list(faces)].ravel())
         contact_kernel(self.V, self.F, self.vertex_normals, self.face_normals, self.walker.bary_inverse,
                        self.gv_ptr, self.gv_idx, self.gv_val, dist, row_of, 0, faces[0], faces[1], inputs,
                        self._blend_lo, self._blend_width, jacobian, out)

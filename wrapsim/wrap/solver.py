@@ -413,27 +413,29 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
                      start: float) -> WrapResult:
     """The :class:`WrapResult` of one cable's compiled warm step (read-only kernel output), as
     :func:`wrap_meshes`'s Python path builds it for the same path."""
+    clearance = ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),)
     if not len(evals):  # still straight
-        warm_out = MeshWarmState((key,), ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),),
-                                 (ir[warm_kernel.IR_HIT],), (), None)
+        warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], (), None)
         return straight_result(O, I, {"fallbacks": [], "newton_iterations": [], "seconds": time.perf_counter() - start},
                                warm_out)
     contacts, segments = [], []
-    at = warm_kernel.OUT_SIDES
+    x, n, t = warm_kernel.OUT_SIDES, warm_kernel.OUT_SIDES + 3, warm_kernel.OUT_SIDES + 6  # a side's x, N, T
+    q = 21  # the exit's values follow the entry's
+    face_list, g = faces.tolist(), geodesics.tolist()
     for j in range(len(evals)):
-        sides = evals[j, at:at + 42].reshape(2, 7, 3)
-        P = (int(faces[2 * j]), barys[2 * j])
-        Q = (int(faces[2 * j + 1]), barys[2 * j + 1])
-        contacts.append(Contact(0, P, Q))
+        e = evals[j]
+        P = (face_list[2 * j], barys[2 * j])
+        Q = (face_list[2 * j + 1], barys[2 * j + 1])
+        contacts.append(Contact._unchecked(0, P, Q))
         segments.append(ContactSegment._unchecked(
-            0, ContactPoint._unchecked(sides[0, 0], sides[0, 1], sides[0, 2], P[0], inputs[j, 0:3]),
-            ContactPoint._unchecked(sides[1, 0], sides[1, 1], sides[1, 2], Q[0], inputs[j, 3:6]), float(geodesics[j])))
+            0, ContactPoint._unchecked(e[x:x + 3], e[n:n + 3], e[t:t + 3], P[0], inputs[j, 0:3]),
+            ContactPoint._unchecked(e[x + q:x + q + 3], e[n + q:n + q + 3], e[t + q:t + q + 3], Q[0], inputs[j, 3:6]),
+            g[j]))
     it = ir[warm_kernel.IR_ITERATIONS]
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
     if ir[warm_kernel.IR_STALLED]:
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
-    warm_out = MeshWarmState((key,), ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),),
-                             (ir[warm_kernel.IR_HIT],), tuple(contacts), tuple(previous))
+    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous))
     diagnostics["seconds"] = time.perf_counter() - start
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     O.setflags(write=False)
@@ -443,6 +445,15 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
     residual.setflags(write=False)
     return WrapResult._unchecked(O, I, Status.CONVERGED, tuple(segments), r[warm_kernel.R_LENGTH], residual, it,
                                  True, diagnostics, warm_out, directions)
+
+
+def _warm_out(key: str, clearance, hit: int, contacts, previous) -> MeshWarmState:
+    """``MeshWarmState((key,), clearance, (hit,), contacts, previous)`` without the frozen dataclass's
+    per-field ``object.__setattr__`` (the same object; one per cable per step)."""
+    obj = object.__new__(MeshWarmState)
+    obj.__dict__.update(surface_keys=(key,), clearance=clearance, segment_hits=(hit,), contacts=contacts,
+                        previous_contacts=previous)
+    return obj
 
 
 def _events(before: int, after: int) -> tuple[Event, ...]:

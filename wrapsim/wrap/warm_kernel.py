@@ -171,14 +171,14 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         iresult[IR_CODE] = OK
         return
     surf = np.zeros(m, np.int64)
-    predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                   vertex_base, blend, surf, faces, barys, previous, has_previous, O, I, iparams[I_MAX_CROSSINGS],
-                   evals, inputs)
+    predicted = predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val,
+                               dists, row_of, vertex_base, blend, surf, faces, barys, previous, has_previous, O, I,
+                               iparams[I_MAX_CROSSINGS], evals, inputs)
     info = np.empty(INFO_SIZE)
     newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                   row_of, vertex_base, blend, surf, faces, barys, O, I, fparams[P_TOL], iparams[I_MAX_ITERATIONS],
                   fparams[P_STALL_TOL], fparams[P_LIMIT], fparams[P_H], fparams[P_ARMIJO], iparams[I_MAX_BACKTRACKS],
-                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], evals, inputs, info)
+                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], predicted > 0, evals, inputs, info)
     iresult[IR_ITERATIONS] = int(info[INFO_ITERATIONS])
     iresult[IR_STALLED] = int(info[INFO_STALLED])
     result[R_RESIDUAL] = info[INFO_RESIDUAL]
