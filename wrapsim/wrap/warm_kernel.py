@@ -327,11 +327,11 @@ _STEPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def prepare(surface, model, opts) -> WarmStep:
-    """The surface's :class:`WarmStep` for these options and the defaults as they are now (cached)."""
+    """The surface's :class:`WarmStep` for these options and the defaults as they are now (cached; a
+    surface's distance matrix never changes once built)."""
     key = (opts, defaults.WARM_STALL_TOL, defaults.NEWTON_MAX_STEP, defaults.NEWTON_ARMIJO, defaults.NEWTON_KINK_PROBE,
            defaults.LIFT_OFF_PROBE, defaults.VERIFY_RTOL, defaults.ON_SURFACE_RTOL, defaults.WARM_LIPSCHITZ_RTOL,
-           defaults.WARM_LIPSCHITZ_LTOL, defaults.NEWTON_MAX_BACKTRACKS, defaults.WALK_MAX_CROSSINGS,
-           model.matrix_rows()[0].ctypes.data)
+           defaults.WARM_LIPSCHITZ_LTOL, defaults.NEWTON_MAX_BACKTRACKS, defaults.WALK_MAX_CROSSINGS)
     hit = _STEPS.get(surface)
     if hit is None or hit[0] != key:
         hit = _STEPS[surface] = (key, WarmStep(surface, model, opts))
