@@ -349,36 +349,49 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
         return None
     key = surface.content_hash
     n = len(origins)
-    packed, starts = [], [0]
-    for k in range(n):
+    alive = np.zeros(n, np.bool_)
+    has_previous = np.zeros(n, np.bool_)
+    hits = np.full(n, -1, np.int64)
+    starts, face_list, bary_list, previous_list, before_rows = [0], [], [], [], []
+    for k in range(n):  # the warm starts packed for the kernel in one go (solver._packed_warm per cable)
         w = warm_starts[k]
         warm = w.warm if isinstance(w, WrapResult) else None
         if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
-            packed.append(None)
             starts.append(starts[-1])
             continue
-        packed.append(_packed_warm(origins[k], insertions[k], w, warm))
-        starts.append(starts[-1] + len(warm.contacts))
-    live = [p for p in packed if p is not None]
-    if not live:
+        seed = warm.contacts
+        m = len(seed)
+        for c in seed:
+            face_list += (c.P[0], c.Q[0])
+            bary_list += (c.P[1], c.Q[1])
+        before = warm.previous_contacts
+        alive[k] = True
+        has_previous[k] = before is not None and len(before) == 2 * m
+        previous_list.extend(before if has_previous[k] else (_ZERO3,) * (2 * m))
+        hits[k] = warm.segment_hits[0]
+        before_rows.append((k, w.origin, w.insertion, w.length, *warm.clearance[0]))
+        starts.append(starts[-1] + m)
+    if not before_rows:
         return [None] * n
-    alive = np.array([p is not None for p in packed], np.bool_)
     states = np.zeros((n, warm_kernel.S_SIZE))
-    has_previous = np.zeros(n, np.bool_)
-    hits = np.full(n, -1, np.int64)
-    for k, p in enumerate(packed):
-        if p is not None:
-            states[k], has_previous[k] = p[0], p[2]
-            hits[k] = warm_starts[k].warm.segment_hits[0]
-    previous = np.concatenate([p[1] for p in live])
-    faces = np.concatenate([p[3] for p in live])
-    barys = np.concatenate([p[4] for p in live])
+    states[:, warm_kernel.S_O:warm_kernel.S_O + 3] = origins
+    states[:, warm_kernel.S_I:warm_kernel.S_I + 3] = insertions
+    rows_k = [row[0] for row in before_rows]
+    states[rows_k, warm_kernel.S_O0:warm_kernel.S_O0 + 3] = [row[1] for row in before_rows]
+    states[rows_k, warm_kernel.S_I0:warm_kernel.S_I0 + 3] = [row[2] for row in before_rows]
+    states[rows_k, warm_kernel.S_L0] = [row[3] for row in before_rows]
+    states[rows_k, warm_kernel.S_CLEAR] = [row[4] for row in before_rows]
+    states[rows_k, warm_kernel.S_CLEAR + 1] = [row[5] for row in before_rows]
+    faces = np.array(face_list, np.int64)
+    barys = np.array(bary_list, np.float64).reshape(len(face_list), 3)
+    previous = np.array(previous_list, np.float64).reshape(len(face_list), 3)
     step = warm_kernel.prepare(surface, model, opts)
     starts = np.array(starts, np.int64)
     evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, hits, starts,
                                                                 faces, barys)
     share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
-    for a in (faces, barys, previous, evals, inputs, geodesics, results):
+    origins, insertions = origins.copy(), insertions.copy()  # the results' endpoints: read-only rows of these
+    for a in (faces, barys, previous, evals, inputs, geodesics, results, origins, insertions):
         a.setflags(write=False)
     codes = iresults[:, warm_kernel.IR_CODE].tolist()
     rows, irows = results.tolist(), iresults.tolist()
@@ -386,14 +399,16 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
     bounds = starts.tolist()
     for k in range(n):
         a, b = bounds[k], bounds[k + 1]
-        if packed[k] is None or codes[k] != warm_kernel.OK:
+        if not alive[k] or codes[k] != warm_kernel.OK:
             out.append(None)
             continue
-        O, I = origins[k].copy(), insertions[k].copy()
-        out.append(_compiled_result(key, O, I, faces[2 * a:2 * b], barys[2 * a:2 * b], previous[2 * a:2 * b],
-                                    evals[a:b], inputs[a:b], geodesics[a:b], rows[k], irows[k], results[k],
-                                    time.perf_counter() - share))
+        out.append(_compiled_result(key, origins[k], insertions[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
+                                    previous[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], rows[k], irows[k],
+                                    results[k], time.perf_counter() - share))
     return out
+
+
+_ZERO3 = np.zeros(3)
 
 
 def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
@@ -438,8 +453,9 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
     warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous))
     diagnostics["seconds"] = time.perf_counter() - start
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
-    O.setflags(write=False)
-    I.setflags(write=False)
+    if O.flags.writeable:
+        O.setflags(write=False)
+        I.setflags(write=False)
     directions = (result[warm_kernel.R_EO:warm_kernel.R_EO + 3], result[warm_kernel.R_EI:warm_kernel.R_EI + 3])
     residual = evals[:, warm_kernel.OUT_F:warm_kernel.OUT_F + 4].ravel()
     residual.setflags(write=False)
