@@ -467,7 +467,7 @@ def evaluate_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.nd
         return ChainEvaluation((), [], np.zeros(0))
     arrays = chain_arrays(list(models))
     surf, faces, barys = pack(arrays, contacts)
-    O, I = np.asarray(O, np.float64), np.asarray(I, np.float64)
+    O, I = np.array(O, np.float64), np.array(I, np.float64)  # writable copies: one compiled signature
     extra = np.zeros(0, np.int64)
     while True:
         evals, inputs = np.empty((len(contacts), OUT_SIZE)), np.empty((len(contacts), IN_SIZE))
@@ -520,7 +520,7 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
     arrays = chain_arrays(list(models))
     surf, faces0, barys0 = pack(arrays, contacts)
     limit, h = newton_limits(models, contacts)
-    O, I = np.asarray(O, np.float64), np.asarray(I, np.float64)
+    O, I = np.array(O, np.float64), np.array(I, np.float64)  # writable copies: one compiled signature
     extra = np.zeros(0, np.int64)
     info = np.empty(INFO_SIZE)
     m = len(contacts)

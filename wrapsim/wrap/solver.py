@@ -1151,7 +1151,7 @@ def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
         code = warm_kernel.predict_kernel(
             arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency, arrays.bary_inverse,
             arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces,
-            barys, previous.copy(), True, np.asarray(O, np.float64), np.asarray(I, np.float64),
+            barys, previous.copy(), True, np.array(O, np.float64), np.array(I, np.float64),
             int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
         if code >= 0:
             break
