@@ -159,3 +159,49 @@ def test_clear_cache_removes_only_kernel_files(tmp_path):
         (pkg / name).write_text("x")
     assert compiled.clear_cache([tmp_path / "pkg"]) == 2
     assert [p.name for p in pkg.iterdir()] == ["keep.pyc"]
+
+
+CALLER = '''
+from wrapsim.compiled import kernel
+from callee import base
+
+@kernel
+def caller(x):
+    return base(x) + 1.0
+'''
+
+CALLEE = '''
+from wrapsim.compiled import kernel
+
+@kernel
+def base(x):
+    return {value} * x
+'''
+
+RUN_CALLER = '''
+import sys
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import wrapsim.compiled as compiled
+compiled._PACKAGE = Path(sys.argv[1])  # these two modules play wrapsim's kernel modules
+compiled._state["sources_stamp"] = None  # (importing wrapsim stamped its own kernels already)
+import caller
+print(caller.caller(10.0))
+'''
+
+
+def test_editing_a_called_kernel_recompiles_its_callers(tmp_path):
+    """numba alone would keep the cached caller with the old callee inlined (its own file did not
+    change); the stamp over every kernel module recompiles it."""
+    pkg = _writable_dir(tmp_path / "pkg")
+    (pkg / "caller.py").write_text(CALLER)
+    (pkg / "callee.py").write_text(CALLEE.format(value=2.0))
+    env = {"NUMBA_CACHE_DIR": str(_writable_dir(tmp_path / "cache"))}
+    first = subprocess.run([sys.executable, "-c", RUN_CALLER, str(pkg)], env={**os.environ, **env}, cwd=ROOT,
+                           capture_output=True, text=True, timeout=600)
+    assert first.stdout.split() == ["21.0"], first.stderr
+    (pkg / "callee.py").write_text(CALLEE.format(value=3.0))
+    again = subprocess.run([sys.executable, "-c", RUN_CALLER, str(pkg)], env={**os.environ, **env}, cwd=ROOT,
+                           capture_output=True, text=True, timeout=600)
+    assert again.stdout.split() == ["31.0"], again.stderr
+    assert any(tmp_path.joinpath("cache").rglob("*.nbi"))  # it was cached, not compiled in memory

@@ -35,15 +35,21 @@ The first compile
     one line on stderr (:data:`NOTICE`); loading from the cache prints
     nothing.
 
-Caveat (numba's)
-    A cached kernel is invalidated when its own source file changes, not
-    when a kernel it calls, defined in another file, does.  After editing a
-    kernel module, delete the ``*.nbi``/``*.nbc`` files of the package
-    (``python -m wrapsim.compiled --clear``).
+Kernels calling kernels of other files
+    numba invalidates a cached kernel when its own source file changes, not
+    when a kernel it calls, defined in another file, does (the warm step's
+    kernels call the contact, walk, chain and locator kernels of four other
+    files).  So :func:`kernel` stamps every wrapsim kernel's cache with the
+    contents of all of wrapsim's kernel modules (the files with a
+    ``@kernel``) besides numba's own stamp: editing any kernel module
+    recompiles every wrapsim kernel once.  Should numba's private cache
+    layout change, the extra stamp is skipped (then, after editing a kernel
+    module, ``python -m wrapsim.compiled --clear``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import tempfile
@@ -149,7 +155,38 @@ def kernel(func: Callable | None = None, **options: Any) -> Callable:
     _state["location"] = location
     dispatcher = numba.njit(cache=location is not None, error_model="numpy", **options)(func)
     _state["dispatchers"].add(dispatcher)
+    if location is not None:
+        _stamp_with_every_kernel_module(dispatcher, func.__code__.co_filename)
     return dispatcher
+
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def kernel_sources_stamp() -> str:
+    """A hash of the contents of every wrapsim module that defines kernels (computed once)."""
+    stamp = _state.get("sources_stamp")
+    if stamp is None:
+        digest = hashlib.sha256()
+        for path in sorted(_PACKAGE.rglob("*.py")):
+            text = path.read_bytes()
+            if b"@kernel" in text:
+                digest.update(str(path.relative_to(_PACKAGE)).encode())
+                digest.update(text)
+        stamp = _state["sources_stamp"] = digest.hexdigest()
+    return stamp
+
+
+def _stamp_with_every_kernel_module(dispatcher: Any, source_file: str) -> None:
+    """Make the kernel's cache entry depend on every kernel module of wrapsim (module docstring)."""
+    try:
+        inside = Path(source_file).resolve().is_relative_to(_PACKAGE)
+    except OSError:
+        return
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if not inside or cache_file is None or not hasattr(cache_file, "_source_stamp"):
+        return
+    cache_file._source_stamp = (cache_file._source_stamp, kernel_sources_stamp())
 
 
 def frozen(a: Any, dtype) -> np.ndarray:
