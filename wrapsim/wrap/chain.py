@@ -315,6 +315,8 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
     """
     m = surf.shape[0]
     n = 4 * m
+    # Run-time bools: literal True / False would compile the chain and contact kernels once for each.
+    with_jacobian, residual_only = m >= 0, m < 0
     for i in range(INFO_SIZE):
         info[i] = 0.0
     f = np.empty(n)
@@ -336,7 +338,7 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         r = norm(f)
     else:
         r = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                         vertex_base, blend, surf, faces, barys, O, I, False, evals, inputs)
+                         vertex_base, blend, surf, faces, barys, O, I, residual_only, evals, inputs)
     if r < 0.0:
         j = int(-r - 1.0)
         info[INFO_CODE], info[INFO_MISSING], info[INFO_MISSING + 1] = ROWS_MISSING, faces[2 * j], faces[2 * j + 1]
@@ -363,7 +365,8 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         for attempt in range(2):
             # The contact Jacobians at the frame (the kernel again, on the frame's input).
             r_jac = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                 row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, True, jac, jac_in)
+                                 row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, with_jacobian, jac,
+                                 jac_in)
             if r_jac < 0.0:  # not reachable: the frame was evaluated before
                 j = int(-r_jac - 1.0)
                 info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, frame_faces[2 * j]
@@ -384,7 +387,7 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
                 _move(V, F, face_normals, adjacency, bary_inverse, faces, barys, frame, delta, alpha, max_crossings,
                       trial_faces, trial_barys)
                 r_trial = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val,
-                                       dists, row_of, vertex_base, blend, surf, trial_faces, trial_barys, O, I, False,
+                                       dists, row_of, vertex_base, blend, surf, trial_faces, trial_barys, O, I, residual_only,
                                        trial, trial_in)
                 if r_trial <= -1.0:
                     j = int(-r_trial - 1.0)
@@ -405,7 +408,7 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
             frame_faces[:] = trial_faces
             frame_barys[:, :] = trial_barys
             r_frame = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                   row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, False, frame,
+                                   row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, residual_only, frame,
                                    frame_in)
             if r_frame <= -1.0:
                 j = int(-r_frame - 1.0)

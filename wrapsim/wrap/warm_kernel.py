@@ -96,6 +96,7 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
     rows of contact j (of the warm start or the prediction left in ``faces``) were missing.
     """
     m = surf.shape[0]
+    residual_only = m < 0  # a run-time bool: a literal False would compile the chain kernel once more
     xs = positions(V, F, faces, barys)
     seed_faces = faces.copy()
     seed_barys = barys.copy()
@@ -112,14 +113,16 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
             barys[p, 0], barys[p, 1], barys[p, 2] = b0, b1, b2
     if code == 1:
         r_seed = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                              row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, False, evals, inputs)
+                              row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, residual_only, evals,
+                              inputs)
         if r_seed <= -1.0:
             code = int(r_seed)
         else:
             trial = np.empty((m, OUT_SIZE))
             trial_in = np.empty((m, IN_SIZE))
             r_pred = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                  row_of, vertex_base, blend, surf, faces, barys, O, I, False, trial, trial_in)
+                                  row_of, vertex_base, blend, surf, faces, barys, O, I, residual_only, trial,
+                                  trial_in)
             if r_pred <= -1.0:
                 code = int(r_pred)
             elif r_pred < r_seed:
@@ -186,6 +189,7 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         iresult[IR_CODE] = NEWTON
         return
     # The settle's lift-off test (following the branch): folds back, or short with a clear bypass.
+    no_face = -1 if m > 0 else hit_before  # -1 as a run-time int (one compile of _hit)
     xs = positions(V, F, faces, barys)  # the contact points as the settle's _ends computes them
     for j in range(m):
         P, Q = OUT_SIDES, OUT_SIDES + 21
@@ -197,7 +201,7 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
             continue
         a = O if j == 0 else xs[2 * j - 1]
         b = I if j == m - 1 else xs[2 * j + 2]
-        if _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, -1, a, b) < 0:
+        if _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, no_face, a, b) < 0:
             iresult[IR_CODE] = TOPOLOGY  # its neighbours see each other past it: it lifts off
             return
     # Verification (verify.path_failure; every free segment ends tangent to the convex surface), lengths.
