@@ -325,3 +325,56 @@ MAX_COORDINATE = 1e9
 #: Newton on an analytic shape squares |f| per step near a root; a step that keeps more than this
 #: fraction of |f|^2 while max |f| is within the user's tolerance is at round-off: it stops there.
 ANALYTIC_NEWTON_ROUNDOFF_RATIO = 0.25
+#: A cold analytic solve without hint also tries the other sides (wrapsim.analytic.solver): one wins
+#: only when shorter by more than this (the same path found from two sides differs by round-off) ...
+ANALYTIC_SIDE_RTOL = 1e-9
+#: ... and a side is given up when its continuation needs more than this many Newton iterations in all
+#: (the sides that won on 600 random ellipsoid cases took 12-30; the slow ones, up to 2.7 s, thousands).
+ANALYTIC_OTHER_SIDE_ITERATIONS = 60
+#: A convex mesh stands for a smooth shape (the paper's model: Marching first, heat-method lengths)
+#: only if no two neighbouring faces turn by more than this (radians; 30 degrees: the icospheres turn
+#: by 2-11 degrees, a box or a capped cylinder by 90).
+SMOOTH_TURNING_ANGLE = 0.5235987755982988
+
+
+# --- lipschitz ---------------------------------------------------------------------------------
+#: Warm steps on a non-convex mesh watch for a shorter branch every step (wrapsim/wrap/solver.py,
+#: ``_Solver._watch``): the shortest graph path from the moving endpoint to the other one's graph
+#: distance field tests its free moves in order of total length, this many at a time (the first
+#: clear one is the answer; one to a few tests on the shipped bones).
+WATCH_MOVE_CHUNK = 8
+#: A followed branch longer than the graph bound by more than this fraction of the step (|dO| + |dI|)
+#: ... (a shortest path's length is 1-Lipschitz, so a switch made while the two lengths differ by
+#: less than the step's slack is continuous; tests/invariants allow 2 % of the step) ...
+WATCH_STEP_RTOL = 1e-2
+#: ... plus this fraction of its length (round-off) is left for the graph path pulled taut.
+WATCH_LENGTH_RTOL = 1e-7
+#: The distance field of an endpoint is rebuilt once that endpoint has moved from where it was
+#: computed by more than this share of the allowed lag (the bound then adds the displacement).
+WATCH_FIELD_SHARE = 0.25
+#: A cold solve also pulls taut this many local variants of the shortest graph path (paths through
+#: the nodes of least d_O + d_I off it, wrapsim/wrap/global_stage.py) and keeps the shortest: the
+#: Steiner zigzag can rank the taut-shortest path below another (pelvis: 1.6 % over the bound) ...
+GLOBAL_VARIANTS = 8
+#: ... among the nodes within this fraction of the shortest graph path's length.
+GLOBAL_VARIANT_EXCESS = 0.03
+
+# --- heatfactor ---------------------------------------------------------------
+#: Nested dissection (wrapsim/geometry/ordering.py) stops cutting parts of at most this many vertices.
+#: Measured on the heat matrix of sphere-2562 / 10242 / 40962 (median cuts, 3 searches): nnz(L) 75,116 /
+#: 387,634 / 1,884,292 with 8, against 81,385 / 412,444 / 1,983,088 with 32; solves and
+#: factorizations within the noise of each other (IQRs overlap) over 8-32.
+ORDERING_LEAF_SIZE = 8
+#: ... and cuts a part at its narrowest breadth-first level with at least this fraction of the part on
+#: either side (0.5: always the median level).  Non-zeros of L, 0.5 / 0.3 / 0.2: sphere-2562 76.3 /
+#: 74.2 / 75.9 k (CHOLMOD's METIS order 73.9 k), sphere-40962 1.93 / 1.81 / 1.88 M, femur x16 (7266
+#: vertices) 244 / 229 / 228 k (SuperLU's minimum degree 232 k), femur x64 1.24 / 1.15 / 1.16 M.
+ORDERING_BALANCE = 0.3
+#: Relaxed supernodes of the sparse Cholesky (wrapsim/geometry/factor.py), CHOLMOD's defaults: a
+#: supernode merges into its parent when the merged block has at most CHOLESKY_RELAX_COLUMNS[0]
+#: columns, or at most [1] columns and a fraction CHOLESKY_RELAX_ZEROS[0] of explicit zeros, or at
+#: most [2] columns and [1] zeros, or any size and [2] zeros.  Fewer, wider blocks: faster solves
+#: (2.5x against none on sphere-2562); tighter (2, 8, 32) / (0.3, 0.03, 0.01) stores 10 % fewer zeros
+#: at the same solve and factor times (sphere-2562 to 40962, femur x16; medians within the IQRs).
+CHOLESKY_RELAX_COLUMNS = (4, 16, 48)
+CHOLESKY_RELAX_ZEROS = (0.8, 0.1, 0.05)

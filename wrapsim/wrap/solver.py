@@ -26,7 +26,7 @@ Pipeline of :func:`wrap_meshes` (and :func:`wrap_mesh`, its one-obstacle form):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from typing import Any, Sequence
 
 import numpy as np
@@ -37,8 +37,8 @@ from ..errors import ConvergenceError, InputError
 from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
-from .cache import graph_of, model_of
-from .global_stage import cable_candidates, inside, polish
+from .cache import graph_of, model_of, union_graph_of
+from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, reroute, polish
 from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
@@ -133,6 +133,16 @@ class MeshWarmState:
     previous_contacts : tuple of (3,) float or None
         Positions of the contact points (P_1, Q_1, P_2, ...) of this solve's own warm start,
         for the next step's predictor.
+    field : DistanceField or None
+        One non-convex surface: the graph distances from one endpoint
+        (:func:`~wrapsim.wrap.global_stage.distance_field`) that the warm steps
+        use to bound the shortest path every step; shared between steps while
+        that endpoint stays near its source.
+    taut : Candidate or None
+        When the path is the global stage's graph path pulled taut (no Newton
+        root): that graph path; the next warm step takes the taut path again
+        instead of Newton, the shorter of the graph's shortest path and this
+        one through the same nodes, both pulled taut.
     """
 
     surface_keys: tuple[str, ...]
@@ -140,6 +150,8 @@ class MeshWarmState:
     segment_hits: tuple[int, ...] = ()
     contacts: tuple[Contact, ...] | None = None
     previous_contacts: tuple | None = None
+    field: Any = None
+    taut: Any = None
 
     @property
     def surface_key(self) -> str:
@@ -248,7 +260,7 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     I = point("insertion", insertion)
     warm = _warm_state(surfaces, warm_start)
     compiled = None
-    if warm is not None and warm.contacts is not None and len(surfaces) == 1 and surfaces[0].is_convex:
+    if warm is not None and warm.contacts is not None and len(surfaces) == 1 and surfaces[0].is_smooth_convex:
         compiled = _compiled_warm_step(surfaces[0], O, I, warm_start, warm, opts, start)
         if isinstance(compiled, WrapResult):
             return compiled
@@ -307,7 +319,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     if seed and after == before:
         previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
                                                     position(models[c.obstacle], c.Q)))
-    warm_out = MeshWarmState(keys, clearance, hits, outcome.contacts if after else (), previous)
+    warm_out = MeshWarmState(keys, clearance, hits, outcome.contacts if after else (), previous, solver.field,
+                             outcome.taut)
     if after == 0:
         return straight_result(O, I, diagnostics, warm_out, events)
     return _result(O, I, outcome, sum(diagnostics["newton_iterations"]), diagnostics, warm_out, events, opts)
@@ -345,7 +358,7 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
     except InputError:
         return None
     model = model_of(surface)
-    if not surface.is_convex or model.matrix_rows() is None:
+    if not surface.is_smooth_convex or model.matrix_rows() is None:
         return None
     key = surface.content_hash
     n = len(origins)
@@ -464,12 +477,17 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
 
 
 def _warm_out(key: str, clearance, hit: int, contacts, previous) -> MeshWarmState:
-    """``MeshWarmState((key,), clearance, (hit,), contacts, previous)`` without the frozen dataclass's
-    per-field ``object.__setattr__`` (the same object; one per cable per step)."""
+    """``MeshWarmState((key,), clearance, (hit,), contacts, previous)`` (its other fields at their
+    defaults: on a smooth convex mesh there is no distance field or taut path to hand on) without
+    the frozen dataclass's per-field ``object.__setattr__`` (the same object; one per cable per step)."""
     obj = object.__new__(MeshWarmState)
+    obj.__dict__.update(_WARM_DEFAULTS)
     obj.__dict__.update(surface_keys=(key,), clearance=clearance, segment_hits=(hit,), contacts=contacts,
                         previous_contacts=previous)
     return obj
+
+
+_WARM_DEFAULTS = {f.name: f.default for f in fields(MeshWarmState) if f.default is not MISSING}
 
 
 def _events(before: int, after: int) -> tuple[Event, ...]:
@@ -491,6 +509,7 @@ class _Settled:
     failure: str
     length: float = 0.0
     segments: tuple = ()
+    taut: Any = None  # a global-stage Candidate when the path is it pulled taut, not a Newton root
 
 
 class _Solver:
@@ -502,6 +521,8 @@ class _Solver:
         self.last_status = Status.NEWTON_FAILED
         self.last_residual = np.zeros(0)
         self._taut = None  # the shortest verified taut global-stage path of a cold solve
+        self.field = None  # the warm step's distance field, handed on in the warm state (_watch)
+        self._watched = None  # a warm step's path that is already the watch's taut path
 
     # --- settling one chain -------------------------------------------------------------
     def settle(self, contacts, O, I, chain: ChainEvaluation | None = None, *, follow: bool = False
@@ -629,7 +650,7 @@ class _Solver:
             if k == last and k > 0:  # Q_m -> I as I -> Q_m: the outside endpoint first
                 (a, on_a), (b, on_b) = (b, on_b), (a, on_a)
             for index, surface in enumerate(self.surfaces):
-                if surface.is_convex and index in (on_a, on_b):
+                if surface.is_smooth_convex and index in (on_a, on_b):
                     continue  # tangent at one end to a convex surface: cannot enter it
                 outside = k == 0 or k == last
                 if _shallow(surface, a, b, on_a == index, on_b == index, outside):
@@ -699,9 +720,32 @@ class _Solver:
         solve there is taken if it continues the length continuously, and
         followed to the end (a side switch between branches of equal length).
         None when the branch is lost: the caller then solves cold.
+
+        On one non-convex mesh every followed path is then compared with the
+        shortest graph path (:meth:`_watch`): a followed branch that has become
+        longer than another path is left for the shortest one as soon as it is
+        (where their lengths meet), not when it ends.
         """
+        got = self._branch(seed, warm, warm_start, O, I)
+        if got is not None and got is not self._watched:
+            got = self._watch(got, warm, warm_start, O, I)
+        return got
+
+    def _branch(self, seed, warm: MeshWarmState, warm_start: WrapResult, O, I) -> _Settled | None:
+        """The warm start's branch followed to (O, I) (see :meth:`warm`), None when lost."""
         seed = tuple(seed)
         O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
+        reach = L0 + float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0)) * (1.0 + defaults.WARM_LIPSCHITZ_RTOL)
+        if seed and warm.taut is not None and len(self.surfaces) == 1:
+            # A taut warm start (P = Q on edges: Newton's residual is degenerate there): the taut path
+            # again, or the straight segment once O-I clears the obstacle.
+            got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
+            got = got or self._shortest(warm, warm_start, O, I, reach)
+            if got is not None and _continuous(got.length, L0, O0, I0, O, I):
+                if got.taut is not None:
+                    self.diagnostics["taut"] = True
+                self._watched = got
+                return got
         if seed:
             predicted = _predict(self.models, warm, seed, O, I)
             got = self.settle(predicted[0], O, I, predicted[1], follow=True)
@@ -710,6 +754,16 @@ class _Solver:
         if got is not None and _continuous(got.length, L0, O0, I0, O, I):
             return self._graze(got, L0, O0, I0, O, I)
         self.diagnostics["warm_refused"] = "failed" if got is None else f"jump {got.length - L0:+.3g} m"
+        # Before sub-steps: the shortest graph path pulled taut (what the watch compares with), when it
+        # continues the length (typically where Newton fails from a taut warm start: P = Q on an edge).
+        taut = None if warm.taut is not None else self._shortest(warm, warm_start, O, I, reach)
+        if taut is not None and _continuous(taut.length, L0, O0, I0, O, I):
+            self.diagnostics["watch_taut"] = "newton failed" if got is None else "newton jumped"
+            if seed:  # the followed branch is left for the shortest path: a side switch
+                self.diagnostics["shortcut"] = 0.0 if got is None else got.length - taut.length
+            self.diagnostics["taut"] = True
+            self._watched = taut
+            return taut
         n, reached = 2, None
         while n <= self.opts.max_substeps:
             done, last = self._follow(seed, L0, O0, I0, O, I, 0, n)
@@ -720,6 +774,91 @@ class _Solver:
                 reached = (done, n, last)
             n *= 2
         return self._hand_over(reached, O0, I0, O, I)
+
+    def _watch(self, got: _Settled, warm: MeshWarmState, warm_start: WrapResult, O, I) -> _Settled:
+        """The followed path, or a shorter path when the followed branch has become longer.
+
+        A shortest path's length is 1-Lipschitz in the endpoints, but a
+        followed (locally shortest) branch can become longer than another one
+        as the endpoints move, and Newton's root on the heat-interpolated
+        normals drifts up to ~0.1 % longer than the polyhedral shortest path
+        on its own branch; switching only when the branch ends jumps by the
+        accumulated difference.  So every warm step bounds the shortest length
+        from above by the shortest path in the global stage's graph, found in
+        a few segment tests from a distance field of one endpoint
+        (:func:`~wrapsim.wrap.global_stage.field_bound`; the field is built
+        once and kept in the warm state while its endpoint stays where it was
+        computed).  When the followed path is longer than that bound by more
+        than ``WATCH_STEP_RTOL`` of the step (|dO| + |dI|), the graph path is
+        pulled taut (:func:`~wrapsim.wrap.global_stage.polish`) and, verified
+        and shorter, it is the step's path: the switch happens at the first
+        step where another path is shorter, so the length changes by less than
+        the step's bound.
+        """
+        if len(self.surfaces) != 1 or self.surfaces[0].is_smooth_convex:
+            return got
+        step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
+        lag = defaults.WATCH_STEP_RTOL * step + defaults.WATCH_LENGTH_RTOL * got.length
+        if got.contacts and float(np.linalg.norm(I - O)) < got.length - lag and _segment_hit(
+                self.surfaces[0], O, I) < 0:
+            # O-I clears the bone (a contact pinned at an edge can outlive that): the straight segment
+            straight = self.settle((), O, I)
+            if straight is not None:
+                self.diagnostics["shortcut"] = got.length - straight.length
+                return straight
+        taut = self._shortest(warm, warm_start, O, I, got.length - lag)
+        if taut is None or taut.length >= got.length - lag:
+            return got
+        self.diagnostics["watch_taut"] = got.length - taut.length
+        self.diagnostics["taut"] = True
+        if got.taut is None:  # the followed branch (a Newton root) is left for another: a side switch
+            self.diagnostics["shortcut"] = got.length - taut.length
+        return taut
+
+    def _shortest(self, warm: MeshWarmState, warm_start: WrapResult, O, I, below: float) -> _Settled | None:
+        """The shortest graph path from O to I pulled taut and verified, if the graph path is
+        shorter than ``below`` (see :meth:`_watch`); None otherwise or off one non-convex mesh.
+
+        Keeps the distance field in ``self.field`` (handed on in the warm state).
+        """
+        if len(self.surfaces) != 1 or self.surfaces[0].is_smooth_convex:
+            return None
+        graph = graph_of(self.surfaces[0])
+        step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
+        field = warm.field
+        moved = 0.0
+        if field is not None:
+            moved = float(np.linalg.norm((I if field.at_insertion else O) - field.source))
+            if moved > defaults.WATCH_FIELD_SHARE * defaults.WATCH_STEP_RTOL * step:
+                field = None
+        if field is None:  # from the endpoint that moved less this step
+            at_insertion = bool(np.linalg.norm(I - warm_start.insertion) <= np.linalg.norm(O - warm_start.origin))
+            field = distance_field(graph, I if at_insertion else O, at_insertion=at_insertion)
+            moved = 0.0
+            self.diagnostics["watch_field"] = "I" if at_insertion else "O"
+        self.field = field
+        Y = O if field.at_insertion else I
+        candidates = []
+        bound = field_bound(graph, field, Y, below - moved)
+        if bound is not None:
+            self.diagnostics["watch"] = bound[0] + moved
+            if moved > 0.0:  # the field's source is off the endpoint: the graph path ends elsewhere
+                field = distance_field(graph, I if field.at_insertion else O, at_insertion=field.at_insertion)
+                self.field = field
+                bound = field_bound(graph, field, Y)
+            if bound is not None:
+                candidates.append(field_path(graph, field, Y, bound))
+        previous = warm.taut
+        if previous is not None and not (candidates and np.array_equal(candidates[0].nodes, previous.nodes)):
+            again = reroute(graph, O, I, previous.nodes)  # the last taut path's nodes: a variant kept warm
+            if again is not None:
+                candidates.append(again)
+        taut = sorted((polish(graph, O, I, c) for c in candidates), key=lambda c: c.length)
+        for cand in taut:
+            got = self._taut_path(cand, O=O, I=I)
+            if got is not None:
+                return got
+        return None
 
     def _follow(self, contacts, L, O0, I0, O, I, k0: int, n: int):
         """Sub-steps k0 + 1 .. n of n from (O0, I0) to (O, I), from ``contacts`` (length L at sub-step k0).
@@ -821,7 +960,7 @@ class _Solver:
         if got.length <= chord * (1.0 + defaults.WARM_SHORTCUT_RTOL):
             return got
         for index, surface in enumerate(self.surfaces):
-            if surface.is_convex:  # one locally shortest path per side: nothing to graze past
+            if surface.is_smooth_convex:  # one locally shortest path per side: nothing to graze past
                 continue
             depth, _ = free_segment_depth(surface, O, I, a_outside=True)
             if depth <= 0.0 or depth > defaults.WARM_SHORTCUT_DEPTH * surface.mean_edge_length:
@@ -851,14 +990,15 @@ class _Solver:
         ``COLD_MAX_STARTS`` have been tried).  The taut
         candidate itself is a verified path outside the bone (an exact
         polyhedral one: straight moves on faces and tangent free moves), so it
-        is the answer when every Newton path is longer by more than
-        ``COLD_TAUT_RTOL`` or none verifies (``diagnostics["taut"]``): the
+        is the answer when every Newton path is longer or none verifies
+        (``diagnostics["taut"]``; the shorter of the two, as a warm step's watch
+        takes it, :meth:`_watch`, so that cold and warm results agree): the
         heat residual's discrete kinks and degenerate contact points (a cable
         grazing one edge) need not have a root near the shortest path.
         """
         best = None
         tried = []
-        first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_convex
+        first_wins = len(self.surfaces) == 1 and self.surfaces[0].is_smooth_convex
         self._taut = None
         for label, contacts in self._starts(O, I, hits):
             if tried and best is None:
@@ -874,23 +1014,29 @@ class _Solver:
                 break
         self.diagnostics["starts"] = tried
         taut = self._taut
-        if taut is not None and (best is None or best.length > taut.length * (1.0 + defaults.COLD_TAUT_RTOL)):
+        if taut is not None and (best is None or best.length > taut.length):
             self.diagnostics["taut"] = True
             best = taut
         return best
 
-    def _taut_path(self, candidate) -> _Settled | None:
-        """A polished global-stage candidate as a verified path (None when it fails verification)."""
-        contacts = tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)), (int(Q[0]), np.asarray(Q[1], float)))
-                         for P, Q in candidate.contacts)
-        O, I = candidate.points[0], candidate.points[-1]
+    def _taut_path(self, candidate, offsets=(0,), O=None, I=None) -> _Settled | None:
+        """A polished global-stage candidate as a verified path (None when it fails verification).
+
+        ``offsets``: over several meshes, where each surface's faces start in the union graph's;
+        ``O``, ``I``: the endpoints as the caller has them (default: the candidate's own ends).
+        """
+        contacts = _candidate_contacts(candidate, offsets)
+        if O is None:
+            O, I = candidate.points[0], candidate.points[-1]
+        if not contacts:
+            return None
         chain = evaluate_chain(self.models, contacts, O, I)
         segments = _segments(chain, self.opts, self.surfaces)
         length = _length(O, I, segments)
         # The free moves were tested against every face (global_stage.segments_clear): outside exactly.
         if path_failure(self.surfaces, O, I, segments, length, free_checked=True):
             return None
-        return _Settled(contacts, chain, "", length, segments)
+        return _Settled(contacts, chain, "", length, segments, taut=candidate)
 
     def _march(self, index, O, I):
         """Marching on one obstacle from the surface points closest to O and I (paper §2.3)."""
@@ -919,23 +1065,26 @@ class _Solver:
         if len(surfaces) == 1:
             surface = surfaces[0]
             silhouette = None
-            if not surface.is_convex:
+            if not surface.is_smooth_convex:
                 # The global stage: the shortest visibility-graph paths, pulled taut (each a chain of
                 # contacts), bound what the Newton starts must reach.  The silhouette start (tangent to the
                 # interpolated normals, as Newton's residual) goes first: it converges most often.
                 graph = graph_of(surface)
-                cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
+                cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS, variants=defaults.GLOBAL_VARIANTS)
                 taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
-                for cand in taut:
+                for k, cand in enumerate(taut):  # the shortest that verifies is the taut path
                     path = self._taut_path(cand)
-                    if path is not None and (self._taut is None or path.length < self._taut.length):
+                    if path is not None:
                         self._taut = path
+                        taut = taut[k:k + defaults.GLOBAL_STARTS]
+                        break
+                else:
+                    taut = taut[:defaults.GLOBAL_STARTS]
                 silhouette = silhouette_starts(surface, O, I)
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
                 for cand in taut:
-                    yield "global", tuple(Contact(0, (int(P[0]), np.asarray(P[1], float)),
-                                                  (int(Q[0]), np.asarray(Q[1], float))) for P, Q in cand.contacts)
+                    yield "global", _candidate_contacts(cand)
                 # Then the cheap starts (Marching takes up to MARCHING_MAX_ITERATIONS evaluations).
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
@@ -946,11 +1095,22 @@ class _Solver:
             yield "marching", (Contact(0, m.P, m.Q),)
             for P, Q in silhouette_starts(surface, O, I) if silhouette is None else silhouette:
                 yield "silhouette", (Contact(0, P, Q),)
-            if surface.is_convex:
+            if surface.is_smooth_convex:
                 crossing = crossing_chain()
                 if crossing:
                     yield "crossing", tuple(crossing)
             return
+        # The global stage over all the meshes at once (one visibility graph over their union: its free
+        # moves also run from one mesh to the next); its taut paths bound the answer as on one mesh.
+        graph, offsets = union_graph_of(surfaces)
+        taut = sorted((polish(graph, O, I, c) for c in cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
+                       if c.contacts), key=lambda c: c.length)
+        for cand in taut:
+            path = self._taut_path(cand, offsets)
+            if path is not None and (self._taut is None or path.length < self._taut.length):
+                self._taut = path
+        for cand in taut:
+            yield "global", _candidate_contacts(cand, offsets)
         crossing = crossing_chain()
         if crossing:
             # Marching on each crossed obstacle alone, chained in the order O-I meets them.
@@ -960,6 +1120,17 @@ class _Solver:
                 chained.append(Contact(c.obstacle, m.P, m.Q))
             yield "marching", tuple(chained)
             yield "crossing", tuple(crossing)
+
+
+def _candidate_contacts(candidate, offsets=(0,)) -> tuple[Contact, ...]:
+    """A global-stage candidate's contact segments as chain contacts; over several meshes the graph's
+    faces are the surfaces' faces stacked, surface k's first at ``offsets[k]``."""
+    out = []
+    for P, Q in candidate.contacts:
+        k = int(np.searchsorted(offsets, int(P[0]), side="right")) - 1
+        out.append(Contact(k, (int(P[0]) - offsets[k], np.asarray(P[1], float)),
+                           (int(Q[0]) - offsets[k], np.asarray(Q[1], float))))
+    return tuple(out)
 
 
 def _continuous(L: float, L_prev: float, O_prev, I_prev, O, I) -> bool:
@@ -1091,7 +1262,7 @@ def _segments(chain: ChainEvaluation, opts: MeshOptions, surfaces) -> tuple[Cont
         surface = surfaces[c.obstacle]
         if opts.length_interpolation == "linear":
             g = ev.linear_length
-        elif surface.is_convex:
+        elif surface.is_smooth_convex:
             g = ev.geodesic_length
         else:
             g = surface.strip_geodesics.shortest((ev.P.face, ev.P.bary), (ev.Q.face, ev.Q.bary)).length
