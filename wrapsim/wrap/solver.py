@@ -248,7 +248,10 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
                 warm_start: WrapResult | None = None, **options: Any) -> WrapResult:
     """Wrap a cable from O to I over several meshes, met in any order (see :func:`wrap_mesh`).
 
-    ``ContactSegment.obstacle`` indexes ``surfaces``.
+    ``ContactSegment.obstacle`` indexes ``surfaces``.  A warm step on one smooth convex mesh
+    (matrix mode) runs in one kernel (:mod:`wrapsim.wrap.warm_kernel`); what it does not settle
+    (a topology change, a failed Newton, ...) goes through the Python path below from the same
+    inputs, with ``diagnostics["compiled_step"]`` saying why.
     """
     start = time.perf_counter()
     opts = MeshOptions.from_options(options)
