@@ -349,9 +349,9 @@ class WrapResult:
         if not self.status.ok:
             return math.nan
         e_o, e_i = self.directions
-        if not self.in_contact and not np.any(e_o):
+        if not self.segments and not np.any(e_o):
             return float(np.linalg.norm(vi - vo))
-        return float(-e_o @ vo + e_i @ vi)
+        return float(e_i @ vi - e_o @ vo)  # -e_O . v_O + e_I . v_I (the same bits, one array fewer)
 
     # --- drawing --------------------------------------------------------------------------
 

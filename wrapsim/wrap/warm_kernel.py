@@ -333,13 +333,13 @@ _STEPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 def prepare(surface, model, opts) -> WarmStep:
     """The surface's :class:`WarmStep` for these options and the defaults as they are now (cached; a
     surface's distance matrix never changes once built)."""
-    key = (opts, defaults.WARM_STALL_TOL, defaults.NEWTON_MAX_STEP, defaults.NEWTON_ARMIJO, defaults.NEWTON_KINK_PROBE,
+    key = (defaults.WARM_STALL_TOL, defaults.NEWTON_MAX_STEP, defaults.NEWTON_ARMIJO, defaults.NEWTON_KINK_PROBE,
            defaults.LIFT_OFF_PROBE, defaults.VERIFY_RTOL, defaults.ON_SURFACE_RTOL, defaults.WARM_LIPSCHITZ_RTOL,
            defaults.WARM_LIPSCHITZ_LTOL, defaults.NEWTON_MAX_BACKTRACKS, defaults.WALK_MAX_CROSSINGS)
     hit = _STEPS.get(surface)
-    if hit is None or hit[0] != key:
-        hit = _STEPS[surface] = (key, WarmStep(surface, model, opts))
-    return hit[1]
+    if hit is None or not (hit[0] is opts or hit[0] == opts) or hit[1] != key:
+        hit = _STEPS[surface] = (opts, key, WarmStep(surface, model, opts))
+    return hit[2]
 
 
 __all__ = ["warm_step_kernel", "warm_steps_kernel", "OK", "FALLBACK_REASONS", "IN_SIZE", "OUT_F", "OUT_SIZE",
