@@ -26,7 +26,7 @@ Pipeline of :func:`wrap_meshes` (and :func:`wrap_mesh`, its one-obstacle form):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from typing import Any, Sequence
 
 import numpy as np
@@ -39,7 +39,8 @@ from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, union_graph_of
 from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, reroute, polish
-from .chain import ChainEvaluation, Contact, evaluate_chain, newton_chain, position
+from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
+from . import warm_kernel
 from .contact_model import ContactModel
 from .marching import march
 from .silhouette import silhouette_starts
@@ -66,7 +67,21 @@ class MeshOptions:
 
     @classmethod
     def from_options(cls, options: dict) -> "MeshOptions":
-        """Check every option (:mod:`wrapsim.checks`) and fill in the defaults, read now."""
+        """Check every option (:mod:`wrapsim.checks`) and fill in the defaults, read now.
+
+        Without options, the options of the defaults as they are now (kept while they stay so).
+        """
+        if not options:
+            key = (defaults.NEWTON_TOL, defaults.NEWTON_MAX_ITERATIONS, defaults.MARCHING_STEP, defaults.MARCHING_TOL,
+                   defaults.MARCHING_MAX_ITERATIONS, defaults.MAX_CONTACTS, defaults.WARM_MAX_SUBSTEPS,
+                   defaults.NEWTON_MIN_TOL)
+            if _DEFAULT_OPTIONS[0] != key:
+                _DEFAULT_OPTIONS[:] = [key, cls._checked({})]
+            return _DEFAULT_OPTIONS[1]
+        return cls._checked(options)
+
+    @classmethod
+    def _checked(cls, options: dict) -> "MeshOptions":
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(options) - known)
         if unknown:
@@ -94,6 +109,10 @@ class MeshOptions:
             max_contacts=positive_int("max_contacts", values["max_contacts"]),
             max_substeps=positive_int("max_substeps", values["max_substeps"]),
         )
+
+
+#: (defaults key, MeshOptions) of the last call without options.
+_DEFAULT_OPTIONS: list = [None, None]
 
 
 @dataclass(frozen=True)
@@ -229,7 +248,10 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
                 warm_start: WrapResult | None = None, **options: Any) -> WrapResult:
     """Wrap a cable from O to I over several meshes, met in any order (see :func:`wrap_mesh`).
 
-    ``ContactSegment.obstacle`` indexes ``surfaces``.
+    ``ContactSegment.obstacle`` indexes ``surfaces``.  A warm step on one smooth convex mesh
+    (matrix mode) runs in one kernel (:mod:`wrapsim.wrap.warm_kernel`); what it does not settle
+    (a topology change, a failed Newton, ...) goes through the Python path below from the same
+    inputs, with ``diagnostics["compiled_step"]`` saying why.
     """
     start = time.perf_counter()
     opts = MeshOptions.from_options(options)
@@ -240,6 +262,11 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     O = point("origin", origin)
     I = point("insertion", insertion)
     warm = _warm_state(surfaces, warm_start)
+    compiled = None
+    if warm is not None and warm.contacts is not None and len(surfaces) == 1 and surfaces[0].is_smooth_convex:
+        compiled = _compiled_warm_step(surfaces[0], O, I, warm_start, warm, opts, start)
+        if isinstance(compiled, WrapResult):
+            return compiled
     clearance = tuple(
         (check_outside(s, "origin", O, warm and (warm_start.origin, warm.clearance[k][0])),
          check_outside(s, "insertion", I, warm and (warm_start.insertion, warm.clearance[k][1])))
@@ -256,6 +283,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     keys = tuple(s.content_hash for s in surfaces)
     models = [model_of(s) for s in surfaces]
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": []}
+    if compiled is not None:
+        diagnostics["compiled_step"] = compiled  # why the compiled warm step handed over
     solver = _Solver(surfaces, models, opts, diagnostics)
     seed = warm.contacts if warm is not None else None
     events: tuple[Event, ...] = ()
@@ -298,6 +327,170 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     if after == 0:
         return straight_result(O, I, diagnostics, warm_out, events)
     return _result(O, I, outcome, sum(diagnostics["newton_iterations"]), diagnostics, warm_out, events, opts)
+
+
+def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_start: WrapResult,
+                        warm: MeshWarmState, opts: MeshOptions, start: float) -> WrapResult | str | None:
+    """The common warm step on one convex surface in one kernel (:mod:`wrapsim.wrap.warm_kernel`):
+    the result, or why the Python path must take over (then it runs from the same inputs), or
+    None where the kernel does not apply (row-cache mode)."""
+    model = model_of(surface)
+    if model.matrix_rows() is None:
+        return None
+    step = warm_kernel.prepare(surface, model, opts)
+    state, previous, has_previous, faces, barys = _packed_warm(O, I, warm_start, warm)
+    out = step.run(state, previous, has_previous, warm.segment_hits[0], faces, barys)
+    if isinstance(out, str):
+        return out
+    evals, inputs, geodesics, result, iresult = out
+    previous.setflags(write=False)
+    return _compiled_result(surface.content_hash, O, I, faces, barys, previous, evals, inputs, geodesics,
+                            result.tolist(), iresult.tolist(), result, start)
+
+
+def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.ndarray, warm_starts, options: dict
+                        ) -> list[WrapResult | None] | None:
+    """The warm steps of many cables on one convex surface in one kernel call
+    (:func:`wrapsim.wrap.warm_kernel.warm_steps_kernel`): per cable its result, or None where the
+    Python path must take over (a cable without contacts to follow, or anything but the plain case).
+    None when the kernel does not apply (not one convex surface in matrix mode, bad options: the
+    per-cable calls then say what is wrong)."""
+    start = time.perf_counter()
+    try:
+        opts = MeshOptions.from_options(options)
+    except InputError:
+        return None
+    model = model_of(surface)
+    if not surface.is_smooth_convex or model.matrix_rows() is None:
+        return None
+    key = surface.content_hash
+    n = len(origins)
+    alive = np.zeros(n, np.bool_)
+    has_previous = np.zeros(n, np.bool_)
+    hits = np.full(n, -1, np.int64)
+    starts, face_list, bary_list, previous_list, before_rows = [0], [], [], [], []
+    for k in range(n):  # the warm starts packed for the kernel in one go (solver._packed_warm per cable)
+        w = warm_starts[k]
+        warm = w.warm if isinstance(w, WrapResult) else None
+        if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
+            starts.append(starts[-1])
+            continue
+        seed = warm.contacts
+        m = len(seed)
+        for c in seed:
+            face_list += (c.P[0], c.Q[0])
+            bary_list += (c.P[1], c.Q[1])
+        before = warm.previous_contacts
+        alive[k] = True
+        has_previous[k] = before is not None and len(before) == 2 * m
+        previous_list.extend(before if has_previous[k] else (_ZERO3,) * (2 * m))
+        hits[k] = warm.segment_hits[0]
+        before_rows.append((k, w.origin, w.insertion, w.length, *warm.clearance[0]))
+        starts.append(starts[-1] + m)
+    if not before_rows:
+        return [None] * n
+    states = np.zeros((n, warm_kernel.S_SIZE))
+    states[:, warm_kernel.S_O:warm_kernel.S_O + 3] = origins
+    states[:, warm_kernel.S_I:warm_kernel.S_I + 3] = insertions
+    rows_k = [row[0] for row in before_rows]
+    states[rows_k, warm_kernel.S_O0:warm_kernel.S_O0 + 3] = [row[1] for row in before_rows]
+    states[rows_k, warm_kernel.S_I0:warm_kernel.S_I0 + 3] = [row[2] for row in before_rows]
+    states[rows_k, warm_kernel.S_L0] = [row[3] for row in before_rows]
+    states[rows_k, warm_kernel.S_CLEAR] = [row[4] for row in before_rows]
+    states[rows_k, warm_kernel.S_CLEAR + 1] = [row[5] for row in before_rows]
+    faces = np.array(face_list, np.int64)
+    barys = np.array(bary_list, np.float64).reshape(len(face_list), 3)
+    previous = np.array(previous_list, np.float64).reshape(len(face_list), 3)
+    step = warm_kernel.prepare(surface, model, opts)
+    starts = np.array(starts, np.int64)
+    evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, hits, starts,
+                                                                faces, barys)
+    share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
+    origins, insertions = origins.copy(), insertions.copy()  # the results' endpoints: read-only rows of these
+    for a in (faces, barys, previous, evals, inputs, geodesics, results, origins, insertions):
+        a.setflags(write=False)
+    codes = iresults[:, warm_kernel.IR_CODE].tolist()
+    rows, irows = results.tolist(), iresults.tolist()
+    out: list[WrapResult | None] = []
+    bounds = starts.tolist()
+    for k in range(n):
+        a, b = bounds[k], bounds[k + 1]
+        if not alive[k] or codes[k] != warm_kernel.OK:
+            out.append(None)
+            continue
+        out.append(_compiled_result(key, origins[k], insertions[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
+                                    previous[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], rows[k], irows[k],
+                                    results[k], time.perf_counter() - share))
+    return out
+
+
+_ZERO3 = np.zeros(3)
+
+
+def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
+    """The warm start as the warm-step kernel takes it: (state, previous, has_previous, faces, barys)."""
+    seed = warm.contacts
+    m = len(seed)
+    faces = np.array([p[0] for c in seed for p in (c.P, c.Q)], np.int64)
+    barys = np.array([p[1] for c in seed for p in (c.P, c.Q)], np.float64).reshape(2 * m, 3)
+    before = warm.previous_contacts
+    has_previous = before is not None and len(before) == 2 * m
+    previous = np.array(before, np.float64) if has_previous else np.zeros((2 * m, 3))
+    state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
+    return state, previous, has_previous, faces, barys
+
+
+def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geodesics, r: list, ir: list, result,
+                     start: float) -> WrapResult:
+    """The :class:`WrapResult` of one cable's compiled warm step (read-only kernel output), as
+    :func:`wrap_meshes`'s Python path builds it for the same path."""
+    clearance = ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),)
+    if not len(evals):  # still straight
+        warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], (), None)
+        return straight_result(O, I, {"fallbacks": [], "newton_iterations": [], "seconds": time.perf_counter() - start},
+                               warm_out)
+    contacts, segments = [], []
+    x, n, t = warm_kernel.OUT_SIDES, warm_kernel.OUT_SIDES + 3, warm_kernel.OUT_SIDES + 6  # a side's x, N, T
+    q = 21  # the exit's values follow the entry's
+    face_list, g = faces.tolist(), geodesics.tolist()
+    for j in range(len(evals)):
+        e = evals[j]
+        P = (face_list[2 * j], barys[2 * j])
+        Q = (face_list[2 * j + 1], barys[2 * j + 1])
+        contacts.append(Contact._unchecked(0, P, Q))
+        segments.append(ContactSegment._unchecked(
+            0, ContactPoint._unchecked(e[x:x + 3], e[n:n + 3], e[t:t + 3], P[0], inputs[j, 0:3]),
+            ContactPoint._unchecked(e[x + q:x + q + 3], e[n + q:n + q + 3], e[t + q:t + q + 3], Q[0], inputs[j, 3:6]),
+            g[j]))
+    it = ir[warm_kernel.IR_ITERATIONS]
+    diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
+    if ir[warm_kernel.IR_STALLED]:
+        diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
+    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous))
+    diagnostics["seconds"] = time.perf_counter() - start
+    diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
+    if O.flags.writeable:
+        O.setflags(write=False)
+        I.setflags(write=False)
+    directions = (result[warm_kernel.R_EO:warm_kernel.R_EO + 3], result[warm_kernel.R_EI:warm_kernel.R_EI + 3])
+    residual = evals[:, warm_kernel.OUT_F:warm_kernel.OUT_F + 4].ravel()
+    residual.setflags(write=False)
+    return WrapResult._unchecked(O, I, Status.CONVERGED, tuple(segments), r[warm_kernel.R_LENGTH], residual, it,
+                                 True, diagnostics, warm_out, directions)
+
+
+def _warm_out(key: str, clearance, hit: int, contacts, previous) -> MeshWarmState:
+    """``MeshWarmState((key,), clearance, (hit,), contacts, previous)`` (its other fields at their
+    defaults: on a smooth convex mesh there is no distance field or taut path to hand on) without
+    the frozen dataclass's per-field ``object.__setattr__`` (the same object; one per cable per step)."""
+    obj = object.__new__(MeshWarmState)
+    obj.__dict__.update(_WARM_DEFAULTS)
+    obj.__dict__.update(surface_keys=(key,), clearance=clearance, segment_hits=(hit,), contacts=contacts,
+                        previous_contacts=previous)
+    return obj
+
+
+_WARM_DEFAULTS = {f.name: f.default for f in fields(MeshWarmState) if f.default is not MISSING}
 
 
 def _events(before: int, after: int) -> tuple[Event, ...]:
@@ -1114,26 +1307,34 @@ def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
     them on by it leaves an O(dt**2) residual instead of O(dt), which saves
     about one Newton iteration a step.  When the motion changes, the
     prediction is kept only if its residual is smaller than the warm start's.
+    The work is :func:`~wrapsim.wrap.warm_kernel.predict_kernel` (the compiled
+    warm step runs the same kernel).
     """
     before = warm.previous_contacts
     if before is None or len(before) != 2 * len(seed):
         return seed, None
-    moved = []
-    for j, c in enumerate(seed):
-        walker = models[c.obstacle].walker
-        new = []
-        for p, last in ((c.P, before[2 * j]), (c.Q, before[2 * j + 1])):
-            step = position(models[c.obstacle], p) - last
-            if not np.any(step):
-                return seed, None
-            new.append(walker.walk(p[0], p[1], step)[:2])
-        moved.append(Contact(c.obstacle, new[0], new[1]))
-    predicted = tuple(moved)
-    ev_seed = evaluate_chain(models, seed, O, I)
-    ev_pred = evaluate_chain(models, predicted, O, I)
-    if ev_pred.residual_norm < ev_seed.residual_norm:
-        return predicted, ev_pred
-    return seed, ev_seed
+    arrays = chain_arrays(list(models))
+    surf, faces0, barys0 = pack(arrays, seed)
+    previous = np.array(before, np.float64)
+    extra = np.zeros(0, np.int64)
+    m = len(seed)
+    while True:
+        faces, barys = faces0.copy(), barys0.copy()
+        evals, inputs = np.empty((m, warm_kernel.OUT_SIZE)), np.empty((m, warm_kernel.IN_SIZE))
+        dists, row_of = arrays.distances(faces, surf, extra)
+        code = warm_kernel.predict_kernel(
+            arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency, arrays.bary_inverse,
+            arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces,
+            barys, previous.copy(), True, np.array(O, np.float64), np.array(I, np.float64),
+            int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
+        if code >= 0:
+            break
+        j = -1 - code  # row-cache mode: the rows of both chains' faces at contact j, then again
+        extra = np.concatenate([extra, faces0[2 * j:2 * j + 2], faces[2 * j:2 * j + 2]])
+    if code == 0:
+        return seed, None
+    ev = unpack(arrays, surf, faces, barys, evals, inputs)
+    return (ev.contacts, ev) if code == 1 else (seed, ev)
 
 
 def _result(O, I, settled: _Settled, iterations: int, diagnostics: dict, warm: MeshWarmState, events,

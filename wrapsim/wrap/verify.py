@@ -38,9 +38,32 @@ import weakref
 import numpy as np
 
 from .. import defaults
-from ..compiled import kernel
+from ..compiled import frozen, kernel
 from ..mesh.surface import Surface
 from .global_stage import inside
+
+
+@kernel
+def _norm(a):
+    """|a| as ``np.linalg.norm`` computes it for a vector (sqrt of the BLAS dot: the same bits)."""
+    return np.sqrt(np.dot(a, a))
+
+
+@kernel
+def clip_kernel(bounds, a, b):
+    """The parameters (lo, hi) of the part of segment a-b inside the sphere ``bounds`` (centre, radius),
+    or (1, 0) when none is (or a = b); with numpy's products, so the same bits as numpy's formulas."""
+    c, R = bounds[0:3], bounds[3]
+    d = b - a
+    dd = np.dot(d, d)
+    if dd == 0.0:
+        return 1.0, 0.0
+    t0 = np.dot(-(a - c), d) / dd
+    closest = a + min(max(t0, 0.0), 1.0) * d
+    if _norm(closest - c) > R:
+        return 1.0, 0.0
+    half = np.sqrt(max(R * R - _norm(a + t0 * d - c) ** 2, 0.0) / dd)
+    return max(0.0, t0 - half), min(1.0, t0 + half)
 
 
 def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -49,25 +72,28 @@ def clip_to_bounds(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.n
     Intersection tests sample the segment at the face scale; clipping first
     keeps them prompt for endpoints at any distance.
     """
-    c, R = _bounds(surface)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    lo, hi = clip_kernel(bounds(surface), a, b)
+    if lo > hi:
+        return None
     d = b - a
-    dd = float(d @ d)
-    if dd == 0.0:
-        return None
-    t0 = float(-(a - c) @ d / dd)
-    closest = a + min(max(t0, 0.0), 1.0) * d
-    if np.linalg.norm(closest - c) > R:
-        return None
-    half = np.sqrt(max(R * R - float(np.linalg.norm(a + t0 * d - c)) ** 2, 0.0) / dd)
-    lo, hi = max(0.0, t0 - half), min(1.0, t0 + half)
     return a + lo * d, a + hi * d
 
 
-def _bounds(surface: Surface) -> tuple[np.ndarray, float]:
-    V = surface.vertices
-    c = V.mean(axis=0)
-    return c, float(np.linalg.norm(V - c, axis=1).max()) * (1.0 + defaults.BOUNDS_MARGIN) \
-        + surface.mean_edge_length
+_BOUNDS: "weakref.WeakKeyDictionary[Surface, np.ndarray]" = weakref.WeakKeyDictionary()
+
+
+def bounds(surface: Surface) -> np.ndarray:
+    """(c0, c1, c2, R): the surface's bounding sphere about its vertex mean, enlarged by
+    ``BOUNDS_MARGIN`` and one mean edge length; computed once per surface (read-only)."""
+    hit = _BOUNDS.get(surface)
+    if hit is None:
+        V = surface.vertices
+        c = V.mean(axis=0)
+        R = float(np.linalg.norm(V - c, axis=1).max()) * (1.0 + defaults.BOUNDS_MARGIN) + surface.mean_edge_length
+        hit = _BOUNDS[surface] = frozen(np.append(c, R), np.float64)
+    return hit
 
 
 def crossing_parameters(surface: Surface, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
