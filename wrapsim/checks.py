@@ -18,15 +18,22 @@ from .errors import InputError
 
 def point(name: str, value: Any) -> np.ndarray:
     """``value`` as a finite (3,) float64 array (a copy)."""
-    try:
-        a = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a (3,) array of numbers; got {value!r}") from exc
-    if a.shape != (3,):
-        raise InputError(f"{name} must have shape (3,); got {a.shape}")
-    if not all(map(math.isfinite, a.tolist())):  # a tenth of np.all(np.isfinite(a))'s time on 3 numbers
-        raise InputError(f"{name} must be finite; got {a.tolist()}")
+    if type(value) is np.ndarray and value.dtype == _FLOAT64 and value.shape == (3,):
+        a = value.copy()  # the common case, a third of np.array's time
+    else:
+        try:
+            a = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{name} must be a (3,) array of numbers; got {value!r}") from exc
+        if a.shape != (3,):
+            raise InputError(f"{name} must have shape (3,); got {a.shape}")
+    x, y, z = a.tolist()
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):  # a tenth of np.isfinite's time here
+        raise InputError(f"{name} must be finite; got {[x, y, z]}")
     return a
+
+
+_FLOAT64 = np.dtype(np.float64)
 
 
 def points(name: str, value: Any, *, min_rows: int = 0) -> np.ndarray:

@@ -186,3 +186,22 @@ def test_row_cache_surfaces_take_the_python_path():
     r0 = wrapsim.wrap(rows, [2.0, 0.3, 0.4], [-2.0, 0.2, -0.3])
     assert _hand_over(rows, r0, [2.0, 0.32, 0.4], [-2.0, 0.2, -0.3]) is None
     assert model_of(rows).matrix_rows() is None
+
+
+def test_the_packed_warm_start_equals_the_one_rebuilt_from_the_contacts(ellipsoid):
+    """A compiled step keeps its kernel arrays on its warm state for the next step; rebuilding them from
+    the warm state's contacts (what the Python path and other warm states do) gives the same next step."""
+    O0, I0 = np.array([-2.0, 0.5, 0.1]), np.array([2.0, 0.3, -0.1])
+    r = wrapsim.wrap(ellipsoid, O0, I0)
+    for k in range(1, 8):
+        O = O0 + np.array([0.1, 0.2, 0.0]) * (0.02 * k)
+        packed = wrapsim.wrap(ellipsoid, O, I0, warm_start=r)
+        assert "_packed" in r.warm.__dict__ or k == 1  # the cold result has none
+        del_packed = type(r.warm).__new__(type(r.warm))
+        del_packed.__dict__.update({k_: v for k_, v in r.warm.__dict__.items() if k_ != "_packed"})
+        rebuilt = wrapsim.wrap(ellipsoid, O, I0, warm_start=wrapsim.WrapResult._unchecked(
+            r.origin, r.insertion, r.status, r.segments, r.length, r.residual, r.iterations, r.converged,
+            r.diagnostics, del_packed, r.directions))
+        assert packed.length == rebuilt.length and packed.rate([0.1, 0.2, 0.0]) == rebuilt.rate([0.1, 0.2, 0.0])
+        assert [s.entry.bary.tolist() for s in packed.segments] == [s.entry.bary.tolist() for s in rebuilt.segments]
+        r = packed

@@ -429,6 +429,10 @@ _ZERO3 = np.zeros(3)
 
 def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
     """The warm start as the warm-step kernel takes it: (state, previous, has_previous, faces, barys)."""
+    state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
+    packed = warm.__dict__.get("_packed")
+    if packed is not None:  # the last compiled step's own arrays (read-only): copies, as the kernel writes them
+        return state, packed[2].copy(), True, packed[0].copy(), packed[1].copy()
     seed = warm.contacts
     m = len(seed)
     faces = np.array([p[0] for c in seed for p in (c.P, c.Q)], np.int64)
@@ -436,7 +440,6 @@ def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
     before = warm.previous_contacts
     has_previous = before is not None and len(before) == 2 * m
     previous = np.array(before, np.float64) if has_previous else np.zeros((2 * m, 3))
-    state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
     return state, previous, has_previous, faces, barys
 
 
@@ -467,6 +470,9 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
     if ir[warm_kernel.IR_STALLED]:
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
     warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous))
+    # The same contacts as the kernel takes them, for the next step's _packed_warm (not a field: equality,
+    # repr and every other reader see the warm state as the Python path builds it).
+    warm_out.__dict__["_packed"] = (faces, barys, previous)
     diagnostics["seconds"] = time.perf_counter() - start
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     if O.flags.writeable:
