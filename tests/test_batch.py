@@ -51,6 +51,8 @@ def _same(a: wrapsim.WrapResult, b: wrapsim.WrapResult) -> None:
     ([[2.0, 2.0, 2.0], [2.0, np.nan, 2.0], [2.0, 2.0, np.inf]], np.full((3, 3), -2.0),
      r"origins must be finite; rows \[1, 2\] are not"),
     (np.full((1, 3), 2.0), [[-2.0, "x", 0.0]], "insertions must be an"),
+    (np.full((3, 3), 2.0), [[-2.0, 0.0, 0.0], [-2.0, 0.0, 0.0], [-2.0, 0.0, 2e9]],
+     r"insertions must lie within 1e\+09 m of the world origin \(coordinates in metres\); rows \[2\] do not"),
 ])
 def test_bad_endpoints_are_refused(origins, insertions, match):
     with pytest.raises(InputError, match=match):

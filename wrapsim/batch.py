@@ -43,6 +43,7 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
+from . import defaults
 from .analytic.shapes import Shape
 from .api import wrap
 from .checks import points
@@ -215,6 +216,11 @@ def _endpoints(origins: Any, insertions: Any) -> tuple[np.ndarray, np.ndarray]:
     if O.shape != I.shape:
         raise InputError(f"origins and insertions must have the same number of rows; got {O.shape[0]} origins "
                          f"and {I.shape[0]} insertions")
+    for name, X in (("origins", O), ("insertions", I)):
+        far = np.flatnonzero(np.abs(X).max(axis=1) > defaults.MAX_COORDINATE) if len(X) else []
+        if len(far):  # as checks.endpoint says of one cable
+            raise InputError(f"{name} must lie within {defaults.MAX_COORDINATE:g} m of the world origin "
+                             f"(coordinates in metres); rows {far[:defaults.MAX_REPORTED].tolist()} do not")
     return O, I
 
 

@@ -129,6 +129,7 @@ def test_endpoint_on_the_surface_raises(sphere):
     ([1.0, 2.0], r"origin must have shape \(3,\); got \(2,\)"),
     ([np.nan, 2.0, 3.0], "origin must be finite"),
     ([np.inf, 2.0, 3.0], "origin must be finite"),
+    ([1e300, 0.0, 0.0], r"origin must lie within 1e\+09 m of the world origin"),
 ])
 def test_bad_endpoints(sphere, value, message):
     with pytest.raises(wrapsim.InputError, match=message):

@@ -32,7 +32,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .. import defaults
-from ..checks import choice, point, positive, positive_int
+from ..checks import choice, endpoint, positive, positive_int
 from ..errors import ConvergenceError, InputError
 from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
@@ -259,8 +259,8 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
     if not surfaces or not all(isinstance(s, Surface) for s in surfaces):
         raise InputError(f"obstacles must be a non-empty list of wrapsim.Surface; got "
                          f"{[type(s).__name__ for s in surfaces]}")
-    O = point("origin", origin)
-    I = point("insertion", insertion)
+    O = endpoint("origin", origin)
+    I = endpoint("insertion", insertion)
     warm = _warm_state(surfaces, warm_start)
     compiled = None
     if warm is not None and warm.contacts is not None and len(surfaces) == 1 and surfaces[0].is_smooth_convex:
