@@ -169,6 +169,11 @@ def _unit_or_zero(v: np.ndarray) -> np.ndarray:
     return v / n if n > 0.0 else np.zeros(3)
 
 
+#: The default endpoint velocity of :meth:`WrapResult.rate` (read-only: the check copies it).
+_ZERO_VELOCITY = np.zeros(3)
+_ZERO_VELOCITY.setflags(write=False)
+
+
 @dataclass(frozen=True)
 class WrapResult:
     """One wrapping path and how it was found.
@@ -325,7 +330,7 @@ class WrapResult:
         e = _unit_or_zero(self.insertion - self.origin)
         return e, e
 
-    def rate(self, v_origin: Any = (0.0, 0.0, 0.0), v_insertion: Any = (0.0, 0.0, 0.0)) -> float:
+    def rate(self, v_origin: Any = _ZERO_VELOCITY, v_insertion: Any = _ZERO_VELOCITY) -> float:
         """Analytic rate of length change dL/dt (Scholz et al. 2016, §3.5).
 
         For fixed obstacles, ``dL/dt = -e_O . v_O + e_I . v_I`` whatever the
