@@ -67,3 +67,12 @@ def femur() -> wrapsim.Surface:
 @pytest.fixture(scope="session")
 def femur_30k(femur) -> wrapsim.Surface:
     return subdivided(femur, 3)
+
+
+@pytest.fixture
+def no_taut_fallback(monkeypatch):
+    """Cold solves without the global stage's taut path after the Newton starts: what is reported
+    when nothing verifies (the taut path otherwise rescues a crippled Newton)."""
+    from wrapsim.wrap import solver
+
+    monkeypatch.setattr(solver._Solver, "_global_taut", lambda self, surface, O, I: [])

@@ -108,7 +108,8 @@ def test_every_cable_equals_wrap_along_a_warm_chain(kind, cables, ellipsoid):
     assert np.all(batch.ok), batch  # the chosen cables stay solvable along the motion
 
 
-def test_failed_cables_are_nan_and_do_not_stop_the_batch(cables, ellipsoid):
+def test_failed_cables_are_nan_and_do_not_stop_the_batch(cables, ellipsoid, no_taut_fallback):
+    # No global-stage taut path to fall back on when Newton is crippled: the contact cables fail.
     O, I = cables
     for obstacle in (ellipsoid, SHAPE):
         batch = wrap_many(obstacle, O, I, max_iterations=1)  # one Newton iteration: the contact cables fail

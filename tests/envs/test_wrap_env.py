@@ -371,7 +371,8 @@ def test_entering_the_obstacle_terminates_with_the_real_reason(sphere):
     assert info["status"] == "converged" and obs[25] == 0
 
 
-def test_a_failed_solve_shows_the_last_valid_path(sphere):
+def test_a_failed_solve_shows_the_last_valid_path(sphere, no_taut_fallback):
+    # Crippled Newton and Marching, and no global-stage taut path to fall back on: the solve fails.
     env = WrapEnv(sphere, max_speed=50.0, origin=O0, insertion=I0)
     _, info0 = env.reset()
     env.solver_options = {"max_iterations": 1, "marching_max_iterations": 1}

@@ -182,8 +182,13 @@ def test_warm_start_skips_marching_and_converges_fast(sphere, solved):
     assert r.length == pytest.approx(cold.length, rel=1e-9)
 
 
-def test_newton_failure_falls_back_then_reports(sphere, solved):
-    # One Newton iteration is not enough from any cold start.
+def test_newton_failure_falls_back_then_reports(sphere, solved, request):
+    # One Newton iteration is not enough from any cold start: the global stage's taut path is the answer ...
+    rescued = wrap_mesh(sphere, O0, I0, max_iterations=1)
+    assert rescued.status is Status.CONVERGED and rescued.diagnostics["taut"]
+    assert rescued.length == pytest.approx(wrap_mesh(sphere, O0, I0).length, rel=1e-3)
+    # ... and without it the failure is reported.
+    request.getfixturevalue("no_taut_fallback")
     r = wrap_mesh(sphere, O0, I0, max_iterations=1)
     assert r.status is Status.NEWTON_FAILED and not r.converged
     assert r.diagnostics["starts"] == ["marching", "silhouette", "silhouette", "silhouette", "crossing"]
@@ -216,7 +221,7 @@ def test_silhouette_start_is_tangent_and_visible(sphere):
     assert r.status is Status.CONVERGED
 
 
-def test_marching_failure_is_init_failed(sphere):
+def test_marching_failure_is_init_failed(sphere, no_taut_fallback):
     r = wrap_mesh(sphere, O0, I0, marching_max_iterations=1, max_iterations=1)
     assert r.status is Status.INIT_FAILED
     assert r.diagnostics["marching_converged"] is False
@@ -324,3 +329,18 @@ def test_a_geodesic_is_never_shorter_than_its_chord(ellipsoid, O, I):
     s = r.segments[0]
     assert s.geodesic_length >= np.linalg.norm(s.exit.xyz - s.entry.xyz)
     assert not violations(r, [ellipsoid])
+
+
+def test_a_cold_solve_no_newton_start_verifies_takes_the_taut_path():
+    """sphere-162, a random case where every Newton start ends with a free piece below a face (it used to
+    be reported invalid_path): the global stage's taut path is a verified cable, a little shorter than
+    the circumscribed unit sphere's great-circle path (the icosphere lies inside the sphere)."""
+    from invariants import violations
+
+    s = wrapsim.load_surface("sphere-162")
+    O = np.array([-1.561020048995186, -0.44788814947281597, -1.899167603737586])
+    I = np.array([-0.29598654295999755, 1.2011579393588097, 1.773200077226909])
+    r = wrap_mesh(s, O, I)
+    assert r.status.ok and r.diagnostics.get("taut") and violations(r, s) == []
+    exact = wrapsim.sphere_wrap((0.0, 0.0, 0.0), 1.0, O, I).length
+    assert np.linalg.norm(I - O) < r.length <= exact and r.length == pytest.approx(exact, rel=1e-4)

@@ -988,9 +988,11 @@ class _Solver:
     def cold(self, O, I, hits) -> _Settled | None:
         """Every start settled; the shortest verified path.
 
-        On one convex surface the first verified path is taken (Marching's, as
-        in the paper): a convex obstacle has one locally shortest path per side
-        and Marching finds the side; the other starts are fallbacks there.
+        On one smooth convex surface the first verified path is taken
+        (Marching's, as in the paper): a convex obstacle has one locally
+        shortest path per side and Marching finds the side; the other starts
+        are fallbacks there, and when none verifies the global stage's taut
+        path (below) is the answer.
 
         On a non-convex surface the global stage's candidates, pulled taut
         along their edges (:func:`~wrapsim.wrap.global_stage.polish`), bound
@@ -1022,6 +1024,10 @@ class _Solver:
                     1.0 + defaults.COLD_TAUT_RTOL)) or len(tried) >= defaults.COLD_MAX_STARTS):
                 break
         self.diagnostics["starts"] = tried
+        if best is None and self._taut is None and first_wins:
+            # No start verified on a smooth convex mesh (a coarse icosphere: a Newton path whose free
+            # piece dips below a face): the global stage's taut path is a verified polyhedral cable.
+            self._global_taut(self.surfaces[0], O, I)
         taut = self._taut
         if taut is not None and (best is None or best.length > taut.length):
             self.diagnostics["taut"] = True
@@ -1057,6 +1063,20 @@ class _Solver:
         self.diagnostics["marching_converged"] = self.diagnostics.get("marching_converged", True) and m.converged
         return m
 
+    def _global_taut(self, surface: Surface, O, I) -> list:
+        """The global stage on one surface: its candidates pulled taut, shortest first; the shortest
+        that verifies becomes ``self._taut``.  Returns up to ``GLOBAL_STARTS`` of them from that one on
+        (Newton starts)."""
+        graph = graph_of(surface)
+        cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS, variants=defaults.GLOBAL_VARIANTS)
+        taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
+        for k, cand in enumerate(taut):  # the shortest that verifies is the taut path
+            path = self._taut_path(cand)
+            if path is not None:
+                self._taut = path
+                return taut[k:k + defaults.GLOBAL_STARTS]
+        return taut[:defaults.GLOBAL_STARTS]
+
     def _starts(self, O, I, hits):
         """Cold starts: (label, contacts)."""
         surfaces = self.surfaces
@@ -1078,17 +1098,7 @@ class _Solver:
                 # The global stage: the shortest visibility-graph paths, pulled taut (each a chain of
                 # contacts), bound what the Newton starts must reach.  The silhouette start (tangent to the
                 # interpolated normals, as Newton's residual) goes first: it converges most often.
-                graph = graph_of(surface)
-                cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS, variants=defaults.GLOBAL_VARIANTS)
-                taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
-                for k, cand in enumerate(taut):  # the shortest that verifies is the taut path
-                    path = self._taut_path(cand)
-                    if path is not None:
-                        self._taut = path
-                        taut = taut[k:k + defaults.GLOBAL_STARTS]
-                        break
-                else:
-                    taut = taut[:defaults.GLOBAL_STARTS]
+                taut = self._global_taut(surface, O, I)
                 silhouette = silhouette_starts(surface, O, I)
                 if silhouette:
                     yield "silhouette", (Contact(0, *silhouette.pop(0)),)
