@@ -172,8 +172,8 @@ ORIGIN_INSIDE, INSERTION_INSIDE, SAME_POINTS, NO_CONTACT, SOLVED, FAILED, NO_WAR
 
 
 @kernel
-def _local(rotation, centre, x):
-    """R^T (x - c) as a 3-tuple."""
+def local_point(rotation, centre, x):
+    """R^T (x - c) as a 3-tuple: a world point in a shape's local frame (also the joint Newton's)."""
     d0, d1, d2 = x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]
     return (d0 * rotation[0, 0] + d1 * rotation[1, 0] + d2 * rotation[2, 0],
             d0 * rotation[0, 1] + d1 * rotation[1, 1] + d2 * rotation[2, 1],
@@ -197,8 +197,8 @@ def warm_solve(kind, geometry, O, I, previous, warm, inside, tol, accept, roundo
     centre = geometry[1:4]
     rotation = geometry[4:13].reshape((3, 3))
     prm = geometry[13:]
-    o = _local(rotation, centre, O)
-    i = _local(rotation, centre, I)
+    o = local_point(rotation, centre, O)
+    i = local_point(rotation, centre, I)
     h0 = previous[OUT_H] if warm else 0.0
     if value(kind, prm, o) < inside:
         return ORIGIN_INSIDE, 0, False, h0
@@ -212,8 +212,8 @@ def warm_solve(kind, geometry, O, I, previous, warm, inside, tol, accept, roundo
     if not warm:
         return NO_WARM, 0, False, h0
     # the warm start's entry point and tangent, back on the surface in the local frame
-    P = project(kind, prm, scale, _local(rotation, centre, previous[OUT_P:OUT_P + 3]), cfg[3], cfg[4])
-    t = tangent_at(kind, prm, P, _local(rotation, np.zeros(3), previous[OUT_TP:OUT_TP + 3]))
+    P = project(kind, prm, scale, local_point(rotation, centre, previous[OUT_P:OUT_P + 3]), cfg[3], cfg[4])
+    t = tangent_at(kind, prm, P, local_point(rotation, np.zeros(3), previous[OUT_TP:OUT_TP + 3]))
     ev, iterations, converged, h0 = newton(kind, prm, scale, o, i, P, t, previous[OUT_GEODESIC], h0, tol,
                                            accept, roundoff, max_iterations, cap, halvings, cfg)
     summary(ev, centre, rotation, O, I, out)

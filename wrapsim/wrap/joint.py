@@ -45,6 +45,7 @@ import numpy as np
 from .. import defaults
 from ..analytic import path as _path
 from ..analytic.implicit import cross, deepest, dot, project, scaled, tangent_at, value
+from ..analytic.solver import local_point
 from ..analytic.path import OUT_GEODESIC, OUT_H, OUT_LENGTH, OUT_P, OUT_SIZE, OUT_TP, OUT_VALID, evaluate, jacobian, summary, update
 from ..compiled import kernel
 
@@ -58,15 +59,6 @@ CODE_TEXT = ("solved", "joint Newton did not converge", "a contact folds back (n
 
 
 # --- small vector helpers over (3,) arrays and 3-tuples --------------------------------------
-@kernel
-def _local(rotation, centre, x):
-    """R^T (x - c) as a 3-tuple."""
-    d0, d1, d2 = x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]
-    return (d0 * rotation[0, 0] + d1 * rotation[1, 0] + d2 * rotation[2, 0],
-            d0 * rotation[0, 1] + d1 * rotation[1, 1] + d2 * rotation[2, 1],
-            d0 * rotation[0, 2] + d1 * rotation[1, 2] + d2 * rotation[2, 2])
-
-
 @kernel
 def _rotate_into(rotation, v, s, out):
     """out[:] = s R v."""
@@ -115,8 +107,8 @@ def chain_evaluate(kinds, prms, scales, centres, rotations, idx, O, I, P, T, L, 
         k = idx[a]
         kind, prm, scale, c, R = kinds[k], prms[k], scales[k], centres[k], rotations[k]
         after = Pw[a + 1] if a + 1 < m else I
-        o = _local(R, c, before)
-        i = _local(R, c, after)
+        o = local_point(R, c, before)
+        i = local_point(R, c, after)
         ev = evaluate(kind, prm, scale, o, i, _row3(P[a]), _row3(T[a]), L[a], H[a], cfg)
         Hout[a] = ev.h if ev.h != 0.0 else H[a]
         for r in range(4):
@@ -226,8 +218,8 @@ def joint_warm(kinds, prms, scales, centres, rotations, O, I, contact, previous,
     """
     n = kinds.shape[0]
     for k in range(n):
-        if (value(kinds[k], prms[k], _local(rotations[k], centres[k], O)) < inside[k]
-                or value(kinds[k], prms[k], _local(rotations[k], centres[k], I)) < inside[k]):
+        if (value(kinds[k], prms[k], local_point(rotations[k], centres[k], O)) < inside[k]
+                or value(kinds[k], prms[k], local_point(rotations[k], centres[k], I)) < inside[k]):
             return ENDPOINT_INSIDE, 0, math.inf, math.nan
     m = 0
     for k in range(n):
@@ -246,8 +238,8 @@ def joint_warm(kinds, prms, scales, centres, rotations, O, I, contact, previous,
     for a in range(m):
         k = idx[a]
         R, c = rotations[k], centres[k]
-        p = project(kinds[k], prms[k], scales[k], _local(R, c, previous[k, OUT_P:OUT_P + 3]), cfg[3], cfg[4])
-        t = tangent_at(kinds[k], prms[k], p, _local(R, np.zeros(3), previous[k, OUT_TP:OUT_TP + 3]))
+        p = project(kinds[k], prms[k], scales[k], local_point(R, c, previous[k, OUT_P:OUT_P + 3]), cfg[3], cfg[4])
+        t = tangent_at(kinds[k], prms[k], p, local_point(R, np.zeros(3), previous[k, OUT_TP:OUT_TP + 3]))
         for r in range(3):
             P[a, r] = p[r]
             T[a, r] = t[r]
@@ -352,14 +344,14 @@ def joint_warm(kinds, prms, scales, centres, rotations, O, I, contact, previous,
         dx, dy, dz = B[0] - A[0], B[1] - A[1], B[2] - A[2]
         total += math.sqrt(dx * dx + dy * dy + dz * dz)
         for k in range(n):
-            _, v = deepest(kinds[k], prms[k], _local(rotations[k], centres[k], A), _local(rotations[k], centres[k], B))
+            _, v = deepest(kinds[k], prms[k], local_point(rotations[k], centres[k], A), local_point(rotations[k], centres[k], B))
             if v < -clear[k]:
                 return CROSSES, iterations, error, math.nan
     for a in range(m):
         k = idx[a]
         A = O if a == 0 else Qw[a - 1]
         B = I if a == m - 1 else Pw[a + 1]
-        _, v = deepest(kinds[k], prms[k], _local(rotations[k], centres[k], A), _local(rotations[k], centres[k], B))
+        _, v = deepest(kinds[k], prms[k], local_point(rotations[k], centres[k], A), local_point(rotations[k], centres[k], B))
         if v >= 0.0:
             return LIFTS_OFF, iterations, error, math.nan
         dx, dy, dz = Qw[a, 0] - Pw[a, 0], Qw[a, 1] - Pw[a, 1], Qw[a, 2] - Pw[a, 2]
