@@ -6,6 +6,8 @@ with the kernel switched off (every step through the Python settle).  The
 algorithm is the same, so every number must agree to round-off.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -196,12 +198,12 @@ def test_the_packed_warm_start_equals_the_one_rebuilt_from_the_contacts(ellipsoi
     for k in range(1, 8):
         O = O0 + np.array([0.1, 0.2, 0.0]) * (0.02 * k)
         packed = wrapsim.wrap(ellipsoid, O, I0, warm_start=r)
-        assert "_packed" in r.warm.__dict__ or k == 1  # the cold result has none
-        del_packed = type(r.warm).__new__(type(r.warm))
-        del_packed.__dict__.update({k_: v for k_, v in r.warm.__dict__.items() if k_ != "_packed"})
+        assert (r.warm.packed is not None) == (k > 1)  # the cold result has none
+        unpacked = dataclasses.replace(r.warm, packed=None)
+        assert unpacked == r.warm  # not compared: the same warm state
         rebuilt = wrapsim.wrap(ellipsoid, O, I0, warm_start=wrapsim.WrapResult._unchecked(
             r.origin, r.insertion, r.status, r.segments, r.length, r.residual, r.iterations, r.converged,
-            r.diagnostics, del_packed, r.directions))
+            r.diagnostics, unpacked, r.directions))
         assert packed.length == rebuilt.length and packed.rate([0.1, 0.2, 0.0]) == rebuilt.rate([0.1, 0.2, 0.0])
         assert [s.entry.bary.tolist() for s in packed.segments] == [s.entry.bary.tolist() for s in rebuilt.segments]
         r = packed

@@ -233,25 +233,6 @@ def newton_arguments(shape, tol_newton: float | None = None, max_iterations: int
                      geodesic_tol: float | None = None) -> tuple:
     """The options of :func:`newton` (and :func:`warm_solve`) after ``length``/``inside``, checked,
     defaults read now: (tol, accept, roundoff, max_iterations, cap, halvings, integrator settings)."""
-    if tol_newton is None and max_iterations is None and geodesic_tol is None:  # the warm path's common case
-        key = (shape._closed_form_geodesics, defaults.ANALYTIC_NEWTON_TOL, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL,
-               defaults.ANALYTIC_NEWTON_ROUNDOFF_RATIO, defaults.ANALYTIC_NEWTON_MAX_ITERATIONS,
-               defaults.ANALYTIC_NEWTON_STEP_CAP, defaults.ANALYTIC_LINE_SEARCH_HALVINGS,
-               defaults.ANALYTIC_GEODESIC_TOL, defaults.ANALYTIC_GEODESIC_FIRST_STEP,
-               defaults.ANALYTIC_GEODESIC_MAX_STEPS, defaults.ANALYTIC_PROJECTION_RTOL,
-               defaults.ANALYTIC_PROJECTION_MAX_ITERATIONS)
-        hit = _DEFAULT_ARGUMENTS.get(key)
-        if hit is None:
-            hit = _DEFAULT_ARGUMENTS[key] = _newton_arguments(shape, None, None, None)
-        return hit
-    return _newton_arguments(shape, tol_newton, max_iterations, geodesic_tol)
-
-
-#: :func:`newton_arguments` without options, per closed-form flag and the defaults they were read from.
-_DEFAULT_ARGUMENTS: dict = {}
-
-
-def _newton_arguments(shape, tol_newton, max_iterations, geodesic_tol) -> tuple:
     accept = _option("tol_newton", tol_newton, defaults.ANALYTIC_NEWTON_TOL)
     tol = min(accept, defaults.ANALYTIC_CLOSED_FORM_NEWTON_TOL) if shape._closed_form_geodesics else accept
     iters_max = _option("max_iterations", max_iterations, defaults.ANALYTIC_NEWTON_MAX_ITERATIONS, integer=True)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import MISSING, dataclass, fields
+from dataclasses import field as dataclass_field  # MeshWarmState has a field named "field"
 from typing import Any, Sequence
 
 import numpy as np
@@ -143,6 +144,10 @@ class MeshWarmState:
         root): that graph path; the next warm step takes the taut path again
         instead of Newton, the shorter of the graph's shortest path and this
         one through the same nodes, both pulled taut.
+    packed : (faces, barys, previous) or None
+        ``contacts`` and ``previous_contacts`` as the compiled warm step takes
+        them (read-only arrays, set by that step): the next compiled step
+        copies them instead of packing the contacts again.  Not compared.
     """
 
     surface_keys: tuple[str, ...]
@@ -152,6 +157,7 @@ class MeshWarmState:
     previous_contacts: tuple | None = None
     field: Any = None
     taut: Any = None
+    packed: tuple | None = dataclass_field(default=None, compare=False, repr=False)
 
     @property
     def surface_key(self) -> str:
@@ -430,7 +436,7 @@ _ZERO3 = np.zeros(3)
 def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
     """The warm start as the warm-step kernel takes it: (state, previous, has_previous, faces, barys)."""
     state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
-    packed = warm.__dict__.get("_packed")
+    packed = warm.packed
     if packed is not None:  # the last compiled step's own arrays (read-only): copies, as the kernel writes them
         return state, packed[2].copy(), True, packed[0].copy(), packed[1].copy()
     seed = warm.contacts
@@ -469,10 +475,8 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
     if ir[warm_kernel.IR_STALLED]:
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
-    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous))
-    # The same contacts as the kernel takes them, for the next step's _packed_warm (not a field: equality,
-    # repr and every other reader see the warm state as the Python path builds it).
-    warm_out.__dict__["_packed"] = (faces, barys, previous)
+    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous),
+                         (faces, barys, previous))
     diagnostics["seconds"] = time.perf_counter() - start
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     if O.flags.writeable:
@@ -485,14 +489,14 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
                                  True, diagnostics, warm_out, directions)
 
 
-def _warm_out(key: str, clearance, hit: int, contacts, previous) -> MeshWarmState:
+def _warm_out(key: str, clearance, hit: int, contacts, previous, packed=None) -> MeshWarmState:
     """``MeshWarmState((key,), clearance, (hit,), contacts, previous)`` (its other fields at their
     defaults: on a smooth convex mesh there is no distance field or taut path to hand on) without
     the frozen dataclass's per-field ``object.__setattr__`` (the same object; one per cable per step)."""
     obj = object.__new__(MeshWarmState)
     obj.__dict__.update(_WARM_DEFAULTS)
     obj.__dict__.update(surface_keys=(key,), clearance=clearance, segment_hits=(hit,), contacts=contacts,
-                        previous_contacts=previous)
+                        previous_contacts=previous, packed=packed)
     return obj
 
 
