@@ -46,7 +46,6 @@ sys.path.insert(0, str(ROOT / "tests" / "analytic"))
 from _record import record  # noqa: E402
 from opensim_scene import OpenSimScene, cases  # noqa: E402
 
-from wrapsim import defaults  # noqa: E402
 from wrapsim.analytic import path, solver, wrap_shape  # noqa: E402
 
 REPEATS = 7
