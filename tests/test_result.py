@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import wrapsim
+from wrapsim import defaults
 from wrapsim.result import ContactPoint, ContactSegment, Event, Status, WrapResult
 
 Z = np.zeros(3)
@@ -92,3 +93,32 @@ def test_pickled_warm_start_on_the_2562_vertex_ellipsoid_is_small(ellipsoid):
     assert follow.status is Status.CONVERGED
     (line,) = again.geodesic_points(ellipsoid, 16)
     np.testing.assert_allclose(line[0], warm.entry.xyz, atol=1e-12)
+
+
+def test_a_warm_steps_segments_are_built_when_first_read(ellipsoid):
+    """The compiled warm step hands over its kernel's arrays; the segments and the residual are made
+    from them on first read (the rate and the length need neither) and are those of an eager result."""
+    O, I = np.array([-1.8, 0.4, 0.3]), np.array([1.9, -0.2, 0.5])
+    r = wrapsim.wrap(ellipsoid, O, I)
+    steps = [r]
+    for k in range(1, 4):
+        steps.append(wrapsim.wrap(ellipsoid, O + [0.0, 0.0, -0.01 * k], I, warm_start=steps[-1]))
+    lazy = steps[-1]
+    assert "segments" not in lazy.__dict__ and "residual" not in lazy.__dict__
+    rate = lazy.rate([0.0, 0.0, -0.5])
+    assert "segments" not in lazy.__dict__  # the rate needs only the directions
+    blob = pickle.dumps(lazy)  # pickling builds them first
+    assert "segments" in lazy.__dict__ and "_lazy" not in lazy.__dict__
+    again = pickle.loads(blob)
+    assert again.length == lazy.length and again.rate([0.0, 0.0, -0.5]) == rate
+    assert [s.entry.xyz.tolist() + s.exit.tangent.tolist() for s in again.segments] == [
+        s.entry.xyz.tolist() + s.exit.tangent.tolist() for s in lazy.segments]
+    # The same values as the eager constructor checks and keeps.
+    eager = WrapResult(lazy.origin, lazy.insertion, lazy.status, lazy.segments, lazy.length, lazy.residual,
+                       lazy.iterations, lazy.converged, diagnostics=lazy.diagnostics)
+    assert eager.rate([0.0, 0.0, -0.5]) == rate and eager.straight_lengths.tolist() == lazy.straight_lengths.tolist()
+    assert len(lazy.residual) == 4 * len(lazy.segments) == 4 and not lazy.residual.flags.writeable
+    assert np.abs(lazy.residual).max() < defaults.NEWTON_TOL
+    assert lazy.segments[0].entry.face == lazy.warm.contacts[0].P[0]
+    with pytest.raises(AttributeError, match="no attribute 'nonsense'"):
+        lazy.nonsense  # noqa: B018

@@ -250,9 +250,10 @@ class WrapResult:
 
     @classmethod
     def _unchecked(cls, origin: np.ndarray, insertion: np.ndarray, status: Status,
-                   segments: tuple[ContactSegment, ...], length: float, residual: np.ndarray, iterations: int,
-                   converged: bool, diagnostics: Mapping[str, Any], warm: Any,
-                   directions: tuple[np.ndarray, np.ndarray] | None = None) -> "WrapResult":
+                   segments: tuple[ContactSegment, ...] | None, length: float, residual: np.ndarray | None,
+                   iterations: int, converged: bool, diagnostics: Mapping[str, Any], warm: Any,
+                   directions: tuple[np.ndarray, np.ndarray] | None = None, lazy: tuple | None = None
+                   ) -> "WrapResult":
         """A result of a usable path (``status.ok``) from values a solver has already made right.
 
         Read-only float64 arrays, a Status, a tuple of segments, a finite
@@ -260,16 +261,36 @@ class WrapResult:
         result takes over, and optionally :attr:`directions` as computed by
         the solver.  Nothing is copied or checked: for solvers on their warm
         path; everyone else uses the constructor.
+
+        ``lazy`` = (function, arguments): ``segments`` and ``residual`` are
+        then None here and built when first read, as ``function(*arguments)``
+        returns them (a solver's warm step whose caller may only want the
+        length and its rate does not pay for the segments' objects).
         """
         obj = object.__new__(cls)
-        obj.__dict__.update(origin=origin, insertion=insertion, status=status, segments=segments, length=length,
-                            residual=residual, iterations=iterations, converged=converged, events=(),
-                            failure="", diagnostics=MappingProxyType(diagnostics), warm=warm)
+        obj.__dict__.update(origin=origin, insertion=insertion, status=status, length=length,
+                            iterations=iterations, converged=converged, events=(), failure="",
+                            diagnostics=MappingProxyType(diagnostics), warm=warm)
+        if lazy is None:
+            obj.__dict__.update(segments=segments, residual=residual)
+        else:
+            obj.__dict__["_lazy"] = lazy
         if directions is not None:
             obj.__dict__["directions"] = directions
         return obj
 
+    def __getattr__(self, name: str) -> Any:
+        # Reached only for attributes missing from the instance: the lazily built fields (_unchecked).
+        lazy = self.__dict__.get("_lazy") if name in ("segments", "residual") else None
+        if lazy is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        segments, residual = lazy[0](*lazy[1])
+        self.__dict__.update(segments=segments, residual=residual)
+        self.__dict__.pop("_lazy", None)
+        return self.__dict__[name]
+
     def __getstate__(self) -> dict:
+        self.segments  # noqa: B018 (builds the lazy fields, if any)
         state = dict(self.__dict__)
         state["diagnostics"] = dict(self.diagnostics)
         return state
@@ -354,7 +375,7 @@ class WrapResult:
         if not self.status.ok:
             return math.nan
         e_o, e_i = self.directions
-        if not self.segments and not np.any(e_o):
+        if not (e_o[0] or e_o[1] or e_o[2]) and not self.segments:  # O = I: zero directions
             return float(np.linalg.norm(vi - vo))
         return float(e_i @ vi - e_o @ vo)  # -e_O . v_O + e_I . v_I (the same bits, one array fewer)
 

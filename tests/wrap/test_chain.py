@@ -117,3 +117,57 @@ def test_newton_compiles_one_signature(ellipsoid, sphere):
     newton_chain([model_of(sphere), model_of(ellipsoid)], (Contact(1, c.P, c.Q),), O, I,
                  tol=np.float32(1e-6), max_iterations=np.int64(3), stall_tol=0.05)
     assert len(chain.newton_kernel.signatures) == 1
+
+
+def _kernel_args(surface):
+    arrays = chain.chain_arrays([model_of(surface)])
+    dists, row_of = arrays.distances(np.zeros(0, np.int64), np.zeros(0, np.int64))
+    return arrays, dists, row_of
+
+
+def test_chain_ends_is_a_whole_evaluation_at_the_new_endpoints(ellipsoid):
+    """Two contacts: the inner ends (the neighbours' points) stay, O and I move."""
+    arrays, dists, row_of = _kernel_args(ellipsoid)
+    a, b = ellipsoid.closest_point(O), ellipsoid.closest_point(I)
+    c, d = ellipsoid.closest_point(np.array([0.3, 0.0, 2.0])), ellipsoid.closest_point(np.array([-0.3, 0.1, 2.0]))
+    faces = np.array([a.face, c.face, d.face, b.face], np.int64)
+    barys = np.array([a.bary, c.bary, d.bary, b.bary])
+    surf = np.zeros(2, np.int64)
+    args = (arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.bary_inverse, arrays.gv_ptr,
+            arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces, barys)
+    evals, inputs = np.empty((2, chain.OUT_SIZE)), np.empty((2, chain.IN_SIZE))
+    chain.chain_kernel(*args, O, I, False, evals, inputs)
+    O2, I2 = O + [0.1, -0.2, 0.3], I + [-0.3, 0.1, 0.2]
+    r = chain.chain_ends(arrays.V, arrays.F, faces, barys, O2, I2, evals, inputs)
+    whole, whole_in = np.empty((2, chain.OUT_SIZE)), np.empty((2, chain.IN_SIZE))
+    r_whole = chain.chain_kernel(*args, O2, I2, False, whole, whole_in)
+    assert np.isfinite(r) and r == r_whole
+    np.testing.assert_array_equal(inputs, whole_in)
+    np.testing.assert_array_equal(evals[:, chain.OUT_F:chain.OUT_J], whole[:, chain.OUT_F:chain.OUT_J])
+    np.testing.assert_array_equal(evals[:, chain.OUT_SIDES:], whole[:, chain.OUT_SIDES:])
+
+
+def test_newton_gives_the_same_numbers_whatever_it_is_handed(ellipsoid):
+    """A start Newton evaluates itself, one evaluated without the Jacobian and one with it: the same run."""
+    arrays, dists, row_of = _kernel_args(ellipsoid)
+    start = _start(ellipsoid, O, I)
+    surf0, faces0, barys0 = chain.pack(arrays, (start,))
+    runs = []
+    for evaluated in (0, 1, 2):
+        faces, barys = faces0.copy(), barys0.copy()
+        evals, inputs, info = np.empty((1, chain.OUT_SIZE)), np.empty((1, chain.IN_SIZE)), np.empty(chain.INFO_SIZE)
+        if evaluated:
+            chain.chain_kernel(arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.bary_inverse,
+                               arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base,
+                               arrays.blend, surf0, faces, barys, O, I, evaluated == 2, evals, inputs)
+        chain.newton_kernel(arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency,
+                            arrays.bary_inverse, arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of,
+                            arrays.vertex_base, arrays.blend, surf0, faces, barys, O, I, 1e-10, 100, 1e-3, 0.5,
+                            ellipsoid.mean_edge_length, 1e-4, 30, 0.25, 64, evaluated, evals, inputs, info)
+        runs.append((faces, barys, evals[:, chain.OUT_F:chain.OUT_J].copy(), info.copy()))
+    assert runs[0][3][chain.INFO_CODE] == chain.CONVERGED and runs[0][3][chain.INFO_ITERATIONS] > 2
+    for faces, barys, f, info in runs[1:]:
+        np.testing.assert_array_equal(faces, runs[0][0])
+        np.testing.assert_array_equal(barys, runs[0][1])
+        np.testing.assert_array_equal(f, runs[0][2])
+        np.testing.assert_array_equal(info, runs[0][3])

@@ -7,7 +7,7 @@ import pytest
 
 import wrapsim
 from finite_differences import fd_jacobian
-from wrapsim.wrap.contact_model import ContactModel, contact_kernel
+from wrapsim.wrap.contact_model import OUT_F, OUT_J, OUT_SIDES, OUT_WEIGHT, ContactModel, contact_ends, contact_kernel
 from wrapsim.wrap.walker import SurfaceWalker
 
 
@@ -146,3 +146,25 @@ def test_jacobian_of_an_evaluation_made_without_it():
     np.testing.assert_array_equal(plain.f, full.f)
     with pytest.raises(ValueError, match="read-only"):  # the sides are views of one output buffer
         full.P.T[0] = 1.0
+
+
+def test_new_endpoints_cost_only_the_terms_that_depend_on_them():
+    """``contact_ends`` turns an evaluation for some endpoints into the one for others (same P, Q):
+    the numbers of a whole evaluation there, bit for bit, whether the tangents come from the heat
+    field, the chord or a blend of both."""
+    s = wrapsim.load_surface("ellipsoid")
+    model = _model(s)
+    dist, row_of = model.matrix_rows()
+    rng = np.random.default_rng(8)
+    weights = set()
+    for P, Q, O, I in _random_cases(s, rng, 24):
+        O2, I2 = O + rng.normal(size=3), I + rng.normal(size=3)
+        out = model._run((P[0], Q[0]), np.concatenate((P[1], Q[1], O, I)), False)
+        moved = np.concatenate((P[1], Q[1], O2, I2))
+        contact_ends(moved, out)
+        whole = model._run((P[0], Q[0]), moved, False)
+        np.testing.assert_array_equal(out[OUT_F:OUT_J], whole[OUT_F:OUT_J])
+        np.testing.assert_array_equal(out[OUT_SIDES:], whole[OUT_SIDES:])
+        weights.add(float(whole[OUT_WEIGHT]))
+        assert np.any(out[OUT_F:OUT_J] != model._run((P[0], Q[0]), np.concatenate((P[1], Q[1], O, I)), False)[OUT_F:OUT_J])
+    assert 0.0 in weights and 1.0 in weights

@@ -42,7 +42,7 @@ from numba.typed import List as TypedList
 from .. import defaults
 from ..compiled import frozen, kernel
 from .contact_model import (IN_SIZE, OUT_F, OUT_J, OUT_SIDES, OUT_SIZE, ContactModel, Evaluation, JacobianState,
-                            Side, contact_kernel)
+                            Side, contact_ends, contact_kernel)
 from .walker import walk_kernel
 
 #: A surface point: (face, barycentric coordinates).
@@ -197,31 +197,56 @@ def norm(a):
 
 
 @kernel
+def _chain_inputs(V, F, faces, barys, O, I, j, inputs):
+    """Contact j's input vector (``IN_*``): its barycentric coordinates, and the free segments' far
+    ends, O, I or the neighbouring contact points (as ``position`` has them)."""
+    m = faces.shape[0] // 2
+    before = O if j == 0 else np.dot(barys[2 * j - 1], V[F[faces[2 * j - 1]]])
+    after = I if j == m - 1 else np.dot(barys[2 * j + 2], V[F[faces[2 * j + 2]]])
+    for c in range(3):
+        inputs[j, c] = barys[2 * j, c]
+        inputs[j, 3 + c] = barys[2 * j + 1, c]
+        inputs[j, 6 + c] = before[c]
+        inputs[j, 9 + c] = after[c]
+
+
+@kernel
+def _chain_norm(evals):
+    """|f| over the chain's evaluations."""
+    m = evals.shape[0]
+    f = np.empty(4 * m)
+    for j in range(m):
+        for i in range(4):
+            f[4 * j + i] = evals[j, OUT_F + i]
+    return norm(f)
+
+
+@kernel
 def chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
                  vertex_base, blend, surf, faces, barys, O, I, want_jacobian, evals, inputs):
     """Every contact of the chain evaluated (``evals[j]``, the contact kernel's output layout, from
     ``inputs[j]``, its input layout): contact j runs on surface ``surf[j]`` from (faces[2 j],
     barys[2 j]) to (faces[2 j + 1], barys[2 j + 1]) (global faces).  Returns |f| over the chain, or
     -1 - j when the distance rows of contact j's faces are missing."""
-    m = surf.shape[0]
-    f = np.empty(4 * m)
-    for j in range(m):
+    for j in range(surf.shape[0]):
         k = surf[j]
-        # The free segments' far ends: O, I or the neighbouring contact points (as ``position`` has them).
-        before = O if j == 0 else np.dot(barys[2 * j - 1], V[F[faces[2 * j - 1]]])
-        after = I if j == m - 1 else np.dot(barys[2 * j + 2], V[F[faces[2 * j + 2]]])
-        for c in range(3):
-            inputs[j, c] = barys[2 * j, c]
-            inputs[j, 3 + c] = barys[2 * j + 1, c]
-            inputs[j, 6 + c] = before[c]
-            inputs[j, 9 + c] = after[c]
+        _chain_inputs(V, F, faces, barys, O, I, j, inputs)
         if not contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists[k],
                               row_of, vertex_base[k], faces[2 * j], faces[2 * j + 1], inputs[j], blend[k, 0],
                               blend[k, 1], want_jacobian, evals[j]):
             return -1.0 - j
-        for i in range(4):
-            f[4 * j + i] = evals[j, OUT_F + i]
-    return norm(f)
+    return _chain_norm(evals)
+
+
+@kernel
+def chain_ends(V, F, faces, barys, O, I, evals, inputs):
+    """``evals``/``inputs``, the chain's evaluation at (faces, barys) for other endpoints (without the
+    Jacobian), made the evaluation for O and I (:func:`~wrapsim.wrap.contact_model.contact_ends`:
+    the numbers of :func:`chain_kernel` there); returns |f|."""
+    for j in range(evals.shape[0]):
+        _chain_inputs(V, F, faces, barys, O, I, j, inputs)
+        contact_ends(inputs[j], evals[j])
+    return _chain_norm(evals)
 
 
 @kernel
@@ -309,14 +334,17 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
     """Newton with backtracking on |f| over every contact point of the chain (:func:`newton_chain`).
 
     ``faces`` (2 m,) and ``barys`` (2 m, 3) hold the start and, on return, the last chain, whose
-    evaluations (no Jacobian) are in ``evals`` (m, OUT_SIZE) from ``inputs`` (m, IN_SIZE); with
-    ``evaluated`` they hold the start's on entry too (as :func:`chain_kernel` made them).  ``info``
-    (layout ``INFO_*``) says how it ended.
+    evaluations are in ``evals`` (m, OUT_SIZE) from ``inputs`` (m, IN_SIZE).  ``evaluated`` says
+    what they hold on entry: 0 nothing, 1 the start's evaluation (as :func:`chain_kernel` makes it),
+    2 that with the Jacobian.  ``info`` (layout ``INFO_*``) says how it ended.
+
+    Trial points are evaluated with the Jacobian: an accepted trial is the next iteration's frame,
+    so its Jacobian costs the Jacobian part of one evaluation instead of a second evaluation (the
+    last trial's and a rejected one's are spent for nothing; the numbers are the same either way).
     """
     m = surf.shape[0]
     n = 4 * m
-    # Run-time bools: literal True / False would compile the chain and contact kernels once for each.
-    with_jacobian, residual_only = m >= 0, m < 0
+    with_jacobian = m >= 0  # a run-time bool: a literal would compile the chain and contact kernels once more
     for i in range(INFO_SIZE):
         info[i] = 0.0
     f = np.empty(n)
@@ -325,20 +353,16 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
     frame_barys = np.empty((2 * m, 3))
     frame = np.empty((m, OUT_SIZE))
     frame_in = np.empty((m, IN_SIZE))
-    jac = np.empty((m, OUT_SIZE))
-    jac_in = np.empty((m, IN_SIZE))
     trial_faces = np.empty(2 * m, np.int64)
     trial_barys = np.empty((2 * m, 3))
     trial = np.empty((m, OUT_SIZE))
     trial_in = np.empty((m, IN_SIZE))
-    if evaluated:
-        for j in range(m):
-            for i in range(4):
-                f[4 * j + i] = evals[j, OUT_F + i]
-        r = norm(f)
+    if evaluated > 0:
+        r = _chain_norm(evals)
     else:
         r = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                         vertex_base, blend, surf, faces, barys, O, I, residual_only, evals, inputs)
+                         vertex_base, blend, surf, faces, barys, O, I, with_jacobian, evals, inputs)
+    has_jacobian = evaluated != 1  # evals hold the Jacobian at faces/barys
     if r < 0.0:
         j = int(-r - 1.0)
         info[INFO_CODE], info[INFO_MISSING], info[INFO_MISSING + 1] = ROWS_MISSING, faces[2 * j], faces[2 * j + 1]
@@ -363,16 +387,16 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         frame_barys[:, :] = barys
         frame[:, :] = evals
         for attempt in range(2):
-            # The contact Jacobians at the frame (the kernel again, on the frame's input).
-            r_jac = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                 row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, with_jacobian, jac,
-                                 jac_in)
-            if r_jac < 0.0:  # not reachable: the frame was evaluated before
-                j = int(-r_jac - 1.0)
-                info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, frame_faces[2 * j]
-                info[INFO_MISSING + 1] = frame_faces[2 * j + 1]
-                return
-            _jacobian(jac, J)
+            if not has_jacobian:  # the contact Jacobians at the frame: the kernel again, with them
+                r_jac = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
+                                     row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, with_jacobian,
+                                     frame, frame_in)
+                if r_jac < 0.0:  # not reachable: the frame was evaluated before
+                    j = int(-r_jac - 1.0)
+                    info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, frame_faces[2 * j]
+                    info[INFO_MISSING + 1] = frame_faces[2 * j + 1]
+                    return
+            _jacobian(frame, J)
             delta = _solve(J, f)
             longest = 0.0
             for i in range(n):
@@ -387,8 +411,8 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
                 _move(V, F, face_normals, adjacency, bary_inverse, faces, barys, frame, delta, alpha, max_crossings,
                       trial_faces, trial_barys)
                 r_trial = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val,
-                                       dists, row_of, vertex_base, blend, surf, trial_faces, trial_barys, O, I, residual_only,
-                                       trial, trial_in)
+                                       dists, row_of, vertex_base, blend, surf, trial_faces, trial_barys, O, I,
+                                       with_jacobian, trial, trial_in)
                 if r_trial <= -1.0:
                     j = int(-r_trial - 1.0)
                     info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, trial_faces[2 * j]
@@ -408,13 +432,14 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
             frame_faces[:] = trial_faces
             frame_barys[:, :] = trial_barys
             r_frame = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                   row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, residual_only, frame,
-                                   frame_in)
+                                   row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, with_jacobian,
+                                   frame, frame_in)
             if r_frame <= -1.0:
                 j = int(-r_frame - 1.0)
                 info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, frame_faces[2 * j]
                 info[INFO_MISSING + 1] = frame_faces[2 * j + 1]
                 return
+            has_jacobian = True
         if not found:
             # The discrete residual has a kink here, no root nearby: accepted when |f| < stall_tol.
             stalled = r < stall_tol
@@ -425,6 +450,7 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         barys[:, :] = trial_barys
         evals[:, :] = trial
         inputs[:, :] = trial_in
+        has_jacobian = True
         r = r_found
         info[INFO_RESIDUAL] = r
     info[INFO_ITERATIONS] = max_iterations
@@ -536,7 +562,7 @@ def newton_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.ndar
                       arrays.vertex_base, arrays.blend, surf, faces, barys, O, I, float(tol), int(max_iterations),
                       float(stall_tol), float(limit), float(h), float(defaults.NEWTON_ARMIJO),
                       int(defaults.NEWTON_MAX_BACKTRACKS), float(defaults.NEWTON_KINK_PROBE),
-                      int(defaults.WALK_MAX_CROSSINGS), False, evals, inputs, info)
+                      int(defaults.WALK_MAX_CROSSINGS), 0, evals, inputs, info)
         if info[INFO_CODE] != ROWS_MISSING:
             break
         # Row-cache mode: the rows of the faces Newton reached, then the same run again.

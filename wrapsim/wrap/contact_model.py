@@ -120,6 +120,30 @@ def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows, weights, vertex,
     return acc
 
 
+@kernel(inline="always")
+def _endpoint_terms(inputs, out):
+    """The values of an evaluation that depend on the endpoints: D (into the sides) and the
+    residual, from the sides' x, N and B already in ``out`` and the endpoints of ``inputs``."""
+    for s in range(2):
+        at = OUT_SIDES + 21 * s
+        r0 = out[at] - inputs[IN_ENDS + 3 * s]
+        r1 = out[at + 1] - inputs[IN_ENDS + 3 * s + 1]
+        r2 = out[at + 2] - inputs[IN_ENDS + 3 * s + 2]
+        d = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        D0, D1, D2 = r0 / d, r1 / d, r2 / d
+        out[at + 12], out[at + 13], out[at + 14] = D0, D1, D2
+        out[OUT_F + 2 * s] = D0 * out[at + 3] + D1 * out[at + 4] + D2 * out[at + 5]  # D.N
+        out[OUT_F + 2 * s + 1] = D0 * out[at + 9] + D1 * out[at + 10] + D2 * out[at + 11]  # D.B
+
+
+@kernel
+def contact_ends(inputs, out):
+    """An evaluation (``out``, no Jacobian) made the evaluation for the endpoints of ``inputs`` (the
+    same P and Q): only D and the residual depend on them, so this costs a few products instead of
+    :func:`contact_kernel`, to the same numbers."""
+    _endpoint_terms(inputs, out)
+
+
 @kernel
 def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dist, row_of, base,
                    face_P, face_Q, inputs, blend_lo, blend_width, want_jacobian, out):
@@ -233,18 +257,10 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
         for c in range(3):
             T[s, c] = Tp[s, c] / Tn
         _cross_into(T[s], N[s], B[s])
-        for c in range(3):
-            r[c] = X[s, c] - inputs[IN_ENDS + 3 * s + c]
-        dist_end[s] = np.sqrt(_dot(r, r))
         tn, bn = _dot(T[s], nf), _dot(B[s], nf)
         for c in range(3):
-            D[s, c] = r[c] / dist_end[s]
             Zu[s, c] = T[s, c] - tn * nf[c]
             Zv[s, c] = B[s, c] - bn * nf[c]
-    out[OUT_F + 0] = _dot(D[0], N[0])
-    out[OUT_F + 1] = _dot(D[0], B[0])
-    out[OUT_F + 2] = _dot(D[1], N[1])
-    out[OUT_F + 3] = _dot(D[1], B[1])
     for s in range(2):
         at_side = OUT_SIDES + 21 * s
         for c in range(3):
@@ -252,14 +268,19 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
             out[at_side + 3 + c] = N[s, c]
             out[at_side + 6 + c] = T[s, c]
             out[at_side + 9 + c] = B[s, c]
-            out[at_side + 12 + c] = D[s, c]
             out[at_side + 15 + c] = Zu[s, c]
             out[at_side + 18 + c] = Zv[s, c]
+    _endpoint_terms(inputs, out)  # D and the residual
     out[OUT_LENGTH] = w * (heat + correction) + (1.0 - w) * chord
     out[OUT_LINEAR] = w * heat + (1.0 - w) * chord
     out[OUT_WEIGHT] = w
     if not want_jacobian:
         return True
+    for s in range(2):  # D and |X - E| as the Jacobian needs them
+        for c in range(3):
+            D[s, c] = out[OUT_SIDES + 21 * s + 12 + c]
+            r[c] = X[s, c] - inputs[IN_ENDS + 3 * s + c]
+        dist_end[s] = np.sqrt(_dot(r, r))
     # --- the Jacobian: forward derivatives along (u_P, v_P, u_Q, v_Q) -------------------------
     # Own barycentric and position rates: parameter d = 2 s + (0 for u, 1 for v) moves side s by Zu or Zv.
     dbary, at = work[at:at + 24].reshape((2, 4, 3)), at + 24

@@ -131,9 +131,9 @@ class MeshWarmState:
         Per surface, the face the segment O-I crossed (-1 if it missed), tried first next step.
     contacts : tuple of Contact or None
         The chain's contact segments (obstacle, P, Q as (face, bary)); None after a failed solve.
-    previous_contacts : tuple of (3,) float or None
+    previous_contacts : (2 m, 3) float array or None
         Positions of the contact points (P_1, Q_1, P_2, ...) of this solve's own warm start,
-        for the next step's predictor.
+        for the next step's predictor (read-only).
     field : DistanceField or None
         One non-convex surface: the graph distances from one endpoint
         (:func:`~wrapsim.wrap.global_stage.distance_field`) that the warm steps
@@ -144,17 +144,19 @@ class MeshWarmState:
         root): that graph path; the next warm step takes the taut path again
         instead of Newton, the shorter of the graph's shortest path and this
         one through the same nodes, both pulled taut.
-    packed : (faces, barys, previous) or None
+    packed : (faces, barys, previous, evals) or None
         ``contacts`` and ``previous_contacts`` as the compiled warm step takes
-        them (read-only arrays, set by that step): the next compiled step
-        copies them instead of packing the contacts again.  Not compared.
+        them, and the chain's evaluation at ``contacts`` (read-only arrays,
+        set by that step): the next compiled step copies them instead of
+        packing the contacts again, and re-evaluates only what depends on the
+        endpoints (:func:`~wrapsim.wrap.chain.chain_ends`).  Not compared.
     """
 
     surface_keys: tuple[str, ...]
     clearance: tuple[tuple[float, float], ...]
     segment_hits: tuple[int, ...] = ()
     contacts: tuple[Contact, ...] | None = None
-    previous_contacts: tuple | None = None
+    previous_contacts: np.ndarray | None = dataclass_field(default=None, compare=False)
     field: Any = None
     taut: Any = None
     packed: tuple | None = dataclass_field(default=None, compare=False, repr=False)
@@ -326,8 +328,9 @@ def wrap_meshes(surfaces: Sequence[Surface], origin: Any, insertion: Any, *,
             events = events + (Event.SIDE_SWITCH,)  # the followed branch was left for another
     previous = None
     if seed and after == before:
-        previous = tuple(x for c in seed for x in (position(models[c.obstacle], c.P),
-                                                    position(models[c.obstacle], c.Q)))
+        previous = np.array([x for c in seed for x in (position(models[c.obstacle], c.P),
+                                                        position(models[c.obstacle], c.Q))])
+        previous.setflags(write=False)
     warm_out = MeshWarmState(keys, clearance, hits, outcome.contacts if after else (), previous, solver.field,
                              outcome.taut)
     if after == 0:
@@ -344,8 +347,8 @@ def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_sta
     if model.matrix_rows() is None:
         return None
     step = warm_kernel.prepare(surface, model, opts)
-    state, previous, has_previous, faces, barys = _packed_warm(O, I, warm_start, warm)
-    out = step.run(state, previous, has_previous, warm.segment_hits[0], faces, barys)
+    state, previous, has_previous, seed_evals, faces, barys = _packed_warm(O, I, warm_start, warm)
+    out = step.run(state, previous, has_previous, seed_evals, warm.segment_hits[0], faces, barys)
     if isinstance(out, str):
         return out
     evals, inputs, geodesics, result, iresult = out
@@ -374,7 +377,8 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
     alive = np.zeros(n, np.bool_)
     has_previous = np.zeros(n, np.bool_)
     hits = np.full(n, -1, np.int64)
-    starts, face_list, bary_list, previous_list, before_rows = [0], [], [], [], []
+    has_seed = np.zeros(n, np.bool_)
+    starts, face_list, bary_list, previous_list, seed_list, before_rows = [0], [], [], [], [], []
     for k in range(n):  # the warm starts packed for the kernel in one go (solver._packed_warm per cable)
         w = warm_starts[k]
         warm = w.warm if isinstance(w, WrapResult) else None
@@ -390,6 +394,8 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
         alive[k] = True
         has_previous[k] = before is not None and len(before) == 2 * m
         previous_list.extend(before if has_previous[k] else (_ZERO3,) * (2 * m))
+        has_seed[k] = warm.packed is not None
+        seed_list.append(warm.packed[3] if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE)))
         hits[k] = warm.segment_hits[0]
         before_rows.append((k, w.origin, w.insertion, w.length, *warm.clearance[0]))
         starts.append(starts[-1] + m)
@@ -407,10 +413,12 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
     faces = np.array(face_list, np.int64)
     barys = np.array(bary_list, np.float64).reshape(len(face_list), 3)
     previous = np.array(previous_list, np.float64).reshape(len(face_list), 3)
+    seed_evals = np.concatenate(seed_list)
+    seed_evals.setflags(write=False)
     step = warm_kernel.prepare(surface, model, opts)
     starts = np.array(starts, np.int64)
-    evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, hits, starts,
-                                                                faces, barys)
+    evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, seed_evals,
+                                                                has_seed, hits, starts, faces, barys)
     share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
     origins, insertions = origins.copy(), insertions.copy()  # the results' endpoints: read-only rows of these
     for a in (faces, barys, previous, evals, inputs, geodesics, results, origins, insertions):
@@ -434,11 +442,12 @@ _ZERO3 = np.zeros(3)
 
 
 def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
-    """The warm start as the warm-step kernel takes it: (state, previous, has_previous, faces, barys)."""
+    """The warm start as the warm-step kernel takes it: (state, previous, has_previous, seed_evals,
+    faces, barys); ``seed_evals`` is None unless the warm start was a compiled step."""
     state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
     packed = warm.packed
     if packed is not None:  # the last compiled step's own arrays (read-only): copies, as the kernel writes them
-        return state, packed[2].copy(), True, packed[0].copy(), packed[1].copy()
+        return state, packed[2].copy(), True, packed[3], packed[0].copy(), packed[1].copy()
     seed = warm.contacts
     m = len(seed)
     faces = np.array([p[0] for c in seed for p in (c.P, c.Q)], np.int64)
@@ -446,47 +455,53 @@ def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
     before = warm.previous_contacts
     has_previous = before is not None and len(before) == 2 * m
     previous = np.array(before, np.float64) if has_previous else np.zeros((2 * m, 3))
-    return state, previous, has_previous, faces, barys
+    return state, previous, has_previous, None, faces, barys
 
 
 def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geodesics, r: list, ir: list, result,
                      start: float) -> WrapResult:
     """The :class:`WrapResult` of one cable's compiled warm step (read-only kernel output), as
-    :func:`wrap_meshes`'s Python path builds it for the same path."""
+    :func:`wrap_meshes`'s Python path builds it for the same path; its segments and residual are
+    built when first read (:func:`_compiled_segments`)."""
     clearance = ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),)
     if not len(evals):  # still straight
         warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], (), None)
         return straight_result(O, I, {"fallbacks": [], "newton_iterations": [], "seconds": time.perf_counter() - start},
                                warm_out)
-    contacts, segments = [], []
-    x, n, t = warm_kernel.OUT_SIDES, warm_kernel.OUT_SIDES + 3, warm_kernel.OUT_SIDES + 6  # a side's x, N, T
-    q = 21  # the exit's values follow the entry's
-    face_list, g = faces.tolist(), geodesics.tolist()
-    for j in range(len(evals)):
-        e = evals[j]
-        P = (face_list[2 * j], barys[2 * j])
-        Q = (face_list[2 * j + 1], barys[2 * j + 1])
-        contacts.append(Contact._unchecked(0, P, Q))
-        segments.append(ContactSegment._unchecked(
-            0, ContactPoint._unchecked(e[x:x + 3], e[n:n + 3], e[t:t + 3], P[0], inputs[j, 0:3]),
-            ContactPoint._unchecked(e[x + q:x + q + 3], e[n + q:n + q + 3], e[t + q:t + q + 3], Q[0], inputs[j, 3:6]),
-            g[j]))
+    face_list = faces.tolist()
+    contacts = tuple(Contact._unchecked(0, (face_list[2 * j], barys[2 * j]), (face_list[2 * j + 1], barys[2 * j + 1]))
+                     for j in range(len(evals)))
     it = ir[warm_kernel.IR_ITERATIONS]
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
     if ir[warm_kernel.IR_STALLED]:
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
-    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], tuple(contacts), tuple(previous),
-                         (faces, barys, previous))
+    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], contacts, previous, (faces, barys, previous, evals))
     diagnostics["seconds"] = time.perf_counter() - start
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     if O.flags.writeable:
         O.setflags(write=False)
         I.setflags(write=False)
     directions = (result[warm_kernel.R_EO:warm_kernel.R_EO + 3], result[warm_kernel.R_EI:warm_kernel.R_EI + 3])
+    return WrapResult._unchecked(O, I, Status.CONVERGED, None, r[warm_kernel.R_LENGTH], None, it, True, diagnostics,
+                                 warm_out, directions, lazy=(_compiled_segments, (face_list, evals, inputs, geodesics)))
+
+
+def _compiled_segments(faces: list, evals, inputs, geodesics) -> tuple:
+    """(segments, residual) of a compiled warm step's output (read-only arrays; ``faces`` as a list)."""
+    x, n, t = warm_kernel.OUT_SIDES, warm_kernel.OUT_SIDES + 3, warm_kernel.OUT_SIDES + 6  # a side's x, N, T
+    q = 21  # the exit's values follow the entry's
+    g = geodesics.tolist()
+    segments = []
+    for j in range(len(evals)):
+        e = evals[j]
+        segments.append(ContactSegment._unchecked(
+            0, ContactPoint._unchecked(e[x:x + 3], e[n:n + 3], e[t:t + 3], faces[2 * j], inputs[j, 0:3]),
+            ContactPoint._unchecked(e[x + q:x + q + 3], e[n + q:n + q + 3], e[t + q:t + q + 3], faces[2 * j + 1],
+                                    inputs[j, 3:6]),
+            g[j]))
     residual = evals[:, warm_kernel.OUT_F:warm_kernel.OUT_F + 4].ravel()
     residual.setflags(write=False)
-    return WrapResult._unchecked(O, I, Status.CONVERGED, tuple(segments), r[warm_kernel.R_LENGTH], residual, it,
-                                 True, diagnostics, warm_out, directions)
+    return tuple(segments), residual
 
 
 def _warm_out(key: str, clearance, hit: int, contacts, previous, packed=None) -> MeshWarmState:
@@ -1345,8 +1360,8 @@ def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
         code = warm_kernel.predict_kernel(
             arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency, arrays.bary_inverse,
             arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces,
-            barys, previous.copy(), True, np.array(O, np.float64), np.array(I, np.float64),
-            int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
+            barys, previous.copy(), True, warm_kernel.NO_SEED, False, np.array(O, np.float64),
+            np.array(I, np.float64), int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
         if code >= 0:
             break
         j = -1 - code  # row-cache mode: the rows of both chains' faces at contact j, then again

@@ -27,12 +27,14 @@ from __future__ import annotations
 import weakref
 
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from .. import defaults
 from ..compiled import frozen, kernel
 from ..mesh.locate import _signed, segment_hit_kernel
 from .chain import (CONVERGED, INFO_CODE, INFO_ITERATIONS, INFO_RESIDUAL, INFO_SIZE, INFO_STALLED, chain_arrays,
-                    chain_kernel, newton_kernel, norm, positions)
+                    chain_ends, chain_kernel, newton_kernel, norm, positions)
 from .contact_model import IN_SIZE, OUT_F, OUT_LENGTH, OUT_LINEAR, OUT_SIDES, OUT_SIZE, OUT_WEIGHT
 from .verify import bounds, clip_kernel
 from .walker import walk_kernel
@@ -55,6 +57,26 @@ S_O, S_I, S_O0, S_I0, S_L0, S_CLEAR, S_SIZE = 0, 3, 6, 9, 12, 13, 15
 (R_LENGTH, R_CLEAR, R_RESIDUAL, R_WEIGHT, R_EO, R_EI, R_SIZE) = 0, 1, 3, 4, 5, 8, 11
 # Integer results ``iresult``: code, segment-hit face, Newton iterations, stalled, predicted.
 IR_CODE, IR_HIT, IR_ITERATIONS, IR_STALLED, IR_SIZE = 0, 1, 2, 3, 4
+
+
+@structref.register
+class SurfaceArraysType(types.StructRef):
+    """numba type of :class:`SurfaceArrays`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class SurfaceArrays(structref.StructRefProxy):
+    """The arrays and parameters the warm-step kernels take for one surface and one set of options,
+    as one kernel argument: numba's dispatch costs about 0.1 µs per argument, and there are 22
+    (:class:`WarmStep` builds it; its fields are the kernels' parameters of the same names)."""
+
+
+SURFACE_FIELDS = ("V", "F", "vertex_normals", "face_normals", "adjacency", "bary_inverse", "gv_ptr", "gv_idx", "gv_val",
+                  "dists", "row_of", "vertex_base", "blend", "boxes", "nodes", "order", "pad", "around_start", "around",
+                  "bounds", "fparams", "iparams")
+structref.define_proxy(SurfaceArrays, SurfaceArraysType, list(SURFACE_FIELDS))
 
 
 @kernel
@@ -84,23 +106,29 @@ def _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, near, a, 
 
 @kernel
 def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                   vertex_base, blend, surf, faces, barys, previous, has_previous, O, I, max_crossings, evals, inputs):
+                   vertex_base, blend, surf, faces, barys, previous, has_previous, seed_evals, has_seed, O, I,
+                   max_crossings, evals, inputs):
     """The warm-start predictor (:func:`wrapsim.wrap.solver._predict`): walk each contact point on by
     its last displacement (from ``previous``, when ``has_previous``) and keep that when it lowers the
     chain's residual.
 
     ``faces``/``barys`` hold the warm start's contacts on entry and the prediction or the warm start
-    on return; ``previous`` is overwritten with the warm start's positions.  Returns 1 (predicted;
-    ``evals``/``inputs`` hold its evaluation), 2 (the warm start kept, evaluated), 0 (no prediction:
-    no previous step or a point that did not move; nothing evaluated), or -1 - j when the distance
-    rows of contact j (of the warm start or the prediction left in ``faces``) were missing.
+    on return; ``previous`` is overwritten with the warm start's positions.  ``seed_evals``, when
+    ``has_seed``, is the warm start's own evaluation (at its endpoints; the last step's output):
+    the warm start is then evaluated at O and I by :func:`~wrapsim.wrap.chain.chain_ends`, to the
+    same numbers as a full evaluation.  Returns 1 (predicted; ``evals``/``inputs`` hold its
+    evaluation with the Jacobian, which Newton starts with), 2 (the warm start kept, evaluated
+    without it), 0 (no prediction: no previous step or a point that did not move; nothing
+    evaluated), or -1 - j when the distance rows of contact j (of the warm start or the prediction
+    left in ``faces``) were missing.
     """
     m = surf.shape[0]
-    residual_only = m < 0  # a run-time bool: a literal False would compile the chain kernel once more
+    residual_only, with_jacobian = m < 0, m >= 0  # run-time bools: literals would compile the chain kernel again
     xs = positions(V, F, faces, barys)
     seed_faces = faces.copy()
     seed_barys = barys.copy()
     code = 1 if has_previous else 0
+    r_seed = 0.0
     if has_previous:
         for p in range(2 * m):
             z0, z1, z2 = xs[p, 0] - previous[p, 0], xs[p, 1] - previous[p, 1], xs[p, 2] - previous[p, 2]
@@ -111,17 +139,23 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
                                            barys[p, 1], barys[p, 2], z0, z1, z2, max_crossings)
             faces[p] = f
             barys[p, 0], barys[p, 1], barys[p, 2] = b0, b1, b2
-    if code == 1:
+    if has_seed:
+        evals[:, :] = seed_evals
+        r_seed = chain_ends(V, F, seed_faces, seed_barys, O, I, evals, inputs)
+        if code == 0:
+            code = 2
+    elif code == 1:
         r_seed = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                               row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, residual_only, evals,
                               inputs)
+    if code == 1:
         if r_seed <= -1.0:
             code = int(r_seed)
         else:
             trial = np.empty((m, OUT_SIZE))
             trial_in = np.empty((m, IN_SIZE))
             r_pred = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                  row_of, vertex_base, blend, surf, faces, barys, O, I, residual_only, trial,
+                                  row_of, vertex_base, blend, surf, faces, barys, O, I, with_jacobian, trial,
                                   trial_in)
             if r_pred <= -1.0:
                 code = int(r_pred)
@@ -138,19 +172,28 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
 
 
 @kernel
-def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                     row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
-                     fparams, iparams, state, previous, has_previous, hit_before, faces, barys, evals, inputs,
-                     geodesics, result, iresult):
+def warm_step_kernel(surface, state, previous, has_previous, seed_evals, has_seed, hit_before, faces, barys, evals,
+                     inputs, geodesics, result, iresult):
     """One warm step on one convex surface (module docstring).
 
     ``faces`` (2 m,) / ``barys`` (2 m, 3): the warm start's contacts on entry, the path's on return;
     ``previous`` (2 m, 3): the positions of the warm start's own warm start (``has_previous``);
+    ``seed_evals`` (m, OUT_SIZE): the warm start's evaluation, its last step's ``evals`` (``has_seed``);
     ``state``: layout ``S_*``; ``hit_before``: the face O-I met last step (-1: none).  On return
     ``evals``/``inputs`` hold the chain's evaluations, ``geodesics`` (m,) the reported geodesic
     lengths (``solver._segments``), ``result`` (``R_*``) and ``iresult``
     (``IR_*``) the rest; ``previous`` is overwritten with the warm start's contact positions.
+    ``surface`` is the :class:`SurfaceArrays`.
     """
+    V, F, vertex_normals, face_normals, adjacency = (surface.V, surface.F, surface.vertex_normals,
+                                                     surface.face_normals, surface.adjacency)
+    bary_inverse, gv_ptr, gv_idx, gv_val, dists = (surface.bary_inverse, surface.gv_ptr, surface.gv_idx,
+                                                   surface.gv_val, surface.dists)
+    row_of, vertex_base, blend, boxes, nodes = (surface.row_of, surface.vertex_base, surface.blend, surface.boxes,
+                                                surface.nodes)
+    order, pad, around_start, around, bounds = (surface.order, surface.pad, surface.around_start, surface.around,
+                                                surface.bounds)
+    fparams, iparams = surface.fparams, surface.iparams
     m = faces.shape[0] // 2
     O, I = state[S_O:S_O + 3], state[S_I:S_I + 3]
     iresult[IR_CODE], iresult[IR_HIT], iresult[IR_ITERATIONS], iresult[IR_STALLED] = NEAR_SURFACE, -1, 0, 0
@@ -175,13 +218,15 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
         return
     surf = np.zeros(m, np.int64)
     predicted = predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val,
-                               dists, row_of, vertex_base, blend, surf, faces, barys, previous, has_previous, O, I,
-                               iparams[I_MAX_CROSSINGS], evals, inputs)
+                               dists, row_of, vertex_base, blend, surf, faces, barys, previous, has_previous, seed_evals,
+                               has_seed, O, I, iparams[I_MAX_CROSSINGS], evals, inputs)
     info = np.empty(INFO_SIZE)
+    evaluated = 2 if predicted == 1 else (1 if predicted == 2 else 0)  # what evals hold (newton_kernel)
     newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                   row_of, vertex_base, blend, surf, faces, barys, O, I, fparams[P_TOL], iparams[I_MAX_ITERATIONS],
                   fparams[P_STALL_TOL], fparams[P_LIMIT], fparams[P_H], fparams[P_ARMIJO], iparams[I_MAX_BACKTRACKS],
-                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], predicted > 0, evals, inputs, info)
+                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], evaluated, evals,
+                  inputs, info)
     iresult[IR_ITERATIONS] = int(info[INFO_ITERATIONS])
     iresult[IR_STALLED] = int(info[INFO_STALLED])
     result[R_RESIDUAL] = info[INFO_RESIDUAL]
@@ -254,23 +299,20 @@ def warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse
 
 
 @kernel
-def warm_steps_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                      row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
-                      fparams, iparams, live, states, previous, has_previous, hits_before, starts, faces, barys,
-                      evals, inputs, geodesics, results, iresults):
+def warm_steps_kernel(surface, live, states, previous, has_previous, seed_evals, has_seed, hits_before, starts, faces,
+                      barys, evals, inputs, geodesics, results, iresults):
     """:func:`warm_step_kernel` for every cable k of a batch with ``live[k]``: its contacts are
     ``starts[k]:starts[k + 1]`` of the per-contact arrays (``evals``, ``inputs``, ``geodesics``; twice
-    that of the per-point ``faces``, ``barys``, ``previous``), its state and results row k of the others."""
+    that of the per-point ``faces``, ``barys``, ``previous``; ``seed_evals`` is per contact too), its
+    state and results row k of the others."""
     for k in range(states.shape[0]):
         a, b = starts[k], starts[k + 1]
         if not live[k]:
             iresults[k, IR_CODE] = TOPOLOGY  # no warm state to follow: the Python path
             continue
-        warm_step_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                         row_of, vertex_base, blend, boxes, nodes, order, pad, around_start, around, bounds,
-                         fparams, iparams, states[k], previous[2 * a:2 * b], has_previous[k], hits_before[k],
-                         faces[2 * a:2 * b], barys[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], results[k],
-                         iresults[k])
+        warm_step_kernel(surface, states[k], previous[2 * a:2 * b], has_previous[k], seed_evals[a:b], has_seed[k],
+                         hits_before[k], faces[2 * a:2 * b], barys[2 * a:2 * b], evals[a:b], inputs[a:b],
+                         geodesics[a:b], results[k], iresults[k])
 
 
 # -- Python interface --------------------------------------------------------------------------
@@ -282,10 +324,10 @@ class WarmStep:
         dists, row_of = arrays.distances(np.zeros(0, np.int64), np.zeros(0, np.int64))
         locator = surface.locator
         boxes, nodes, order, pad = locator.bvh
-        self.arrays = (arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency,
-                       arrays.bary_inverse, arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of,
-                       arrays.vertex_base, arrays.blend, boxes, nodes, order, float(pad), locator.around_start,
-                       locator.around, bounds(surface))
+        values = (arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency,
+                  arrays.bary_inverse, arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of,
+                  arrays.vertex_base, arrays.blend, boxes, nodes, order, float(pad), locator.around_start,
+                  locator.around, bounds(surface))
         h = surface.mean_edge_length
         fparams = np.empty(P_SIZE)
         fparams[P_TOL], fparams[P_STALL_TOL] = opts.tol, defaults.WARM_STALL_TOL
@@ -298,16 +340,18 @@ class WarmStep:
         iparams[I_MAX_ITERATIONS], iparams[I_MAX_BACKTRACKS] = opts.max_iterations, defaults.NEWTON_MAX_BACKTRACKS
         iparams[I_MAX_CROSSINGS] = defaults.WALK_MAX_CROSSINGS
         iparams[I_LINEAR] = opts.length_interpolation == "linear"
-        self.fparams, self.iparams = frozen(fparams, np.float64), frozen(iparams, np.int64)
+        self.arrays = SurfaceArrays(*values, frozen(fparams, np.float64), frozen(iparams, np.int64))
 
-    def run(self, state, previous, has_previous: bool, hit_before: int, faces, barys):
+    def run(self, state, previous, has_previous: bool, seed_evals, hit_before: int, faces, barys):
         """One cable: (evals, inputs, geodesics, result, iresult), read-only, or the reason (str) the
-        Python path takes over.  ``faces``, ``barys`` and ``previous`` are overwritten (module docstring)."""
+        Python path takes over.  ``faces``, ``barys`` and ``previous`` are overwritten (module
+        docstring); ``seed_evals`` is the warm start's read-only ``evals`` or None."""
         m = len(faces) // 2
         evals, inputs, geodesics = np.empty((m, OUT_SIZE)), np.empty((m, IN_SIZE)), np.empty(m)
         result, iresult = np.empty(R_SIZE), np.empty(IR_SIZE, np.int64)
-        warm_step_kernel(*self.arrays, self.fparams, self.iparams, state, previous, bool(has_previous),
-                         int(hit_before), faces, barys, evals, inputs, geodesics, result, iresult)
+        has_seed = seed_evals is not None
+        warm_step_kernel(self.arrays, state, previous, bool(has_previous), seed_evals if has_seed else NO_SEED,
+                         has_seed, int(hit_before), faces, barys, evals, inputs, geodesics, result, iresult)
         code = int(iresult[IR_CODE])
         if code != OK:
             return FALLBACK_REASONS[code]
@@ -315,17 +359,20 @@ class WarmStep:
             a.setflags(write=False)
         return evals, inputs, geodesics, result, iresult
 
-    def run_many(self, live, states, previous, has_previous, hits_before, starts, faces, barys):
+    def run_many(self, live, states, previous, has_previous, seed_evals, has_seed, hits_before, starts, faces, barys):
         """Every cable of a batch (:func:`warm_steps_kernel`): (evals, inputs, geodesics, results,
-        iresults), the cables' rows as in the kernel."""
+        iresults), the cables' rows as in the kernel (``seed_evals`` read-only)."""
         n_contacts = int(starts[-1])
         evals, inputs = np.empty((n_contacts, OUT_SIZE)), np.empty((n_contacts, IN_SIZE))
         geodesics = np.empty(n_contacts)
         results, iresults = np.empty((len(states), R_SIZE)), np.empty((len(states), IR_SIZE), np.int64)
-        warm_steps_kernel(*self.arrays, self.fparams, self.iparams, live, states, previous, has_previous, hits_before,
-                          starts, faces, barys, evals, inputs, geodesics, results, iresults)
+        warm_steps_kernel(self.arrays, live, states, previous, has_previous, seed_evals, has_seed, hits_before, starts,
+                          faces, barys, evals, inputs, geodesics, results, iresults)
         return evals, inputs, geodesics, results, iresults
 
+
+#: ``seed_evals`` when there is none (read-only, as the warm starts' are: one compiled signature).
+NO_SEED = frozen(np.zeros((0, OUT_SIZE)), np.float64)
 
 _STEPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
