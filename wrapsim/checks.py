@@ -18,6 +18,11 @@ from .errors import InputError
 
 def point(name: str, value: Any) -> np.ndarray:
     """``value`` as a finite (3,) float64 array (a copy)."""
+    return _point(name, value)[0]
+
+
+def _point(name: str, value: Any) -> tuple[np.ndarray, list]:
+    """:func:`point`, and its coordinates as Python floats."""
     if type(value) is np.ndarray and value.dtype == _FLOAT64 and value.shape == (3,):
         a = value.copy()  # the common case, a third of np.array's time
     else:
@@ -27,10 +32,11 @@ def point(name: str, value: Any) -> np.ndarray:
             raise InputError(f"{name} must be a (3,) array of numbers; got {value!r}") from exc
         if a.shape != (3,):
             raise InputError(f"{name} must have shape (3,); got {a.shape}")
-    x, y, z = a.tolist()
+    xyz = a.tolist()
+    x, y, z = xyz
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):  # a tenth of np.isfinite's time here
-        raise InputError(f"{name} must be finite; got {[x, y, z]}")
-    return a
+        raise InputError(f"{name} must be finite; got {xyz}")
+    return a, xyz
 
 
 _FLOAT64 = np.dtype(np.float64)
@@ -155,9 +161,8 @@ def non_negative_int(name: str, value: Any) -> int:
 def endpoint(name: str, value: Any) -> np.ndarray:
     """A cable endpoint: :func:`point`, and no further than ``defaults.MAX_COORDINATE`` metres from the
     world origin (beyond it squared distances overflow and the scene is not in metres)."""
-    x = point(name, value)
-    far = max(abs(x[0]), abs(x[1]), abs(x[2]))
-    if far > defaults.MAX_COORDINATE:
+    x, xyz = _point(name, value)
+    if max(abs(xyz[0]), abs(xyz[1]), abs(xyz[2])) > defaults.MAX_COORDINATE:
         raise InputError(f"{name} must lie within {defaults.MAX_COORDINATE:g} m of the world origin "
                          f"(coordinates in metres); got {x.tolist()}")
     return x

@@ -136,11 +136,11 @@ def test_chain_ends_is_a_whole_evaluation_at_the_new_endpoints(ellipsoid):
     args = (arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.bary_inverse, arrays.gv_ptr,
             arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces, barys)
     evals, inputs = np.empty((2, chain.OUT_SIZE)), np.empty((2, chain.IN_SIZE))
-    chain.chain_kernel(*args, O, I, False, evals, inputs)
+    chain.chain_kernel(*args, O, I, chain.NEVER, evals, inputs)
     O2, I2 = O + [0.1, -0.2, 0.3], I + [-0.3, 0.1, 0.2]
     r = chain.chain_ends(arrays.V, arrays.F, faces, barys, O2, I2, evals, inputs)
     whole, whole_in = np.empty((2, chain.OUT_SIZE)), np.empty((2, chain.IN_SIZE))
-    r_whole = chain.chain_kernel(*args, O2, I2, False, whole, whole_in)
+    r_whole = chain.chain_kernel(*args, O2, I2, chain.NEVER, whole, whole_in)
     assert np.isfinite(r) and r == r_whole
     np.testing.assert_array_equal(inputs, whole_in)
     np.testing.assert_array_equal(evals[:, chain.OUT_F:chain.OUT_J], whole[:, chain.OUT_F:chain.OUT_J])
@@ -153,13 +153,13 @@ def test_newton_gives_the_same_numbers_whatever_it_is_handed(ellipsoid):
     start = _start(ellipsoid, O, I)
     surf0, faces0, barys0 = chain.pack(arrays, (start,))
     runs = []
-    for evaluated in (0, 1, 2):
+    for evaluated, jacobian_from in ((0, chain.NEVER), (1, chain.NEVER), (1, chain.ALWAYS)):
         faces, barys = faces0.copy(), barys0.copy()
         evals, inputs, info = np.empty((1, chain.OUT_SIZE)), np.empty((1, chain.IN_SIZE)), np.empty(chain.INFO_SIZE)
         if evaluated:
             chain.chain_kernel(arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.bary_inverse,
                                arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base,
-                               arrays.blend, surf0, faces, barys, O, I, evaluated == 2, evals, inputs)
+                               arrays.blend, surf0, faces, barys, O, I, jacobian_from, evals, inputs)
         chain.newton_kernel(arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency,
                             arrays.bary_inverse, arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of,
                             arrays.vertex_base, arrays.blend, surf0, faces, barys, O, I, 1e-10, 100, 1e-3, 0.5,
@@ -171,3 +171,21 @@ def test_newton_gives_the_same_numbers_whatever_it_is_handed(ellipsoid):
         np.testing.assert_array_equal(barys, runs[0][1])
         np.testing.assert_array_equal(f, runs[0][2])
         np.testing.assert_array_equal(info, runs[0][3])
+
+
+def test_the_jacobian_is_made_only_from_the_asked_residual_on(ellipsoid):
+    """Newton asks for a trial contact's Jacobian only when |f_j| >= tol / sqrt(m) (a trial below
+    that has converged): the kernel makes it exactly then, says so (OUT_HAS_J), and the rest of
+    the evaluation is the same either way."""
+    arrays, dists, row_of = _kernel_args(ellipsoid)
+    surf, faces, barys = chain.pack(arrays, (_start(ellipsoid, O, I),))
+    args = (arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.bary_inverse, arrays.gv_ptr,
+            arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces, barys, O, I)
+    evals, inputs = np.empty((1, chain.OUT_SIZE)), np.empty((1, chain.IN_SIZE))
+    r = chain.chain_kernel(*args, 1e-10, evals, inputs)
+    assert r > 1e-3 and evals[0, chain.OUT_HAS_J] == 1.0
+    full = evals.copy()
+    chain.chain_kernel(*args, chain.ALWAYS, full, inputs)
+    np.testing.assert_array_equal(evals, full)
+    assert chain.chain_kernel(*args, 2 * r, evals, inputs) == r and evals[0, chain.OUT_HAS_J] == 0.0
+    np.testing.assert_array_equal(evals[:, chain.OUT_SIDES:chain.OUT_HAS_J], full[:, chain.OUT_SIDES:chain.OUT_HAS_J])

@@ -41,8 +41,8 @@ from numba.typed import List as TypedList
 
 from .. import defaults
 from ..compiled import frozen, kernel
-from .contact_model import (IN_SIZE, OUT_F, OUT_J, OUT_SIDES, OUT_SIZE, ContactModel, Evaluation, JacobianState,
-                            Side, contact_ends, contact_kernel)
+from .contact_model import (ALWAYS, IN_SIZE, NEVER, OUT_F, OUT_HAS_J, OUT_J, OUT_LENGTH, OUT_SIDES, OUT_SIZE, OUT_WEIGHT,
+                            ContactModel, Evaluation, JacobianState, Side, contact_ends, contact_kernel)
 from .walker import walk_kernel
 
 #: A surface point: (face, barycentric coordinates).
@@ -211,6 +211,15 @@ def _chain_inputs(V, F, faces, barys, O, I, j, inputs):
 
 
 @kernel
+def _has_jacobians(evals):
+    """Whether every evaluation of the chain holds its Jacobian."""
+    for j in range(evals.shape[0]):
+        if evals[j, OUT_HAS_J] != 1.0:
+            return False
+    return True
+
+
+@kernel
 def _chain_norm(evals):
     """|f| over the chain's evaluations."""
     m = evals.shape[0]
@@ -223,17 +232,18 @@ def _chain_norm(evals):
 
 @kernel
 def chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                 vertex_base, blend, surf, faces, barys, O, I, want_jacobian, evals, inputs):
+                 vertex_base, blend, surf, faces, barys, O, I, jacobian_from, evals, inputs):
     """Every contact of the chain evaluated (``evals[j]``, the contact kernel's output layout, from
     ``inputs[j]``, its input layout): contact j runs on surface ``surf[j]`` from (faces[2 j],
-    barys[2 j]) to (faces[2 j + 1], barys[2 j + 1]) (global faces).  Returns |f| over the chain, or
-    -1 - j when the distance rows of contact j's faces are missing."""
+    barys[2 j]) to (faces[2 j + 1], barys[2 j + 1]) (global faces), with its Jacobian when its |f_j|
+    is at least ``jacobian_from`` (``ALWAYS``, ``NEVER``).  Returns |f| over the chain, or -1 - j
+    when the distance rows of contact j's faces are missing."""
     for j in range(surf.shape[0]):
         k = surf[j]
         _chain_inputs(V, F, faces, barys, O, I, j, inputs)
         if not contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists[k],
                               row_of, vertex_base[k], faces[2 * j], faces[2 * j + 1], inputs[j], blend[k, 0],
-                              blend[k, 1], want_jacobian, evals[j]):
+                              blend[k, 1], jacobian_from, evals[j]):
             return -1.0 - j
     return _chain_norm(evals)
 
@@ -335,16 +345,18 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
 
     ``faces`` (2 m,) and ``barys`` (2 m, 3) hold the start and, on return, the last chain, whose
     evaluations are in ``evals`` (m, OUT_SIZE) from ``inputs`` (m, IN_SIZE).  ``evaluated`` says
-    what they hold on entry: 0 nothing, 1 the start's evaluation (as :func:`chain_kernel` makes it),
-    2 that with the Jacobian.  ``info`` (layout ``INFO_*``) says how it ended.
+    what they hold on entry: 0 nothing, 1 the start's evaluation (as :func:`chain_kernel` makes it,
+    with or without Jacobians: ``OUT_HAS_J`` says).  ``info`` (layout ``INFO_*``) says how it ended.
 
-    Trial points are evaluated with the Jacobian: an accepted trial is the next iteration's frame,
-    so its Jacobian costs the Jacobian part of one evaluation instead of a second evaluation (the
-    last trial's and a rejected one's are spent for nothing; the numbers are the same either way).
+    Trial points are evaluated with the Jacobian of every contact whose |f_j| is at least
+    tol / sqrt(m): an accepted trial is the next iteration's frame, so its Jacobian costs the
+    Jacobian part of one evaluation instead of a second evaluation, and a trial with every |f_j|
+    below that has converged (|f| < tol) and needs none.  A frame that lacks a contact's
+    Jacobian is evaluated again with all of them.  The numbers are the same either way.
     """
     m = surf.shape[0]
     n = 4 * m
-    with_jacobian = m >= 0  # a run-time bool: a literal would compile the chain and contact kernels once more
+    trial_jacobian_from = tol / np.sqrt(max(m, 1))
     for i in range(INFO_SIZE):
         info[i] = 0.0
     f = np.empty(n)
@@ -361,8 +373,7 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         r = _chain_norm(evals)
     else:
         r = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
-                         vertex_base, blend, surf, faces, barys, O, I, with_jacobian, evals, inputs)
-    has_jacobian = evaluated != 1  # evals hold the Jacobian at faces/barys
+                         vertex_base, blend, surf, faces, barys, O, I, trial_jacobian_from, evals, inputs)
     if r < 0.0:
         j = int(-r - 1.0)
         info[INFO_CODE], info[INFO_MISSING], info[INFO_MISSING + 1] = ROWS_MISSING, faces[2 * j], faces[2 * j + 1]
@@ -387,9 +398,9 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         frame_barys[:, :] = barys
         frame[:, :] = evals
         for attempt in range(2):
-            if not has_jacobian:  # the contact Jacobians at the frame: the kernel again, with them
+            if not _has_jacobians(frame):  # the contact Jacobians at the frame: the kernel again, with them
                 r_jac = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                     row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, with_jacobian,
+                                     row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, ALWAYS,
                                      frame, frame_in)
                 if r_jac < 0.0:  # not reachable: the frame was evaluated before
                     j = int(-r_jac - 1.0)
@@ -412,7 +423,7 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
                       trial_faces, trial_barys)
                 r_trial = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val,
                                        dists, row_of, vertex_base, blend, surf, trial_faces, trial_barys, O, I,
-                                       with_jacobian, trial, trial_in)
+                                       trial_jacobian_from, trial, trial_in)
                 if r_trial <= -1.0:
                     j = int(-r_trial - 1.0)
                     info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, trial_faces[2 * j]
@@ -432,14 +443,13 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
             frame_faces[:] = trial_faces
             frame_barys[:, :] = trial_barys
             r_frame = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                   row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, with_jacobian,
+                                   row_of, vertex_base, blend, surf, frame_faces, frame_barys, O, I, ALWAYS,
                                    frame, frame_in)
             if r_frame <= -1.0:
                 j = int(-r_frame - 1.0)
                 info[INFO_CODE], info[INFO_MISSING] = ROWS_MISSING, frame_faces[2 * j]
                 info[INFO_MISSING + 1] = frame_faces[2 * j + 1]
                 return
-            has_jacobian = True
         if not found:
             # The discrete residual has a kink here, no root nearby: accepted when |f| < stall_tol.
             stalled = r < stall_tol
@@ -450,7 +460,6 @@ def newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, g
         barys[:, :] = trial_barys
         evals[:, :] = trial
         inputs[:, :] = trial_in
-        has_jacobian = True
         r = r_found
         info[INFO_RESIDUAL] = r
     info[INFO_ITERATIONS] = max_iterations
@@ -478,7 +487,7 @@ def unpack(arrays: ChainArrays, surf, faces, barys, evals, inputs) -> ChainEvalu
         sides = out[OUT_SIDES:OUT_SIDES + 42].reshape(2, 7, 3)
         fP, fQ = local[2 * j], local[2 * j + 1]
         contacts.append(Contact._unchecked(k, (fP, barys[2 * j]), (fQ, barys[2 * j + 1])))
-        length, linear, weight = out[OUT_SIZE - 3:OUT_SIZE].tolist()
+        length, linear, weight = out[OUT_LENGTH:OUT_WEIGHT + 1].tolist()
         evs.append(Evaluation(out[OUT_F:OUT_F + 4], None, Side(fP, ins[0:3], sides[0]), Side(fQ, ins[3:6], sides[1]),
                               length, linear, weight, JacobianState((fP, fQ), ins)))
     return ChainEvaluation(tuple(contacts), evs, evals[:, OUT_F:OUT_F + 4].ravel())
@@ -501,7 +510,7 @@ def evaluate_chain(models: list[ContactModel], contacts, O: np.ndarray, I: np.nd
     while True:
         evals, inputs = np.empty((len(contacts), OUT_SIZE)), np.empty((len(contacts), IN_SIZE))
         dists, row_of = arrays.distances(faces, surf, extra)
-        r = chain_kernel(*_kernel_arrays(arrays, dists, row_of), surf, faces, barys, O, I, False, evals, inputs)
+        r = chain_kernel(*_kernel_arrays(arrays, dists, row_of), surf, faces, barys, O, I, NEVER, evals, inputs)
         if r > -1.0 or np.isnan(r):
             return unpack(arrays, surf, faces, barys, evals, inputs)
         j = int(-r - 1.0)

@@ -75,11 +75,13 @@ from .walker import SurfaceWalker
 # Layout of the kernel's input vector: barycentric coordinates of P and Q, then the endpoints E_P, E_Q.
 IN_BARY, IN_ENDS, IN_SIZE = 0, 6, 12
 # Layout of its output vector: f (4,), J (4, 4) row-major, per side s (at OUT_SIDES + 21 s) the
-# 3-vectors x, N, T, B, D, Zu, Zv, then the two lengths and the heat weight.
+# 3-vectors x, N, T, B, D, Zu, Zv, then the two lengths, the heat weight and whether J was computed (1 or 0).
 OUT_F, OUT_J, OUT_SIDES = 0, 4, 20
-OUT_LENGTH, OUT_LINEAR, OUT_WEIGHT, OUT_SIZE = 62, 63, 64, 65
-# Size of the kernel's work array: 137 values for the residual, 202 more for the Jacobian (checked at its end).
-_WORK_SIZE = 339
+OUT_LENGTH, OUT_LINEAR, OUT_WEIGHT, OUT_HAS_J, OUT_SIZE = 62, 63, 64, 65, 66
+# Size of the kernel's work array: 191 values for the residual, 202 more for the Jacobian (checked at its end).
+_WORK_SIZE = 393
+#: ``jacobian_from`` of :func:`contact_kernel`: the Jacobian always, or never.
+ALWAYS, NEVER = 0.0, np.inf
 
 
 @kernel
@@ -106,17 +108,20 @@ def _unit_derivative(v, dv, out):
 
 
 @kernel
-def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows, weights, vertex, c):
+def _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows, weights, vertex, c, per_row, s, i):
     """Component c of the vertex gradient at ``vertex`` of the field sum_j weights[j] dist[rows[j]]:
     the vertex-gradient operator's row 3 vertex + c applied to the blended distance rows (columns are
-    vertex indices less ``base``)."""
+    vertex indices less ``base``).  Adds the gradient of each row alone to ``per_row[s, i, c, j]``:
+    the blend's derivative along any change of the weights is then a 3-term sum of those."""
     r = 3 * vertex + c
     acc = 0.0
     for e in range(gv_ptr[r], gv_ptr[r + 1]):
         col = gv_idx[e] - base
-        phi = (weights[0] * np.float64(dist[rows[0], col]) + weights[1] * np.float64(dist[rows[1], col])
-               + weights[2] * np.float64(dist[rows[2], col]))
-        acc += gv_val[e] * phi
+        d0, d1, d2 = np.float64(dist[rows[0], col]), np.float64(dist[rows[1], col]), np.float64(dist[rows[2], col])
+        acc += gv_val[e] * (weights[0] * d0 + weights[1] * d1 + weights[2] * d2)
+        per_row[s, i, c, 0] += gv_val[e] * d0
+        per_row[s, i, c, 1] += gv_val[e] * d1
+        per_row[s, i, c, 2] += gv_val[e] * d2
     return acc
 
 
@@ -138,17 +143,19 @@ def _endpoint_terms(inputs, out):
 
 @kernel
 def contact_ends(inputs, out):
-    """An evaluation (``out``, no Jacobian) made the evaluation for the endpoints of ``inputs`` (the
+    """An evaluation (``out``) made the evaluation (without the Jacobian) for the endpoints of ``inputs`` (the
     same P and Q): only D and the residual depend on them, so this costs a few products instead of
-    :func:`contact_kernel`, to the same numbers."""
+    :func:`contact_kernel`, to the same numbers.  A Jacobian it held no longer applies (D moved)."""
     _endpoint_terms(inputs, out)
+    out[OUT_HAS_J] = 0.0
 
 
 @kernel
 def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dist, row_of, base,
-                   face_P, face_Q, inputs, blend_lo, blend_width, want_jacobian, out):
-    """The residual of eq. (2) at (P, Q), the sides' frames and lengths, and, if ``want_jacobian``,
-    the exact Jacobian (module docstring); written into ``out`` (layout ``OUT_*``).
+                   face_P, face_Q, inputs, blend_lo, blend_width, jacobian_from, out):
+    """The residual of eq. (2) at (P, Q), the sides' frames and lengths, and, when |f| >= ``jacobian_from``
+    (0: always, inf: never), the exact Jacobian (module docstring); written into ``out`` (layout
+    ``OUT_*``; ``out[OUT_HAS_J]`` says whether the Jacobian is there).
 
     ``dist`` holds distance rows: vertex v's row is ``dist[row_of[v]]`` (-1: not held), its columns
     are the vertices ``base``, ``base + 1``, ... (the arrays of several surfaces stacked, see
@@ -169,6 +176,7 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
     chord_dir, at = work[at:at + 6].reshape((2, 3)), at + 6
     N, at = work[at:at + 6].reshape((2, 3)), at + 6
     g, at = work[at:at + 18].reshape((2, 3, 3)), at + 18
+    g_rows, at = work[at:at + 54].reshape((2, 3, 3, 3)), at + 54  # g of each of the other side's rows alone
     gn, at = work[at:at + 6].reshape((2, 3)), at + 6
     tau, at = work[at:at + 18].reshape((2, 3, 3)), at + 18
     field, at = work[at:at + 6].reshape((2, 3)), at + 6
@@ -221,9 +229,11 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
     if w > 0.0:
         for s in range(2):
             o = 1 - s
+            rows_o, bary_o = rows[o], bary[o]  # (made once: each view costs a reference count)
             for i in range(3):
                 for c in range(3):
-                    g[s, i, c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows[o], bary[o], corners[s, i], c)
+                    g[s, i, c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows_o, bary_o, corners[s, i], c,
+                                                   g_rows, s, i)
                 gn[s, i] = np.sqrt(_dot(g[s, i], g[s, i]))
                 if gn[s, i] > 0:
                     for c in range(3):
@@ -274,8 +284,12 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
     out[OUT_LENGTH] = w * (heat + correction) + (1.0 - w) * chord
     out[OUT_LINEAR] = w * heat + (1.0 - w) * chord
     out[OUT_WEIGHT] = w
-    if not want_jacobian:
-        return True
+    out[OUT_HAS_J] = 0.0
+    if jacobian_from > 0.0:  # only when |f| is at least that (a NaN residual gets none)
+        f0, f1, f2, f3 = out[OUT_F], out[OUT_F + 1], out[OUT_F + 2], out[OUT_F + 3]
+        if not np.sqrt(f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) >= jacobian_from:
+            return True
+    out[OUT_HAS_J] = 1.0
     for s in range(2):  # D and |X - E| as the Jacobian needs them
         for c in range(3):
             D[s, c] = out[OUT_SIDES + 21 * s + 12 + c]
@@ -345,10 +359,10 @@ def contact_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_
                     for c in range(3):
                         acc[c] += dbary[s, d, k] * tau[s, k, c]
                 if d // 2 == o:  # moving the other point changes the distance field, hence g and tau
+                    w0, w1, w2 = dbary[o, d, 0], dbary[o, d, 1], dbary[o, d, 2]
                     for i in range(3):
                         for c in range(3):
-                            dg[c] = _stencil_gradient(gv_ptr, gv_idx, gv_val, dist, base, rows[o], dbary[o, d],
-                                                      corners[s, i], c)
+                            dg[c] = w0 * g_rows[s, i, c, 0] + w1 * g_rows[s, i, c, 1] + w2 * g_rows[s, i, c, 2]
                         scale = gn[s, i] if gn[s, i] > 0 else 1.0
                         a = 0.0
                         for c in range(3):
@@ -493,7 +507,7 @@ class ContactModel:
         dist, row_of = held if held is not None else self.rows_of(self.F[list(faces)].ravel())
         contact_kernel(self.V, self.F, self.vertex_normals, self.face_normals, self.walker.bary_inverse,
                        self.gv_ptr, self.gv_idx, self.gv_val, dist, row_of, 0, faces[0], faces[1], inputs,
-                       self._blend_lo, self._blend_width, jacobian, out)
+                       self._blend_lo, self._blend_width, ALWAYS if jacobian else NEVER, out)
         return out
 
     def evaluate(self, P: tuple[int, np.ndarray], Q: tuple[int, np.ndarray], O: np.ndarray, I: np.ndarray,
@@ -506,7 +520,7 @@ class ContactModel:
         out = self._run(faces, inputs, jacobian)
         out.setflags(write=False)
         sides = out[OUT_SIDES:OUT_SIDES + 42].reshape(2, 7, 3)
-        length, linear, weight = out[OUT_LENGTH:OUT_SIZE].tolist()
+        length, linear, weight = out[OUT_LENGTH:OUT_WEIGHT + 1].tolist()
         return Evaluation(out[OUT_F:OUT_F + 4], out[OUT_J:OUT_J + 16].reshape(4, 4) if jacobian else None,
                           Side(faces[0], inputs[0:3], sides[0]), Side(faces[1], inputs[3:6], sides[1]),
                           length, linear, weight, JacobianState(faces, inputs))

@@ -144,12 +144,13 @@ class MeshWarmState:
         root): that graph path; the next warm step takes the taut path again
         instead of Newton, the shorter of the graph's shortest path and this
         one through the same nodes, both pulled taut.
-    packed : (faces, barys, previous, evals) or None
+    packed : (faces, barys, previous, evals, before) or None
         ``contacts`` and ``previous_contacts`` as the compiled warm step takes
-        them, and the chain's evaluation at ``contacts`` (read-only arrays,
-        set by that step): the next compiled step copies them instead of
-        packing the contacts again, and re-evaluates only what depends on the
-        endpoints (:func:`~wrapsim.wrap.chain.chain_ends`).  Not compared.
+        them, the chain's evaluation at ``contacts`` and the step's endpoints,
+        length and clearances (read-only arrays, set by that step): the next
+        compiled step copies them instead of packing the contacts again, and
+        re-evaluates only what depends on the endpoints
+        (:func:`~wrapsim.wrap.chain.chain_ends`).  Not compared.
     """
 
     surface_keys: tuple[str, ...]
@@ -343,12 +344,12 @@ def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_sta
     """The common warm step on one convex surface in one kernel (:mod:`wrapsim.wrap.warm_kernel`):
     the result, or why the Python path must take over (then it runs from the same inputs), or
     None where the kernel does not apply (row-cache mode)."""
-    model = model_of(surface)
-    if model.matrix_rows() is None:
+    step = warm_kernel.prepare(surface, opts)
+    if step is None:
         return None
-    step = warm_kernel.prepare(surface, model, opts)
-    state, previous, has_previous, seed_evals, faces, barys = _packed_warm(O, I, warm_start, warm)
-    out = step.run(state, previous, has_previous, seed_evals, warm.segment_hits[0], faces, barys)
+    before, previous, has_previous, seed_evals, faces, barys = _warm_arrays(warm_start, warm)
+    previous, faces, barys = previous.copy(), faces.copy(), barys.copy()  # the kernel writes them
+    out = step.run(O, I, before, previous, has_previous, seed_evals, warm.segment_hits[0], faces, barys)
     if isinstance(out, str):
         return out
     evals, inputs, geodesics, result, iresult = out
@@ -369,56 +370,39 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
         opts = MeshOptions.from_options(options)
     except InputError:
         return None
-    model = model_of(surface)
-    if not surface.is_smooth_convex or model.matrix_rows() is None:
+    step = warm_kernel.prepare(surface, opts) if surface.is_smooth_convex else None
+    if step is None:
         return None
     key = surface.content_hash
     n = len(origins)
     alive = np.zeros(n, np.bool_)
     has_previous = np.zeros(n, np.bool_)
-    hits = np.full(n, -1, np.int64)
     has_seed = np.zeros(n, np.bool_)
-    starts, face_list, bary_list, previous_list, seed_list, before_rows = [0], [], [], [], [], []
-    for k in range(n):  # the warm starts packed for the kernel in one go (solver._packed_warm per cable)
+    hits = np.full(n, -1, np.int64)
+    befores = np.zeros((n, warm_kernel.B_SIZE))
+    starts, pieces = [0], []
+    for k in range(n):  # the warm starts packed for the kernel in one go
         w = warm_starts[k]
         warm = w.warm if isinstance(w, WrapResult) else None
         if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
             starts.append(starts[-1])
             continue
-        seed = warm.contacts
-        m = len(seed)
-        for c in seed:
-            face_list += (c.P[0], c.Q[0])
-            bary_list += (c.P[1], c.Q[1])
-        before = warm.previous_contacts
+        before, previous, has_previous[k], seed_evals, faces, barys = _warm_arrays(w, warm)
+        m = len(faces) // 2
+        has_seed[k] = seed_evals is not None
+        pieces.append((faces, barys, previous, seed_evals if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE))))
         alive[k] = True
-        has_previous[k] = before is not None and len(before) == 2 * m
-        previous_list.extend(before if has_previous[k] else (_ZERO3,) * (2 * m))
-        has_seed[k] = warm.packed is not None
-        seed_list.append(warm.packed[3] if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE)))
+        befores[k] = before
         hits[k] = warm.segment_hits[0]
-        before_rows.append((k, w.origin, w.insertion, w.length, *warm.clearance[0]))
         starts.append(starts[-1] + m)
-    if not before_rows:
+    if not pieces:
         return [None] * n
-    states = np.zeros((n, warm_kernel.S_SIZE))
-    states[:, warm_kernel.S_O:warm_kernel.S_O + 3] = origins
-    states[:, warm_kernel.S_I:warm_kernel.S_I + 3] = insertions
-    rows_k = [row[0] for row in before_rows]
-    states[rows_k, warm_kernel.S_O0:warm_kernel.S_O0 + 3] = [row[1] for row in before_rows]
-    states[rows_k, warm_kernel.S_I0:warm_kernel.S_I0 + 3] = [row[2] for row in before_rows]
-    states[rows_k, warm_kernel.S_L0] = [row[3] for row in before_rows]
-    states[rows_k, warm_kernel.S_CLEAR] = [row[4] for row in before_rows]
-    states[rows_k, warm_kernel.S_CLEAR + 1] = [row[5] for row in before_rows]
-    faces = np.array(face_list, np.int64)
-    barys = np.array(bary_list, np.float64).reshape(len(face_list), 3)
-    previous = np.array(previous_list, np.float64).reshape(len(face_list), 3)
-    seed_evals = np.concatenate(seed_list)
+    faces, barys, previous, seed_evals = (np.concatenate(parts) for parts in zip(*pieces))
     seed_evals.setflags(write=False)
-    step = warm_kernel.prepare(surface, model, opts)
     starts = np.array(starts, np.int64)
-    evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, seed_evals,
-                                                                has_seed, hits, starts, faces, barys)
+    evals, inputs, geodesics, results, iresults = step.run_many(alive, origins, insertions, befores, previous,
+                                                                has_previous, seed_evals, has_seed, hits, starts,
+                                                                faces, barys)
     share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
     origins, insertions = origins.copy(), insertions.copy()  # the results' endpoints: read-only rows of these
     for a in (faces, barys, previous, evals, inputs, geodesics, results, origins, insertions):
@@ -438,24 +422,25 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
     return out
 
 
-_ZERO3 = np.zeros(3)
-
-
-def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
-    """The warm start as the warm-step kernel takes it: (state, previous, has_previous, seed_evals,
-    faces, barys); ``seed_evals`` is None unless the warm start was a compiled step."""
-    state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
+def _warm_arrays(warm_start: WrapResult, warm: MeshWarmState):
+    """The warm start as the warm-step kernel takes it: (before, previous, has_previous, seed_evals,
+    faces, barys).  A compiled step's own read-only arrays when it was one (``MeshWarmState.packed``),
+    else made from the contacts (``seed_evals`` None)."""
     packed = warm.packed
-    if packed is not None:  # the last compiled step's own arrays (read-only): copies, as the kernel writes them
-        return state, packed[2].copy(), True, packed[3], packed[0].copy(), packed[1].copy()
+    if packed is not None:
+        faces, barys, previous, evals, before = packed
+        return before, previous, True, evals, faces, barys
+    before = np.array((*warm_start.origin.tolist(), *warm_start.insertion.tolist(), warm_start.length,
+                       *warm.clearance[0]))
+    before.setflags(write=False)  # as a compiled step's: one compiled signature
     seed = warm.contacts
     m = len(seed)
     faces = np.array([p[0] for c in seed for p in (c.P, c.Q)], np.int64)
     barys = np.array([p[1] for c in seed for p in (c.P, c.Q)], np.float64).reshape(2 * m, 3)
-    before = warm.previous_contacts
-    has_previous = before is not None and len(before) == 2 * m
-    previous = np.array(before, np.float64) if has_previous else np.zeros((2 * m, 3))
-    return state, previous, has_previous, None, faces, barys
+    previous = warm.previous_contacts
+    has_previous = previous is not None and len(previous) == 2 * m
+    previous = np.array(previous, np.float64) if has_previous else np.zeros((2 * m, 3))
+    return before, previous, has_previous, None, faces, barys
 
 
 def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geodesics, r: list, ir: list, result,
@@ -475,7 +460,8 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
     if ir[warm_kernel.IR_STALLED]:
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
-    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], contacts, previous, (faces, barys, previous, evals))
+    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], contacts, previous,
+                         (faces, barys, previous, evals, result[:warm_kernel.B_SIZE]))
     diagnostics["seconds"] = time.perf_counter() - start
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     if O.flags.writeable:
@@ -1361,7 +1347,7 @@ def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
             arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency, arrays.bary_inverse,
             arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces,
             barys, previous.copy(), True, warm_kernel.NO_SEED, False, np.array(O, np.float64),
-            np.array(I, np.float64), int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
+            np.array(I, np.float64), int(defaults.WALK_MAX_CROSSINGS), warm_kernel.NEVER, evals, inputs)
         if code >= 0:
             break
         j = -1 - code  # row-cache mode: the rows of both chains' faces at contact j, then again

@@ -33,9 +33,10 @@ from numba.experimental import structref
 from .. import defaults
 from ..compiled import frozen, kernel
 from ..mesh.locate import _signed, segment_hit_kernel
+from .cache import model_of
 from .chain import (CONVERGED, INFO_CODE, INFO_ITERATIONS, INFO_RESIDUAL, INFO_SIZE, INFO_STALLED, chain_arrays,
                     chain_ends, chain_kernel, newton_kernel, norm, positions)
-from .contact_model import IN_SIZE, OUT_F, OUT_LENGTH, OUT_LINEAR, OUT_SIDES, OUT_SIZE, OUT_WEIGHT
+from .contact_model import IN_SIZE, NEVER, OUT_F, OUT_LENGTH, OUT_LINEAR, OUT_SIDES, OUT_SIZE, OUT_WEIGHT
 from .verify import bounds, clip_kernel
 from .walker import walk_kernel
 
@@ -51,10 +52,11 @@ FALLBACK_REASONS = {NEAR_SURFACE: "an endpoint needs the exact inside test", NEW
  P_LIPSCHITZ_RTOL, P_LIPSCHITZ_LTOL, P_SIZE) = range(13)
 # ... the integer ones ``iparams``.
 I_MAX_ITERATIONS, I_MAX_BACKTRACKS, I_MAX_CROSSINGS, I_LINEAR, I_SIZE = range(5)
-# ... per cable, the float state in ``state`` (inputs: O, I, O0, I0, L0, the two clearances) ...
-S_O, S_I, S_O0, S_I0, S_L0, S_CLEAR, S_SIZE = 0, 3, 6, 9, 12, 13, 15
-# ... and the float results in ``result``.
-(R_LENGTH, R_CLEAR, R_RESIDUAL, R_WEIGHT, R_EO, R_EI, R_SIZE) = 0, 1, 3, 4, 5, 8, 11
+# ... per cable, the warm start in ``before``: its O, I, length and the two clearances (``B_*``) ...
+B_O, B_I, B_LENGTH, B_CLEAR, B_SIZE = 0, 3, 6, 7, 9
+# ... and the float results in ``result``: first this step's own ``before`` for the next step (O, I, length,
+# clearances in the layout ``B_*``), then the residual, the heat weight and the end directions e_O, e_I.
+R_O, R_I, R_LENGTH, R_CLEAR, R_RESIDUAL, R_WEIGHT, R_EO, R_EI, R_SIZE = 0, 3, 6, 7, 9, 10, 11, 14, 17
 # Integer results ``iresult``: code, segment-hit face, Newton iterations, stalled, predicted.
 IR_CODE, IR_HIT, IR_ITERATIONS, IR_STALLED, IR_SIZE = 0, 1, 2, 3, 4
 
@@ -107,7 +109,7 @@ def _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, near, a, 
 @kernel
 def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists, row_of,
                    vertex_base, blend, surf, faces, barys, previous, has_previous, seed_evals, has_seed, O, I,
-                   max_crossings, evals, inputs):
+                   max_crossings, jacobian_from, evals, inputs):
     """The warm-start predictor (:func:`wrapsim.wrap.solver._predict`): walk each contact point on by
     its last displacement (from ``previous``, when ``has_previous``) and keep that when it lowers the
     chain's residual.
@@ -117,13 +119,12 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
     ``has_seed``, is the warm start's own evaluation (at its endpoints; the last step's output):
     the warm start is then evaluated at O and I by :func:`~wrapsim.wrap.chain.chain_ends`, to the
     same numbers as a full evaluation.  Returns 1 (predicted; ``evals``/``inputs`` hold its
-    evaluation with the Jacobian, which Newton starts with), 2 (the warm start kept, evaluated
-    without it), 0 (no prediction: no previous step or a point that did not move; nothing
-    evaluated), or -1 - j when the distance rows of contact j (of the warm start or the prediction
-    left in ``faces``) were missing.
+    evaluation, with the Jacobians of the contacts whose |f_j| is at least ``jacobian_from``, which
+    Newton starts with), 2 (the warm start kept, evaluated without them), 0 (no prediction: no
+    previous step or a point that did not move; nothing evaluated), or -1 - j when the distance rows
+    of contact j (of the warm start or the prediction left in ``faces``) were missing.
     """
     m = surf.shape[0]
-    residual_only, with_jacobian = m < 0, m >= 0  # run-time bools: literals would compile the chain kernel again
     xs = positions(V, F, faces, barys)
     seed_faces = faces.copy()
     seed_barys = barys.copy()
@@ -146,8 +147,7 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
             code = 2
     elif code == 1:
         r_seed = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                              row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, residual_only, evals,
-                              inputs)
+                              row_of, vertex_base, blend, surf, seed_faces, seed_barys, O, I, NEVER, evals, inputs)
     if code == 1:
         if r_seed <= -1.0:
             code = int(r_seed)
@@ -155,7 +155,7 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
             trial = np.empty((m, OUT_SIZE))
             trial_in = np.empty((m, IN_SIZE))
             r_pred = chain_kernel(V, F, vertex_normals, face_normals, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
-                                  row_of, vertex_base, blend, surf, faces, barys, O, I, with_jacobian, trial,
+                                  row_of, vertex_base, blend, surf, faces, barys, O, I, jacobian_from, trial,
                                   trial_in)
             if r_pred <= -1.0:
                 code = int(r_pred)
@@ -172,14 +172,15 @@ def predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, 
 
 
 @kernel
-def warm_step_kernel(surface, state, previous, has_previous, seed_evals, has_seed, hit_before, faces, barys, evals,
-                     inputs, geodesics, result, iresult):
+def warm_step_kernel(surface, O, I, before, previous, has_previous, seed_evals, has_seed, hit_before, faces, barys,
+                     evals, inputs, geodesics, result, iresult):
     """One warm step on one convex surface (module docstring).
 
     ``faces`` (2 m,) / ``barys`` (2 m, 3): the warm start's contacts on entry, the path's on return;
     ``previous`` (2 m, 3): the positions of the warm start's own warm start (``has_previous``);
     ``seed_evals`` (m, OUT_SIZE): the warm start's evaluation, its last step's ``evals`` (``has_seed``);
-    ``state``: layout ``S_*``; ``hit_before``: the face O-I met last step (-1: none).  On return
+    ``before``: the warm start's endpoints, length and clearances (layout ``B_*``; its ``result[:B_SIZE]``
+    when it was a compiled step); ``hit_before``: the face O-I met last step (-1: none).  On return
     ``evals``/``inputs`` hold the chain's evaluations, ``geodesics`` (m,) the reported geodesic
     lengths (``solver._segments``), ``result`` (``R_*``) and ``iresult``
     (``IR_*``) the rest; ``previous`` is overwritten with the warm start's contact positions.
@@ -195,14 +196,15 @@ def warm_step_kernel(surface, state, previous, has_previous, seed_evals, has_see
                                                 surface.bounds)
     fparams, iparams = surface.fparams, surface.iparams
     m = faces.shape[0] // 2
-    O, I = state[S_O:S_O + 3], state[S_I:S_I + 3]
+    for c in range(3):
+        result[R_O + c], result[R_I + c] = O[c], I[c]
     iresult[IR_CODE], iresult[IR_HIT], iresult[IR_ITERATIONS], iresult[IR_STALLED] = NEAR_SURFACE, -1, 0, 0
     margin = fparams[P_MARGIN]
     for e in range(2):
         x = O if e == 0 else I
-        x0 = state[S_O0:S_O0 + 3] if e == 0 else state[S_I0:S_I0 + 3]
+        x0 = before[B_O:B_O + 3] if e == 0 else before[B_I:B_I + 3]
         c = _clearance(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, x, x0,
-                       state[S_CLEAR + e], margin)
+                       before[B_CLEAR + e], margin)
         if c < 0.0:
             return
         result[R_CLEAR + e] = c
@@ -219,9 +221,10 @@ def warm_step_kernel(surface, state, previous, has_previous, seed_evals, has_see
     surf = np.zeros(m, np.int64)
     predicted = predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val,
                                dists, row_of, vertex_base, blend, surf, faces, barys, previous, has_previous, seed_evals,
-                               has_seed, O, I, iparams[I_MAX_CROSSINGS], evals, inputs)
+                               has_seed, O, I, iparams[I_MAX_CROSSINGS], fparams[P_TOL] / np.sqrt(m), evals,
+                               inputs)
     info = np.empty(INFO_SIZE)
-    evaluated = 2 if predicted == 1 else (1 if predicted == 2 else 0)  # what evals hold (newton_kernel)
+    evaluated = 1 if predicted > 0 else 0  # evals hold the start's evaluation
     newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                   row_of, vertex_base, blend, surf, faces, barys, O, I, fparams[P_TOL], iparams[I_MAX_ITERATIONS],
                   fparams[P_STALL_TOL], fparams[P_LIMIT], fparams[P_H], fparams[P_ARMIJO], iparams[I_MAX_BACKTRACKS],
@@ -278,9 +281,9 @@ def warm_step_kernel(surface, state, previous, has_previous, seed_evals, has_see
     if length < direct * (1.0 - rtol):
         return
     # The continuity test (solver._continuous).
-    O0, I0 = state[S_O0:S_O0 + 3], state[S_I0:S_I0 + 3]
+    O0, I0 = before[B_O:B_O + 3], before[B_I:B_I + 3]
     bound = norm(O - O0) + norm(I - I0)
-    L0 = state[S_L0]
+    L0 = before[B_LENGTH]
     if not abs(length - L0) <= bound * (1.0 + fparams[P_LIPSCHITZ_RTOL]) + fparams[P_LIPSCHITZ_LTOL] * L0:
         iresult[IR_CODE] = JUMP
         return
@@ -299,20 +302,20 @@ def warm_step_kernel(surface, state, previous, has_previous, seed_evals, has_see
 
 
 @kernel
-def warm_steps_kernel(surface, live, states, previous, has_previous, seed_evals, has_seed, hits_before, starts, faces,
-                      barys, evals, inputs, geodesics, results, iresults):
+def warm_steps_kernel(surface, live, origins, insertions, befores, previous, has_previous, seed_evals, has_seed,
+                      hits_before, starts, faces, barys, evals, inputs, geodesics, results, iresults):
     """:func:`warm_step_kernel` for every cable k of a batch with ``live[k]``: its contacts are
     ``starts[k]:starts[k + 1]`` of the per-contact arrays (``evals``, ``inputs``, ``geodesics``; twice
     that of the per-point ``faces``, ``barys``, ``previous``; ``seed_evals`` is per contact too), its
-    state and results row k of the others."""
-    for k in range(states.shape[0]):
+    endpoints, warm start and results row k of the others."""
+    for k in range(origins.shape[0]):
         a, b = starts[k], starts[k + 1]
         if not live[k]:
             iresults[k, IR_CODE] = TOPOLOGY  # no warm state to follow: the Python path
             continue
-        warm_step_kernel(surface, states[k], previous[2 * a:2 * b], has_previous[k], seed_evals[a:b], has_seed[k],
-                         hits_before[k], faces[2 * a:2 * b], barys[2 * a:2 * b], evals[a:b], inputs[a:b],
-                         geodesics[a:b], results[k], iresults[k])
+        warm_step_kernel(surface, origins[k], insertions[k], befores[k], previous[2 * a:2 * b], has_previous[k],
+                         seed_evals[a:b], has_seed[k], hits_before[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
+                         evals[a:b], inputs[a:b], geodesics[a:b], results[k], iresults[k])
 
 
 # -- Python interface --------------------------------------------------------------------------
@@ -342,7 +345,7 @@ class WarmStep:
         iparams[I_LINEAR] = opts.length_interpolation == "linear"
         self.arrays = SurfaceArrays(*values, frozen(fparams, np.float64), frozen(iparams, np.int64))
 
-    def run(self, state, previous, has_previous: bool, seed_evals, hit_before: int, faces, barys):
+    def run(self, O, I, before, previous, has_previous: bool, seed_evals, hit_before: int, faces, barys):
         """One cable: (evals, inputs, geodesics, result, iresult), read-only, or the reason (str) the
         Python path takes over.  ``faces``, ``barys`` and ``previous`` are overwritten (module
         docstring); ``seed_evals`` is the warm start's read-only ``evals`` or None."""
@@ -350,7 +353,7 @@ class WarmStep:
         evals, inputs, geodesics = np.empty((m, OUT_SIZE)), np.empty((m, IN_SIZE)), np.empty(m)
         result, iresult = np.empty(R_SIZE), np.empty(IR_SIZE, np.int64)
         has_seed = seed_evals is not None
-        warm_step_kernel(self.arrays, state, previous, bool(has_previous), seed_evals if has_seed else NO_SEED,
+        warm_step_kernel(self.arrays, O, I, before, previous, bool(has_previous), seed_evals if has_seed else NO_SEED,
                          has_seed, int(hit_before), faces, barys, evals, inputs, geodesics, result, iresult)
         code = int(iresult[IR_CODE])
         if code != OK:
@@ -359,15 +362,17 @@ class WarmStep:
             a.setflags(write=False)
         return evals, inputs, geodesics, result, iresult
 
-    def run_many(self, live, states, previous, has_previous, seed_evals, has_seed, hits_before, starts, faces, barys):
+    def run_many(self, live, origins, insertions, befores, previous, has_previous, seed_evals, has_seed, hits_before,
+                 starts, faces, barys):
         """Every cable of a batch (:func:`warm_steps_kernel`): (evals, inputs, geodesics, results,
         iresults), the cables' rows as in the kernel (``seed_evals`` read-only)."""
         n_contacts = int(starts[-1])
         evals, inputs = np.empty((n_contacts, OUT_SIZE)), np.empty((n_contacts, IN_SIZE))
         geodesics = np.empty(n_contacts)
-        results, iresults = np.empty((len(states), R_SIZE)), np.empty((len(states), IR_SIZE), np.int64)
-        warm_steps_kernel(self.arrays, live, states, previous, has_previous, seed_evals, has_seed, hits_before, starts,
-                          faces, barys, evals, inputs, geodesics, results, iresults)
+        n = len(origins)
+        results, iresults = np.empty((n, R_SIZE)), np.empty((n, IR_SIZE), np.int64)
+        warm_steps_kernel(self.arrays, live, origins, insertions, befores, previous, has_previous, seed_evals, has_seed,
+                          hits_before, starts, faces, barys, evals, inputs, geodesics, results, iresults)
         return evals, inputs, geodesics, results, iresults
 
 
@@ -377,17 +382,20 @@ NO_SEED = frozen(np.zeros((0, OUT_SIZE)), np.float64)
 _STEPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def prepare(surface, model, opts) -> WarmStep:
-    """The surface's :class:`WarmStep` for these options and the defaults as they are now (cached; a
-    surface's distance matrix never changes once built)."""
+def prepare(surface, opts) -> WarmStep | None:
+    """The surface's :class:`WarmStep` for these options and the defaults as they are now (cached: a
+    surface's distance matrix never changes once built); None in row-cache mode (no matrix)."""
     key = (defaults.WARM_STALL_TOL, defaults.NEWTON_MAX_STEP, defaults.NEWTON_ARMIJO, defaults.NEWTON_KINK_PROBE,
            defaults.LIFT_OFF_PROBE, defaults.VERIFY_RTOL, defaults.ON_SURFACE_RTOL, defaults.WARM_LIPSCHITZ_RTOL,
            defaults.WARM_LIPSCHITZ_LTOL, defaults.NEWTON_MAX_BACKTRACKS, defaults.WALK_MAX_CROSSINGS)
     hit = _STEPS.get(surface)
     if hit is None or not (hit[0] is opts or hit[0] == opts) or hit[1] != key:
+        model = model_of(surface)
+        if model.matrix_rows() is None:
+            return None
         hit = _STEPS[surface] = (opts, key, WarmStep(surface, model, opts))
     return hit[2]
 
 
 __all__ = ["warm_step_kernel", "warm_steps_kernel", "OK", "FALLBACK_REASONS", "IN_SIZE", "OUT_F", "OUT_SIZE",
-           "P_SIZE", "I_SIZE", "S_SIZE", "R_SIZE", "IR_SIZE", "prepare", "WarmStep"]
+           "P_SIZE", "I_SIZE", "B_SIZE", "R_SIZE", "IR_SIZE", "prepare", "WarmStep"]
