@@ -269,3 +269,33 @@ def test_indexing_iteration_and_pickle(cables):
     assert np.array_equal(nxt.lengths, wrap_many(SHAPE, _motion(O, 1), I, warm_start=batch).lengths)
     with pytest.raises(InputError, match="holds WrapResults"):
         BatchResult((batch[0], "x"), batch.obstacle_key)
+
+
+def test_a_compiled_batch_builds_its_cables_when_read(ellipsoid):
+    """A warm batch on one convex mesh keeps the kernel's arrays: no per-cable result exists until one
+    is read, its lengths, statuses and rates are those of the results, and the next step from it is
+    the next step from the same batch with every result built (pickled and back)."""
+    rng = np.random.default_rng(21)
+    cases = random_cases(ellipsoid, 12, rng)
+    O = np.vstack([[c[0] for c in cases], MISSES[0]])
+    I = np.vstack([[c[1] for c in cases], MISSES[1]])
+    b0 = wrap_many(ellipsoid, O, I)
+    lazy = wrap_many(ellipsoid, _motion(O, 1), I, warm_start=b0)
+    assert "results" not in lazy.__dict__ and sum(p is not None for p in lazy._parts) < 3
+    v = rng.normal(size=I.shape)
+    rates = lazy.rates(None, v)
+    assert sum(p is not None for p in lazy._parts) < 3  # the rates came from the kernel's arrays
+    nxt_lazy = wrap_many(ellipsoid, _motion(O, 2), I, warm_start=lazy)
+    assert "results" not in lazy.__dict__
+    eager = pickle.loads(pickle.dumps(lazy))  # builds every result, then drops the arrays
+    assert "_compiled" not in eager.__dict__ and len(eager.results) == len(O)
+    assert list(lazy.statuses) == [r.status.value for r in eager] and list(lazy.statuses).count("no_contact") >= 2
+    assert np.array_equal(lazy.lengths, [r.length for r in eager])
+    assert_allclose(rates, [r.rate((0.0, 0.0, 0.0), v[k]) for k, r in enumerate(eager)], rtol=1e-14, atol=1e-15)
+    nxt_eager = wrap_many(ellipsoid, _motion(O, 2), I, warm_start=eager)
+    for a, b in zip(nxt_lazy, nxt_eager):
+        _same(a, b)
+        assert a.rate(v[0]) == b.rate(v[0])
+    for k in range(len(O)):  # and each is the cable's own wrap
+        _same(lazy[k], wrap(ellipsoid, _motion(O, 1)[k], I[k], warm_start=b0[k]))
+    assert lazy[3] is lazy[3] and repr(lazy).startswith(f"BatchResult({len(O)} cables: converged")

@@ -50,7 +50,7 @@ from .checks import points
 from .errors import ConvergenceError, InputError
 from .mesh.surface import Surface
 from .result import Status, WrapResult
-from .wrap.solver import compiled_warm_steps
+from .wrap.solver import CompiledSteps, compiled_warm_steps
 
 
 #: Characters of the longest status value (the dtype of :attr:`BatchResult.statuses`).
@@ -123,12 +123,55 @@ class BatchResult:
         lengths = np.fromiter((r.length for r in results), dtype=np.float64, count=len(results))
         statuses = np.array([r.status.value for r in results], dtype=f"<U{_STATUS_CHARS}")
         ok = np.fromiter((r.status.ok for r in results), dtype=bool, count=len(results))
+        self._set_arrays(lengths, statuses, ok)
+
+    def _set_arrays(self, lengths: np.ndarray, statuses: np.ndarray, ok: np.ndarray) -> None:
         for name, value in (("lengths", lengths), ("statuses", statuses), ("ok", ok)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
 
+    @classmethod
+    def _of(cls, parts: list, compiled: CompiledSteps | None, key: tuple, seconds: float) -> "BatchResult":
+        """A batch whose cable k is ``parts[k]``, or, where that is None, the compiled steps' cable k,
+        built when first read (:attr:`results`, indexing, iteration): the lengths, statuses and
+        directions come from the kernel's arrays."""
+        obj = object.__new__(cls)
+        object.__setattr__(obj, "obstacle_key", key)
+        object.__setattr__(obj, "seconds", seconds)
+        object.__setattr__(obj, "_parts", parts)
+        object.__setattr__(obj, "_compiled", compiled)
+        n = len(parts)
+        lengths = np.empty(n)
+        statuses = np.empty(n, dtype=f"<U{_STATUS_CHARS}")
+        ok = np.ones(n, dtype=bool)
+        if compiled is not None:
+            done = compiled.done
+            lengths[done] = compiled.lengths[done]
+            statuses[done] = np.where(compiled.in_contact[done], Status.CONVERGED.value, Status.NO_CONTACT.value)
+        for k, r in enumerate(parts):
+            if r is not None:
+                lengths[k], statuses[k], ok[k] = r.length, r.status.value, r.status.ok
+        obj._set_arrays(lengths, statuses, ok)
+        return obj
+
+    def __getattr__(self, name: str) -> Any:
+        # Reached only for attributes missing from the instance: the results of a batch made by _of.
+        parts = self.__dict__.get("_parts") if name == "results" else None
+        if parts is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        results = tuple(self[k] for k in range(len(parts)))
+        object.__setattr__(self, "results", results)
+        return results
+
+    def __getstate__(self) -> dict:
+        self.results  # noqa: B018 (builds the lazy results, if any)
+        return {k: v for k, v in self.__dict__.items() if k not in ("_parts", "_compiled")}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
     def __len__(self) -> int:
-        return len(self.results)
+        return len(self.lengths)
 
     def __iter__(self) -> Iterator[WrapResult]:
         return iter(self.results)
@@ -136,15 +179,30 @@ class BatchResult:
     def __getitem__(self, index: Any) -> WrapResult:
         if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
             raise InputError(f"a batch is indexed by a cable number (int); got {type(index).__name__}")
-        n = len(self.results)
+        n = len(self)
         if not -n <= index < n:
             raise IndexError(f"cable index {int(index)} is out of range for a batch of {n} cables")
-        return self.results[index]
+        results = self.__dict__.get("results")
+        if results is not None:
+            return results[index]
+        k = int(index) % n
+        parts = self.__dict__["_parts"]
+        if parts[k] is None:  # built once: batch[k] is batch[k]
+            parts[k] = self.__dict__["_compiled"].result(k)
+        return parts[k]
+
+    def _warm_parts(self) -> tuple[Sequence[WrapResult | None], CompiledSteps | None]:
+        """(per-cable warm starts, compiled steps) for the next batch step: a compiled cable's warm
+        start is read from the kernel's arrays, so its result need not be built."""
+        compiled = self.__dict__.get("_compiled")
+        if compiled is None or "results" in self.__dict__:
+            return self.results, compiled
+        return self.__dict__["_parts"], compiled
 
     def __repr__(self) -> str:
-        counts = {}
-        for r in self.results:
-            counts[r.status.value] = counts.get(r.status.value, 0) + 1
+        counts: dict = {}
+        for value in self.statuses.tolist():
+            counts[value] = counts.get(value, 0) + 1
         return f"BatchResult({len(self)} cables: {', '.join(f'{k} {v}' for k, v in counts.items()) or 'none'})"
 
     @property
@@ -157,15 +215,20 @@ class BatchResult:
         """(N, 3) unit vectors e_O and e_I of every cable (:attr:`WrapResult.directions`); NaN rows where a cable failed."""
         cached = self.__dict__.get("_directions")
         if cached is None:
-            n = len(self.results)
+            n = len(self)
             e_o = np.full((n, 3), math.nan)
             e_i = np.full((n, 3), math.nan)
-            for k, r in enumerate(self.results):
-                if r.status.ok:
-                    e_o[k], e_i[k] = r.directions
+            compiled = self.__dict__.get("_compiled")
+            from_kernel = compiled.in_contact if compiled is not None else np.zeros(n, bool)
+            if from_kernel.any():
+                e_o[from_kernel] = compiled.directions[0][from_kernel]
+                e_i[from_kernel] = compiled.directions[1][from_kernel]
+            for k in np.flatnonzero(self.ok & ~from_kernel).tolist():
+                e_o[k], e_i[k] = self[k].directions
             e_o.setflags(write=False)
             e_i.setflags(write=False)
-            cached = self.__dict__["_directions"] = (e_o, e_i)
+            cached = (e_o, e_i)
+            object.__setattr__(self, "_directions", cached)
         return cached
 
     def rates(self, v_origins: Any = None, v_insertions: Any = None) -> np.ndarray:
@@ -201,7 +264,7 @@ class BatchResult:
         return out
 
     def _velocities(self, name: str, value: Any) -> np.ndarray:
-        n = len(self.results)
+        n = len(self)
         if value is None:
             return np.zeros((n, 3))
         v = points(name, value)
@@ -224,9 +287,9 @@ def _endpoints(origins: Any, insertions: Any) -> tuple[np.ndarray, np.ndarray]:
     return O, I
 
 
-def _warm_starts(warm_start: Any, key: tuple, n: int) -> Sequence[WrapResult | None]:
+def _warm_starts(warm_start: Any, key: tuple, n: int) -> tuple[Sequence[WrapResult | None], CompiledSteps | None]:
     if warm_start is None:
-        return (None,) * n
+        return (None,) * n, None
     if not isinstance(warm_start, BatchResult):
         hint = " (for one cable use wrapsim.wrap)" if isinstance(warm_start, WrapResult) else ""
         raise InputError(f"warm_start must be a BatchResult from wrap_many or None{hint}; "
@@ -236,7 +299,7 @@ def _warm_starts(warm_start: Any, key: tuple, n: int) -> Sequence[WrapResult | N
                          f"({_describe(warm_start.obstacle_key)} instead of {_describe(key)})")
     if len(warm_start) != n:
         raise InputError(f"warm_start must have one result per cable ({n}); got a batch of {len(warm_start)}")
-    return warm_start.results
+    return warm_start._warm_parts()
 
 
 def _describe(key: tuple) -> str:
@@ -270,22 +333,39 @@ def solve_cable(obstacle: Any, index: int, origin: np.ndarray, insertion: np.nda
 
 
 def solve_cables(obstacle: Any, origins: np.ndarray, insertions: np.ndarray,
-                 warm_starts: Sequence[WrapResult | None], hints: Sequence[Any], options: dict) -> list[WrapResult]:
-    """The batch loop: :func:`solve_cable` for every cable, in order.
+                 warm_starts: Sequence[WrapResult | None], hints: Sequence[Any], options: dict,
+                 compiled: CompiledSteps | None = None) -> tuple[list, CompiledSteps | None]:
+    """The batch loop: (parts, compiled steps), cable k's result being ``parts[k]`` or, where that is
+    None, the compiled steps' cable k.
 
     Warm steps on one convex mesh run in one compiled call for all cables
     (:func:`wrapsim.wrap.solver.compiled_warm_steps`, the same kernel a single
-    warm :func:`wrapsim.wrap` runs); a cable it hands back (no contacts to
-    follow, a topology change, a failed Newton, ...) is solved by
-    :func:`solve_cable`, as every cable is on other obstacles.
+    warm :func:`wrapsim.wrap` runs; ``compiled``, the last step's, gives the
+    warm starts of the cables it solved); a cable it hands back (no contacts
+    to follow, a topology change, a failed Newton, ...) is solved by
+    :func:`solve_cable`, as every cable is on other obstacles.  ``warm_starts[k]``
+    is None where ``compiled`` solved cable k.
     """
     surface = obstacle[0] if isinstance(obstacle, (list, tuple)) and len(obstacle) == 1 else obstacle
-    done: Sequence[WrapResult | None] = (None,) * len(origins)
-    if isinstance(surface, Surface) and any(w is not None for w in warm_starts) and all(h is None for h in hints):
-        done = compiled_warm_steps(surface, origins, insertions, warm_starts, options) or done
-    return [done[k] if done[k] is not None else
-            solve_cable(obstacle, k, origins[k], insertions[k], warm_starts[k], hints[k], options)
-            for k in range(len(origins))]
+    n = len(origins)
+    steps = None
+    if isinstance(surface, Surface) and (compiled is not None or any(w is not None for w in warm_starts)) \
+            and all(h is None for h in hints):
+        steps = compiled_warm_steps(surface, origins, insertions, warm_starts, options, compiled)
+    done = steps.done if steps is not None else np.zeros(n, bool)
+    parts = [None if done[k] else
+             solve_cable(obstacle, k, origins[k], insertions[k], _warm_start(warm_starts, compiled, k), hints[k],
+                         options)
+             for k in range(n)]
+    return parts, steps
+
+
+def _warm_start(warm_starts, compiled: CompiledSteps | None, k: int) -> WrapResult | None:
+    """Cable k's warm start as a WrapResult (built from the compiled steps where they solved it)."""
+    w = warm_starts[k]
+    if w is None and compiled is not None and compiled.done[k]:
+        return compiled.result(k)
+    return w
 
 
 def wrap_many(obstacle: Any, origins: Any, insertions: Any, *, warm_start: BatchResult | None = None,
@@ -332,7 +412,7 @@ def wrap_many(obstacle: Any, origins: Any, insertions: Any, *, warm_start: Batch
     O, I = _endpoints(origins, insertions)
     key = obstacle_key(obstacle)
     n = O.shape[0]
-    warms = _warm_starts(warm_start, key, n)
+    warms, compiled = _warm_starts(warm_start, key, n)
     hints = _hints(hint, n)
-    results = solve_cables(obstacle, O, I, warms, hints, options)
-    return BatchResult(tuple(results), key, time.perf_counter() - start)
+    parts, steps = solve_cables(obstacle, O, I, warms, hints, options, compiled)
+    return BatchResult._of(parts, steps, key, time.perf_counter() - start)

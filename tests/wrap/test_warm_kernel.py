@@ -14,7 +14,7 @@ import pytest
 import wrapsim
 from wrapsim import batch as batch_module
 from wrapsim.errors import InputError
-from wrapsim.result import Status
+from wrapsim.result import Event, Status
 from wrapsim.wrap import solver, warm_kernel
 from wrapsim.wrap.cache import model_of
 
@@ -160,14 +160,19 @@ def test_newton_that_does_not_converge_is_handed_over(ellipsoid):
     assert got == warm_kernel.FALLBACK_REASONS[warm_kernel.NEWTON]
 
 
-def test_a_lift_off_is_handed_over(ellipsoid):
+def test_the_one_contact_lifting_off_is_the_kernels_with_the_python_paths_result(ellipsoid, monkeypatch):
     r = _warm(ellipsoid)
     # Lift both endpoints far above the ellipsoid: the segment O-I misses it, the contact must go.
-    got = _hand_over(ellipsoid, r, r.origin + [0.0, 0.0, 1.5], r.insertion + [0.0, 0.0, 1.5])
-    assert got in (warm_kernel.FALLBACK_REASONS[warm_kernel.TOPOLOGY], warm_kernel.FALLBACK_REASONS[warm_kernel.JUMP],
-                   warm_kernel.FALLBACK_REASONS[warm_kernel.NEWTON])
-    after = wrapsim.wrap(ellipsoid, r.origin + [0.0, 0.0, 1.5], r.insertion + [0.0, 0.0, 1.5], warm_start=r)
-    assert after.status is Status.NO_CONTACT and after.diagnostics["compiled_step"] == got
+    O, I = r.origin + [0.0, 0.0, 1.5], r.insertion + [0.0, 0.0, 1.5]
+    got = _hand_over(ellipsoid, r, O, I)
+    assert got.status is Status.NO_CONTACT and got.events == (Event.LIFT_OFF,) and not got.segments
+    assert got.length == float(np.linalg.norm(I - O)) and got.warm.contacts == () and got.warm.segment_hits == (-1,)
+    after = wrapsim.wrap(ellipsoid, O, I, warm_start=r)
+    assert "compiled_step" not in after.diagnostics
+    with monkeypatch.context() as m:
+        _python_only(m)
+        python = wrapsim.wrap(ellipsoid, O, I, warm_start=r)
+    _agree(after, python)
 
 
 def test_a_straight_warm_start_stays_straight_or_is_handed_over(ellipsoid):

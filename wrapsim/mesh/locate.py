@@ -259,6 +259,16 @@ def _signed(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, 
 
 
 @kernel
+def _signed_many(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, X):
+    """Signed distances (k,) of the points X (k, 3): :func:`_signed` for each."""
+    out = np.empty(X.shape[0])
+    for k in range(X.shape[0]):
+        r = _signed(V, F, boxes, nodes, order, face_normals, vertex_normals, adjacency, X[k, 0], X[k, 1], X[k, 2])
+        out[k] = r[9] * np.sqrt(r[5])
+    return out
+
+
+@kernel
 def _segment_meets(V, F, f, a0, a1, a2, d0, d1, d2):
     """True when the closed segment a + t d, t in [0, 1], touches face f (Möller-Trumbore)."""
     A, B, C = V[F[f, 0]], V[F[f, 1]], V[F[f, 2]]
@@ -495,6 +505,11 @@ class PointLocator:
                                                          self.vertex_normals, self.face_adjacency, float(x[0]),
                                                          float(x[1]), float(x[2]))
         return sign * float(np.sqrt(d2)), SurfacePoint(f, np.array((b0, b1, b2)), np.array((p0, p1, p2)))
+
+    def signed_distances(self, X: np.ndarray) -> np.ndarray:
+        """Distances (k,) of the points X (k, 3) to the surface, negative inside (as :meth:`signed_distance`)."""
+        return _signed_many(self.V, self.F, *self._bvh, self.face_normals, self.vertex_normals, self.face_adjacency,
+                            np.ascontiguousarray(X, dtype=np.float64))
 
     def segment_hits(self, a: np.ndarray, b: np.ndarray) -> bool:
         """True when the closed segment a-b touches the surface."""

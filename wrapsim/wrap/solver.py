@@ -39,14 +39,13 @@ from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, union_graph_of
-from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, reroute, polish
+from .global_stage import cable_candidates, distance_field, field_bound, field_path, reroute, polish
 from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
 from .marching import march
 from .silhouette import silhouette_starts
-from .verify import (clip_to_bounds, crossing_parameters, dip_allowance, face_spheres, free_segment_depth,
-                     nearest_faces, path_failure)
+from .verify import clip_to_bounds, crossing_parameters, dip_allowance, free_segment_depth, path_failure
 
 #: Names of the geodesic length interpolation; "hermite" is the old name of "gradient".
 LENGTH_METHODS = {"gradient": "gradient", "hermite": "gradient", "linear": "linear"}
@@ -358,13 +357,75 @@ def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_sta
                             result.tolist(), iresult.tolist(), result, start)
 
 
-def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.ndarray, warm_starts, options: dict
-                        ) -> list[WrapResult | None] | None:
+class CompiledSteps:
+    """The warm steps of a batch that one kernel call solved (:func:`compiled_warm_steps`).
+
+    It keeps the kernel's read-only arrays; cable k's :class:`WrapResult` is
+    built only when asked for (:meth:`result`), and the next batch step reads
+    its warm start from the arrays directly (:meth:`warm_arrays`), so a batch
+    whose cables nobody looks at one by one creates no per-cable objects.
+
+    Attributes
+    ----------
+    done : (N,) bool
+        The cables the kernel solved; the others are the Python path's.
+    lengths : (N,) float
+        Path lengths of the done cables (other rows undefined).
+    in_contact : (N,) bool
+        Done cables whose path touches the surface (the others are the segment O-I).
+    directions : ((N, 3), (N, 3)) float
+        e_O and e_I (:attr:`WrapResult.directions`) of the cables ``in_contact`` (other rows undefined).
+    """
+
+    def __init__(self, key: str, origins, insertions, faces, barys, previous, evals, inputs, geodesics, results,
+                 iresults, bounds: list, done, seconds: float):
+        self.key, self.origins, self.insertions = key, origins, insertions
+        self._arrays = (faces, barys, previous, evals, inputs, geodesics, results, iresults)
+        self._bounds, self._seconds = bounds, seconds
+        self.done = done
+        self.in_contact = done & (iresults[:, warm_kernel.IR_CODE] == warm_kernel.OK) & (np.diff(bounds) > 0)
+        self.lengths = results[:, warm_kernel.R_LENGTH]
+        self.directions = (results[:, warm_kernel.R_EO:warm_kernel.R_EO + 3],
+                           results[:, warm_kernel.R_EI:warm_kernel.R_EI + 3])
+
+    def result(self, k: int) -> WrapResult:
+        """Cable k's result (a done cable), as :func:`wrapsim.wrap` gives it; its ``seconds`` is its
+        share of the batch's packing and kernel call."""
+        faces, barys, previous, evals, inputs, geodesics, results, iresults = self._arrays
+        a, b = self._bounds[k], self._bounds[k + 1]
+        return _compiled_result(self.key, self.origins[k], self.insertions[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
+                                previous[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], results[k].tolist(),
+                                iresults[k].tolist(), results[k], 0.0, self._seconds)
+
+    def warm_arrays(self, k: int) -> tuple:
+        """Cable k's warm start for the next step, as :func:`_warm_arrays` makes it from the result,
+        and the face its segment O-I met (a done cable)."""
+        faces, barys, previous, evals, inputs, geodesics, results, iresults = self._arrays
+        hit = int(iresults[k, warm_kernel.IR_HIT])
+        before = results[k, :warm_kernel.B_SIZE]
+        if not self.in_contact[k]:
+            return (before, _NO_POINTS, False, None, _NO_FACES, _NO_POINTS), hit
+        a, b = self._bounds[k], self._bounds[k + 1]
+        return (before, previous[2 * a:2 * b], True, evals[a:b], faces[2 * a:2 * b], barys[2 * a:2 * b]), hit
+
+
+_NO_FACES = np.zeros(0, np.int64)
+_NO_POINTS = np.zeros((0, 3))
+for _a in (_NO_FACES, _NO_POINTS):
+    _a.setflags(write=False)
+
+
+def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.ndarray, warm_starts, options: dict,
+                        previous: CompiledSteps | None = None) -> CompiledSteps | None:
     """The warm steps of many cables on one convex surface in one kernel call
-    (:func:`wrapsim.wrap.warm_kernel.warm_steps_kernel`): per cable its result, or None where the
-    Python path must take over (a cable without contacts to follow, or anything but the plain case).
-    None when the kernel does not apply (not one convex surface in matrix mode, bad options: the
-    per-cable calls then say what is wrong)."""
+    (:func:`wrapsim.wrap.warm_kernel.warm_steps_kernel`): the cables it solved, or None when the kernel
+    does not apply (not one convex surface in matrix mode, bad options: the per-cable calls then say
+    what is wrong).  A cable it does not solve (no contacts to follow, or anything but the plain
+    case) is the Python path's.
+
+    ``warm_starts[k]`` is cable k's warm start (a WrapResult or None); where ``previous`` (the last
+    step's compiled steps) solved cable k, its arrays are read instead (``warm_starts[k]`` is not).
+    """
     start = time.perf_counter()
     try:
         opts = MeshOptions.from_options(options)
@@ -375,6 +436,7 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
         return None
     key = surface.content_hash
     n = len(origins)
+    reuse = previous.done if previous is not None and previous.key == key and len(previous.done) == n else None
     alive = np.zeros(n, np.bool_)
     has_previous = np.zeros(n, np.bool_)
     has_seed = np.zeros(n, np.bool_)
@@ -382,44 +444,38 @@ def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.nd
     befores = np.zeros((n, warm_kernel.B_SIZE))
     starts, pieces = [0], []
     for k in range(n):  # the warm starts packed for the kernel in one go
-        w = warm_starts[k]
-        warm = w.warm if isinstance(w, WrapResult) else None
-        if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
-            starts.append(starts[-1])
-            continue
-        before, previous, has_previous[k], seed_evals, faces, barys = _warm_arrays(w, warm)
+        if reuse is not None and reuse[k]:
+            arrays, hits[k] = previous.warm_arrays(k)
+        else:
+            w = warm_starts[k]
+            warm = w.warm if isinstance(w, WrapResult) else None
+            if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
+                starts.append(starts[-1])
+                continue
+            arrays, hits[k] = _warm_arrays(w, warm), warm.segment_hits[0]
+        before, previous_k, has_previous[k], seed_evals, faces, barys = arrays
         m = len(faces) // 2
         has_seed[k] = seed_evals is not None
-        pieces.append((faces, barys, previous, seed_evals if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE))))
+        pieces.append((faces, barys, previous_k, seed_evals if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE))))
         alive[k] = True
         befores[k] = before
-        hits[k] = warm.segment_hits[0]
         starts.append(starts[-1] + m)
     if not pieces:
-        return [None] * n
-    faces, barys, previous, seed_evals = (np.concatenate(parts) for parts in zip(*pieces))
+        return None
+    faces, barys, previous_points, seed_evals = (np.concatenate(parts) for parts in zip(*pieces))
     seed_evals.setflags(write=False)
     starts = np.array(starts, np.int64)
-    evals, inputs, geodesics, results, iresults = step.run_many(alive, origins, insertions, befores, previous,
+    evals, inputs, geodesics, results, iresults = step.run_many(alive, origins, insertions, befores, previous_points,
                                                                 has_previous, seed_evals, has_seed, hits, starts,
                                                                 faces, barys)
-    share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
     origins, insertions = origins.copy(), insertions.copy()  # the results' endpoints: read-only rows of these
-    for a in (faces, barys, previous, evals, inputs, geodesics, results, origins, insertions):
+    for a in (faces, barys, previous_points, evals, inputs, geodesics, results, iresults, origins, insertions):
         a.setflags(write=False)
-    codes = iresults[:, warm_kernel.IR_CODE].tolist()
-    rows, irows = results.tolist(), iresults.tolist()
-    out: list[WrapResult | None] = []
-    bounds = starts.tolist()
-    for k in range(n):
-        a, b = bounds[k], bounds[k + 1]
-        if not alive[k] or codes[k] != warm_kernel.OK:
-            out.append(None)
-            continue
-        out.append(_compiled_result(key, origins[k], insertions[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
-                                    previous[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], rows[k], irows[k],
-                                    results[k], time.perf_counter() - share))
-    return out
+    codes = iresults[:, warm_kernel.IR_CODE]
+    done = alive & ((codes == warm_kernel.OK) | (codes == warm_kernel.LIFTED))
+    share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel (its "seconds")
+    return CompiledSteps(key, origins, insertions, faces, barys, previous_points, evals, inputs, geodesics, results,
+                         iresults, starts.tolist(), done, share)
 
 
 def _warm_arrays(warm_start: WrapResult, warm: MeshWarmState):
@@ -444,15 +500,20 @@ def _warm_arrays(warm_start: WrapResult, warm: MeshWarmState):
 
 
 def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geodesics, r: list, ir: list, result,
-                     start: float) -> WrapResult:
+                     start: float, seconds: float | None = None) -> WrapResult:
     """The :class:`WrapResult` of one cable's compiled warm step (read-only kernel output), as
     :func:`wrap_meshes`'s Python path builds it for the same path; its segments and residual are
-    built when first read (:func:`_compiled_segments`)."""
+    built when first read (:func:`_compiled_segments`).  ``diagnostics["seconds"]`` is ``seconds``,
+    or the time since ``start``."""
     clearance = ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),)
-    if not len(evals):  # still straight
+    lifted = ir[warm_kernel.IR_CODE] == warm_kernel.LIFTED
+    if not len(evals) or lifted:  # still straight, or the one contact lifted off
         warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], (), None)
-        return straight_result(O, I, {"fallbacks": [], "newton_iterations": [], "seconds": time.perf_counter() - start},
-                               warm_out)
+        diagnostics = {"fallbacks": [], "newton_iterations": [ir[warm_kernel.IR_ITERATIONS]] if lifted else []}
+        if lifted and ir[warm_kernel.IR_STALLED]:
+            diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
+        diagnostics["seconds"] = time.perf_counter() - start if seconds is None else seconds
+        return straight_result(O, I, diagnostics, warm_out, (Event.LIFT_OFF,) if lifted else ())
     face_list = faces.tolist()
     contacts = tuple(Contact._unchecked(0, (face_list[2 * j], barys[2 * j]), (face_list[2 * j + 1], barys[2 * j + 1]))
                      for j in range(len(evals)))
@@ -462,7 +523,7 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
     warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], contacts, previous,
                          (faces, barys, previous, evals, result[:warm_kernel.B_SIZE]))
-    diagnostics["seconds"] = time.perf_counter() - start
+    diagnostics["seconds"] = time.perf_counter() - start if seconds is None else seconds
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     if O.flags.writeable:
         O.setflags(write=False)
@@ -1243,8 +1304,7 @@ def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray
         return None
     if deepest or len(t) == 1:
         samples = a + np.linspace(0.0, 1.0, defaults.TOUCH_DOWN_SAMPLES)[1:-1, None] * (b - a)
-        V, F = face_spheres(surface)[:2]
-        depth = np.where(inside(V, F, samples), nearest_faces(surface, samples)[0], 0.0)
+        depth = np.maximum(-surface.locator.signed_distances(samples), 0.0)  # how far inside (0 outside)
         k = int(np.argmax(depth))
         if depth[k] <= 0.0:
             return None

@@ -40,8 +40,9 @@ from .contact_model import IN_SIZE, NEVER, OUT_F, OUT_LENGTH, OUT_LINEAR, OUT_SI
 from .verify import bounds, clip_kernel
 from .walker import walk_kernel
 
-#: Outcome codes of :func:`warm_step_kernel`.
-OK, NEAR_SURFACE, NEWTON, TOPOLOGY, INVALID, JUMP = 0, 1, 2, 3, 4, 5
+#: Outcome codes of :func:`warm_step_kernel`: the path (OK), the one contact lifted off and the path the
+#: segment O-I (LIFTED), or what is handed to the Python path.
+OK, NEAR_SURFACE, NEWTON, TOPOLOGY, INVALID, JUMP, LIFTED = 0, 1, 2, 3, 4, 5, 6
 #: What each code other than OK hands to the Python path.
 FALLBACK_REASONS = {NEAR_SURFACE: "an endpoint needs the exact inside test", NEWTON: "Newton did not converge",
                     TOPOLOGY: "a contact folds back or lifts off", INVALID: "the path fails verification",
@@ -220,9 +221,9 @@ def warm_step_kernel(surface, O, I, before, previous, has_previous, seed_evals, 
         return
     surf = np.zeros(m, np.int64)
     predicted = predict_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val,
-                               dists, row_of, vertex_base, blend, surf, faces, barys, previous, has_previous, seed_evals,
-                               has_seed, O, I, iparams[I_MAX_CROSSINGS], fparams[P_TOL] / np.sqrt(m), evals,
-                               inputs)
+                               dists, row_of, vertex_base, blend, surf, faces, barys, previous, has_previous,
+                               seed_evals, has_seed, O, I, iparams[I_MAX_CROSSINGS], fparams[P_TOL] / np.sqrt(m),
+                               evals, inputs)
     info = np.empty(INFO_SIZE)
     evaluated = 1 if predicted > 0 else 0  # evals hold the start's evaluation
     newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
@@ -236,21 +237,29 @@ def warm_step_kernel(surface, O, I, before, previous, has_previous, seed_evals, 
     if info[INFO_CODE] != CONVERGED:
         iresult[IR_CODE] = NEWTON
         return
-    # The settle's lift-off test (following the branch): folds back, or short with a clear bypass.
+    # The settle's lift-off test (following the branch): folds back, or short with a clear bypass.  The
+    # one contact of a cable whose segment O-I clears the surface lifts off to that segment; anything
+    # else (a contact of several lifting off, a fold with O-I blocked) is the Python settle's.
     no_face = -1 if m > 0 else hit_before  # -1 as a run-time int (one compile of _hit)
     xs = positions(V, F, faces, barys)  # the contact points as the settle's _ends computes them
     for j in range(m):
         P, Q = OUT_SIDES, OUT_SIDES + 21
         if np.dot(evals[j, P + 12:P + 15], evals[j, P + 6:P + 9]) <= 0.0 or \
                 np.dot(evals[j, Q + 12:Q + 15], evals[j, Q + 6:Q + 9]) <= 0.0:
-            iresult[IR_CODE] = TOPOLOGY
+            if m == 1 and iresult[IR_HIT] < 0:
+                _lift_off(O, I, before, fparams, result, iresult)
+            else:
+                iresult[IR_CODE] = TOPOLOGY
             return
         if evals[j, OUT_LENGTH] > fparams[P_LIFT_OFF]:
             continue
         a = O if j == 0 else xs[2 * j - 1]
         b = I if j == m - 1 else xs[2 * j + 2]
         if _hit(V, F, boxes, nodes, order, pad, around_start, around, bounds, no_face, a, b) < 0:
-            iresult[IR_CODE] = TOPOLOGY  # its neighbours see each other past it: it lifts off
+            if m == 1:  # its neighbours O and I see each other past it: the segment O-I
+                _lift_off(O, I, before, fparams, result, iresult)
+            else:
+                iresult[IR_CODE] = TOPOLOGY  # its neighbours see each other past it: it lifts off
             return
     # Verification (verify.path_failure; every free segment ends tangent to the convex surface), lengths.
     rtol = fparams[P_VERIFY_RTOL]
@@ -280,11 +289,7 @@ def warm_step_kernel(surface, O, I, before, previous, has_previous, seed_evals, 
     direct = norm(I - O)
     if length < direct * (1.0 - rtol):
         return
-    # The continuity test (solver._continuous).
-    O0, I0 = before[B_O:B_O + 3], before[B_I:B_I + 3]
-    bound = norm(O - O0) + norm(I - I0)
-    L0 = before[B_LENGTH]
-    if not abs(length - L0) <= bound * (1.0 + fparams[P_LIPSCHITZ_RTOL]) + fparams[P_LIPSCHITZ_LTOL] * L0:
+    if not _continues(length, O, I, before, fparams):
         iresult[IR_CODE] = JUMP
         return
     result[R_LENGTH] = length
@@ -299,6 +304,27 @@ def warm_step_kernel(surface, O, I, before, previous, has_previous, seed_evals, 
         at = R_EO if e == 0 else R_EI
         result[at:at + 3] = u / n if n > 0.0 else np.zeros(3)
     iresult[IR_CODE] = OK
+
+
+@kernel
+def _continues(length, O, I, before, fparams):
+    """The continuity test (``solver._continuous``): ``length`` is within the step's Lipschitz bound
+    of the warm start's."""
+    bound = norm(O - before[B_O:B_O + 3]) + norm(I - before[B_I:B_I + 3])
+    L0 = before[B_LENGTH]
+    return abs(length - L0) <= bound * (1.0 + fparams[P_LIPSCHITZ_RTOL]) + fparams[P_LIPSCHITZ_LTOL] * L0
+
+
+@kernel
+def _lift_off(O, I, before, fparams, result, iresult):
+    """The path after the one contact lifted off: the segment O-I, which clears the surface, if its
+    length continues the warm start's; else JUMP."""
+    length = norm(I - O)
+    if not _continues(length, O, I, before, fparams):
+        iresult[IR_CODE] = JUMP
+        return
+    result[R_LENGTH] = length
+    iresult[IR_CODE] = LIFTED
 
 
 @kernel
@@ -356,7 +382,7 @@ class WarmStep:
         warm_step_kernel(self.arrays, O, I, before, previous, bool(has_previous), seed_evals if has_seed else NO_SEED,
                          has_seed, int(hit_before), faces, barys, evals, inputs, geodesics, result, iresult)
         code = int(iresult[IR_CODE])
-        if code != OK:
+        if code != OK and code != LIFTED:
             return FALLBACK_REASONS[code]
         for a in (faces, barys, evals, inputs, geodesics, result):
             a.setflags(write=False)
@@ -397,5 +423,5 @@ def prepare(surface, opts) -> WarmStep | None:
     return hit[2]
 
 
-__all__ = ["warm_step_kernel", "warm_steps_kernel", "OK", "FALLBACK_REASONS", "IN_SIZE", "OUT_F", "OUT_SIZE",
+__all__ = ["warm_step_kernel", "warm_steps_kernel", "OK", "LIFTED", "FALLBACK_REASONS", "IN_SIZE", "OUT_F", "OUT_SIZE",
            "P_SIZE", "I_SIZE", "B_SIZE", "R_SIZE", "IR_SIZE", "prepare", "WarmStep"]
