@@ -32,6 +32,10 @@ The loop
     one kernel call (:func:`wrapsim.wrap.solver.compiled_warm_steps`), and only
     the cables it hands back go through :func:`solve_cable`: the result of each
     is the one ``wrap`` gives (``wrap`` runs the same kernel for one cable).
+    The batch then keeps the kernel's arrays: the lengths, statuses and
+    directions come from them, a compiled cable's :class:`~wrapsim.WrapResult`
+    is built when first read (``batch[k]``, iteration, :attr:`BatchResult.results`),
+    and the next step reads its warm starts from the arrays.
 """
 
 from __future__ import annotations
@@ -92,7 +96,8 @@ class BatchResult:
     Attributes
     ----------
     results : tuple of WrapResult
-        The per-cable results, in the order of ``origins``.
+        The per-cable results, in the order of ``origins`` (of a batch the
+        compiled warm step solved, built when first read).
     obstacle_key : tuple
         :func:`obstacle_key` of the obstacle solved on; a warm start on another one is refused.
     lengths : (N,) float

@@ -15,11 +15,17 @@ path's grazing probe never switches (``_Solver._shortcut`` skips convex
 surfaces), so that is the whole step.
 
 :func:`warm_step_kernel` does all of it over the arrays the contact, walk and
-locator kernels already take, and returns :data:`OK` with the path, or the
-first thing it met that is not the plain case (:data:`FALLBACK_REASONS`): then
-the caller runs the Python path from the same inputs, whose settle handles it
-(so the behaviour there is unchanged).  :func:`warm_steps_kernel` is the
-same over many cables (:func:`wrapsim.wrap_many`).
+locator kernels already take, and returns :data:`OK` with the path,
+:data:`LIFTED` when the one contact lifted off and the path is the segment O-I
+(what the settle makes of it), or the first thing it met that is not the plain
+case (:data:`FALLBACK_REASONS`): then the caller runs the Python path from the
+same inputs, whose settle handles it (so the behaviour there is unchanged).
+:func:`warm_steps_kernel` is the same over many cables (:func:`wrapsim.wrap_many`).
+
+The warm start comes with its own last evaluation (``seed_evals``): only the
+terms that depend on the endpoints are evaluated again
+(:func:`~wrapsim.wrap.chain.chain_ends`), and the warm start's endpoints,
+length and clearances (``before``) are its result row's first values.
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ from .walker import walk_kernel
 #: Outcome codes of :func:`warm_step_kernel`: the path (OK), the one contact lifted off and the path the
 #: segment O-I (LIFTED), or what is handed to the Python path.
 OK, NEAR_SURFACE, NEWTON, TOPOLOGY, INVALID, JUMP, LIFTED = 0, 1, 2, 3, 4, 5, 6
-#: What each code other than OK hands to the Python path.
+#: What each code other than OK and LIFTED hands to the Python path.
 FALLBACK_REASONS = {NEAR_SURFACE: "an endpoint needs the exact inside test", NEWTON: "Newton did not converge",
                     TOPOLOGY: "a contact folds back or lifts off", INVALID: "the path fails verification",
                     JUMP: "the length jumped (another branch)"}
@@ -229,8 +235,7 @@ def warm_step_kernel(surface, O, I, before, previous, has_previous, seed_evals, 
     newton_kernel(V, F, vertex_normals, face_normals, adjacency, bary_inverse, gv_ptr, gv_idx, gv_val, dists,
                   row_of, vertex_base, blend, surf, faces, barys, O, I, fparams[P_TOL], iparams[I_MAX_ITERATIONS],
                   fparams[P_STALL_TOL], fparams[P_LIMIT], fparams[P_H], fparams[P_ARMIJO], iparams[I_MAX_BACKTRACKS],
-                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], evaluated, evals,
-                  inputs, info)
+                  fparams[P_KINK_PROBE], iparams[I_MAX_CROSSINGS], evaluated, evals, inputs, info)
     iresult[IR_ITERATIONS] = int(info[INFO_ITERATIONS])
     iresult[IR_STALLED] = int(info[INFO_STALLED])
     result[R_RESIDUAL] = info[INFO_RESIDUAL]
