@@ -278,7 +278,7 @@ def main() -> None:
         f"{np.median(t_mesh) / n / np.median(t_single):.1f}x that, the analytic batch's "
         f"{np.median(t_an) / n / np.median(t_single):.2f}x.",
         f"- Mesh per-cable solve time (`diagnostics['seconds']`, wall time; in the compiled batch each cable's "
-        f"share of the kernel call plus its own result), µs: ok cable-steps {cell(t_ok, 1e6, 0)} "
+        f"share of the packing and the kernel call), µs: ok cable-steps {cell(t_ok, 1e6, 0)} "
         f"({len(t_ok)}), failed ones {cell(t_failed, 1e6, 0) if len(t_failed) else '-'} ({len(t_failed)}: a "
         "failed cable has no contacts to warm-start from, so every step is a cold solve); the failed "
         f"cable-steps take {t_failed.sum() / max(t_mesh.sum(), 1e-300) * pct:.0f} % of the mesh time.",

@@ -280,8 +280,8 @@ def report(now: dict, before: dict | None) -> str:
         f"{now['repeats']} interleaved repeats; CPU µs per call (thread time), median [IQR] over all calls; the ratio of a warm step is "
         "per repeat (median of 50 steps) / OpenSim's, median [IQR]; other rows / OpenSim's median.  "
         "Issue 10's goal: a warm step (`wrap` + `rate`) ≤ 1.5 x OpenSim's warm ellipsoid evaluation."
-        + (f"  *Before*: the same script on the tree at {before['commit']} (numpy contact model and walk), "
-           "run just before, with its own OpenSim timings." if before else ""),
+        + (f"  *Before*: the same script on the tree at {before['commit']} (`--json` of that run, on the same "
+           "machine at another time, so under another load), with its own OpenSim timings." if before else ""),
         "",
         head,
         "| --- | --- | --- |" + (" --- | --- |" if before else ""),
