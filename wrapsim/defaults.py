@@ -388,3 +388,10 @@ JOINT_NEWTON = True
 JOINT_NEWTON_MAX_ITERATIONS = 20
 #: Chains whose kernel arrays are kept between warm steps (one per list of obstacles in use).
 JOINT_CACHE_SIZE = 64
+
+
+# --- multiwatch --------------------------------------------------------------------------------
+#: Local variants of the shortest graph path a warm step over several meshes pulls taut every step
+#: (as GLOBAL_VARIANTS in cold solves): at the knee the graph's shortest path polished up to 0.9 %
+#: over such a variant, and a variant found only later is a jump (bench_multiwatch).
+MULTIWATCH_VARIANTS = 8

@@ -749,10 +749,10 @@ class _Solver:
         seed = tuple(seed)
         O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
         reach = L0 + float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0)) * (1.0 + defaults.WARM_LIPSCHITZ_RTOL)
-        if seed and warm.taut is not None and len(self.surfaces) == 1:
+        if seed and warm.taut is not None and self._watches():
             # A taut warm start (P = Q on edges: Newton's residual is degenerate there): the taut path
-            # again, or the straight segment once O-I clears the obstacle.
-            got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
+            # again, or the straight segment once O-I clears the obstacles.
+            got = self.settle((), O, I) if not self._segment_hits(O, I) else None
             got = got or self._shortest(warm, warm_start, O, I, reach)
             if got is not None and _continuous(got.length, L0, O0, I0, O, I):
                 if got.taut is not None:
@@ -808,13 +808,12 @@ class _Solver:
         step where another path is shorter, so the length changes by less than
         the step's bound.
         """
-        if len(self.surfaces) != 1 or self.surfaces[0].is_smooth_convex:
+        if not self._watches():
             return got
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         lag = defaults.WATCH_STEP_RTOL * step + defaults.WATCH_LENGTH_RTOL * got.length
-        if got.contacts and float(np.linalg.norm(I - O)) < got.length - lag and _segment_hit(
-                self.surfaces[0], O, I) < 0:
-            # O-I clears the bone (a contact pinned at an edge can outlive that): the straight segment
+        if got.contacts and float(np.linalg.norm(I - O)) < got.length - lag and not self._segment_hits(O, I):
+            # O-I clears the bones (a contact pinned at an edge can outlive that): the straight segment
             straight = self.settle((), O, I)
             if straight is not None:
                 self.diagnostics["shortcut"] = got.length - straight.length
@@ -830,13 +829,16 @@ class _Solver:
 
     def _shortest(self, warm: MeshWarmState, warm_start: WrapResult, O, I, below: float) -> _Settled | None:
         """The shortest graph path from O to I pulled taut and verified, if the graph path is
-        shorter than ``below`` (see :meth:`_watch`); None otherwise or off one non-convex mesh.
+        shorter than ``below`` (see :meth:`_watch`); None otherwise or where no watch runs
+        (:meth:`_watches`).  Over several meshes the graph is their union's (as the cold solve's).
 
         Keeps the distance field in ``self.field`` (handed on in the warm state).
         """
-        if len(self.surfaces) != 1 or self.surfaces[0].is_smooth_convex:
+        if not self._watches():
             return None
-        graph = graph_of(self.surfaces[0])
+        graph, offsets = self._graph()
+        if len(self.surfaces) > 1:
+            return self._shortest_over_several(graph, offsets, warm, O, I)
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         field = warm.field
         moved = 0.0
@@ -866,12 +868,54 @@ class _Solver:
             again = reroute(graph, O, I, previous.nodes)  # the last taut path's nodes: a variant kept warm
             if again is not None:
                 candidates.append(again)
+        return self._tautest(graph, offsets, candidates, O, I)
+
+    def _tautest(self, graph, offsets, candidates, O, I) -> _Settled | None:
+        """The shortest of the graph paths ``candidates`` pulled taut that verifies, or None."""
         taut = sorted((polish(graph, O, I, c) for c in candidates), key=lambda c: c.length)
         for cand in taut:
-            got = self._taut_path(cand, O=O, I=I)
+            got = self._taut_path(cand, offsets, O=O, I=I)
             if got is not None:
                 return got
         return None
+
+    def _shortest_over_several(self, graph, offsets, warm: MeshWarmState, O, I) -> _Settled | None:
+        """:meth:`_shortest` over several meshes: the cold solve's candidates every step.
+
+        Over two bones the shortest graph path is often not the one that pulls taut shortest
+        (the Steiner zigzag ranks paths by their discretization; measured at the knee: the graph's
+        shortest path polished 0.9 % over a local variant 0.1 % longer in the graph), and a
+        variant the warm step misses is taken later by a jump.  So each step pulls taut the
+        shortest graph path and its local variants (as :meth:`cold` does), with the last taut
+        path's nodes rerouted to the new endpoints: cold and warm results then agree.
+        """
+        candidates = [c for c in cable_candidates(graph, O, I, count=1, variants=defaults.MULTIWATCH_VARIANTS)
+                      if c.contacts]
+        if candidates:
+            self.diagnostics["watch"] = candidates[0].length
+        previous = warm.taut
+        if previous is not None and not any(np.array_equal(c.nodes, previous.nodes) for c in candidates):
+            again = reroute(graph, O, I, previous.nodes)
+            if again is not None:
+                candidates.append(again)
+        return self._tautest(graph, offsets, candidates, O, I)
+
+    def _watches(self) -> bool:
+        """Whether warm steps compare their path with the shortest graph path (:meth:`_watch`): on one
+        mesh unless it is smooth and convex (one locally shortest path per side), over several meshes
+        always (a cable's branches over two bodies can swap, convex or not)."""
+        return len(self.surfaces) > 1 or not self.surfaces[0].is_smooth_convex
+
+    def _graph(self):
+        """The global stage's visibility graph over the surfaces, and where each surface's faces
+        start in it: the surface's own graph on one mesh, their union's over several."""
+        if len(self.surfaces) == 1:
+            return graph_of(self.surfaces[0]), (0,)
+        return union_graph_of(self.surfaces)
+
+    def _segment_hits(self, O, I) -> bool:
+        """Whether the segment O-I meets a face of any surface."""
+        return any(_segment_hit(s, O, I) >= 0 for s in self.surfaces)
 
     def _follow(self, contacts, L, O0, I0, O, I, k0: int, n: int):
         """Sub-steps k0 + 1 .. n of n from (O0, I0) to (O, I), from ``contacts`` (length L at sub-step k0).
@@ -1071,11 +1115,15 @@ class _Solver:
         """The global stage on one surface: its candidates pulled taut, shortest first; the shortest
         that verifies becomes ``self._taut``.  Returns up to ``GLOBAL_STARTS`` of them from that one on
         (Newton starts)."""
-        graph = graph_of(surface)
+        return self._taut_starts(graph_of(surface), (0,), O, I)
+
+    def _taut_starts(self, graph, offsets, O, I) -> list:
+        """:meth:`_global_taut` on a graph over the surfaces (a union graph: ``offsets`` as in
+        :meth:`_taut_path`): the shortest graph path and its local variants pulled taut."""
         cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS, variants=defaults.GLOBAL_VARIANTS)
         taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
         for k, cand in enumerate(taut):  # the shortest that verifies is the taut path
-            path = self._taut_path(cand)
+            path = self._taut_path(cand, offsets)
             if path is not None:
                 self._taut = path
                 return taut[k:k + defaults.GLOBAL_STARTS]
@@ -1124,15 +1172,10 @@ class _Solver:
                     yield "crossing", tuple(crossing)
             return
         # The global stage over all the meshes at once (one visibility graph over their union: its free
-        # moves also run from one mesh to the next); its taut paths bound the answer as on one mesh.
+        # moves also run from one mesh to the next); its taut paths, local variants included, bound the
+        # answer as on one mesh (a warm step's watch compares with them: cold and warm results agree).
         graph, offsets = union_graph_of(surfaces)
-        taut = sorted((polish(graph, O, I, c) for c in cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
-                       if c.contacts), key=lambda c: c.length)
-        for cand in taut:
-            path = self._taut_path(cand, offsets)
-            if path is not None and (self._taut is None or path.length < self._taut.length):
-                self._taut = path
-        for cand in taut:
+        for cand in self._taut_starts(graph, offsets, O, I):
             yield "global", _candidate_contacts(cand, offsets)
         crossing = crossing_chain()
         if crossing:
