@@ -637,44 +637,109 @@ def _taut_parameters(O, I, A, U, t, movable, scale):
     couples neighbours only: with unit pieces u_j of lengths n_j and
     H_j = (1 - u_j u_j^T) / n_j, the diagonal is U_i^T (H_i + H_{i+1}) U_i and
     the coupling of i and i + 1 is -U_i^T H_{i+1} U_{i+1}.  Parameters at a
-    bound whose gradient pushes outwards are held there.
+    bound whose gradient pushes outwards are held there.  Compiled
+    (:func:`_taut_kernel`): the Newton system is tridiagonal.
     """
-    t = t.copy()
-    is_movable = np.zeros(len(t), bool)
+    is_movable = np.zeros(len(t), np.bool_)
     is_movable[movable] = True
+    return _taut_kernel(np.ascontiguousarray(O, np.float64), np.ascontiguousarray(I, np.float64),
+                        np.ascontiguousarray(A, np.float64), np.ascontiguousarray(U, np.float64),
+                        np.array(t, np.float64), is_movable, float(scale), defaults.GLOBAL_POLISH_ITERATIONS,
+                        defaults.GLOBAL_POLISH_HALVINGS * 4, defaults.GLOBAL_POLISH_RTOL)
+
+
+@kernel
+def _taut_length(O, I, A, U, t, n):  # pragma: no cover - compiled
+    """The polyline's piece lengths into n (k + 1) and their sum (each at least n's floor, n[0] on entry)."""
+    k = t.shape[0]
+    floor = n[0]
+    total = 0.0
+    for j in range(k + 1):
+        s = 0.0
+        for c in range(3):
+            a = O[c] if j == 0 else A[j - 1, c] + t[j - 1] * U[j - 1, c]
+            b = I[c] if j == k else A[j, c] + t[j] * U[j, c]
+            s += (b - a) * (b - a)
+        n[j] = max(np.sqrt(s), floor)
+        total += n[j]
+    return total
+
+
+@kernel
+def _taut_kernel(O, I, A, U, t, movable, scale, iterations, halvings, rtol):  # pragma: no cover - compiled
+    """:func:`_taut_parameters`' projected Newton: Thomas elimination on the free parameters."""
+    k = t.shape[0]
     floor = 1e-12 * scale
-
-    def evaluate(t):
-        X = np.concatenate([O[None], A + t[:, None] * U, I[None]])
-        d = np.diff(X, axis=0)
-        n = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), floor)
-        return X, d, n
-
-    X, d, n = evaluate(t)
-    L = float(n.sum())
-    for _ in range(defaults.GLOBAL_POLISH_ITERATIONS):
-        u = d / n[:, None]
-        grad = np.einsum("ij,ij->i", u[:-1] - u[1:], U)
-        UU = np.einsum("ij,ij->i", U, U)
-        uU_in, uU_out = np.einsum("ij,ij->i", u[:-1], U), np.einsum("ij,ij->i", u[1:], U)
-        diag = (UU - uU_in ** 2) / n[:-1] + (UU - uU_out ** 2) / n[1:]
-        off = -(np.einsum("ij,ij->i", U[:-1], U[1:]) - uU_out[:-1] * uU_in[1:]) / n[1:-1]
-        free = is_movable & ~((t <= 0.0) & (grad > 0.0)) & ~((t >= 1.0) & (grad < 0.0))
-        idx = np.flatnonzero(free)
-        if len(idx) == 0:
+    n = np.empty(k + 1)
+    nt = np.empty(k + 1)
+    u = np.empty((k + 1, 3))
+    grad = np.empty(k)
+    diag = np.empty(k)
+    off = np.zeros(max(k - 1, 1))
+    free = np.empty(k, np.int64)
+    sub = np.empty(k)
+    rhs = np.empty(k)
+    step = np.empty(k)
+    trial = t.copy()
+    n[0] = floor
+    L = _taut_length(O, I, A, U, t, n)
+    for _ in range(iterations):
+        for j in range(k + 1):  # unit pieces
+            for c in range(3):
+                a = O[c] if j == 0 else A[j - 1, c] + t[j - 1] * U[j - 1, c]
+                b = I[c] if j == k else A[j, c] + t[j] * U[j, c]
+                u[j, c] = (b - a) / n[j]
+        m = 0
+        big = 0.0
+        for i in range(k):
+            UU = U[i, 0] * U[i, 0] + U[i, 1] * U[i, 1] + U[i, 2] * U[i, 2]
+            uin = u[i, 0] * U[i, 0] + u[i, 1] * U[i, 1] + u[i, 2] * U[i, 2]
+            uout = u[i + 1, 0] * U[i, 0] + u[i + 1, 1] * U[i, 1] + u[i + 1, 2] * U[i, 2]
+            grad[i] = ((u[i, 0] - u[i + 1, 0]) * U[i, 0] + (u[i, 1] - u[i + 1, 1]) * U[i, 1]
+                       + (u[i, 2] - u[i + 1, 2]) * U[i, 2])  # the difference first, as it vanishes
+            diag[i] = (UU - uin * uin) / n[i] + (UU - uout * uout) / n[i + 1]
+            if i + 1 < k:
+                UU1 = U[i, 0] * U[i + 1, 0] + U[i, 1] * U[i + 1, 1] + U[i, 2] * U[i + 1, 2]
+                uin1 = u[i + 1, 0] * U[i + 1, 0] + u[i + 1, 1] * U[i + 1, 1] + u[i + 1, 2] * U[i + 1, 2]
+                off[i] = -(UU1 - uout * uin1) / n[i + 1]
+            if movable[i] and not (t[i] <= 0.0 and grad[i] > 0.0) and not (t[i] >= 1.0 and grad[i] < 0.0):
+                free[m] = i
+                m += 1
+                big = max(big, diag[i])
+        if m == 0:
             break
-        H = np.diag(diag) + np.diag(off, 1) + np.diag(off, -1)
-        H = H[np.ix_(idx, idx)] + np.eye(len(idx)) * (1e-12 * max(float(diag[idx].max()), 1e-300))
-        try:
-            step = np.linalg.solve(H, grad[idx])
-        except np.linalg.LinAlgError:
-            step = grad[idx] / np.maximum(diag[idx], 1e-300)
-        alpha, moved = 1.0, False
-        for _ in range(defaults.GLOBAL_POLISH_HALVINGS * 4):
-            trial = t.copy()
-            trial[idx] = np.clip(t[idx] - alpha * step, 0.0, 1.0)
-            Xt, dt, nt = evaluate(trial)
-            Lt = float(nt.sum())
+        reg = 1e-12 * max(big, 1e-300)
+        ok = True  # Thomas elimination of the free parameters' tridiagonal system
+        for j in range(m):
+            i = free[j]
+            d = diag[i] + reg
+            r = grad[i]
+            if j > 0 and free[j - 1] == i - 1:
+                o = off[i - 1]
+                d -= o * sub[j - 1]
+                r -= o * rhs[j - 1]
+            if not d > 0.0:
+                ok = False
+                break
+            sub[j] = off[i] / d if (j + 1 < m and free[j + 1] == i + 1) else 0.0
+            rhs[j] = r / d
+        if ok:
+            for j in range(m - 1, -1, -1):
+                step[j] = rhs[j] - (sub[j] * step[j + 1] if j + 1 < m else 0.0)
+        else:
+            for j in range(m):
+                step[j] = grad[free[j]] / max(diag[free[j]], 1e-300)
+        alpha = 1.0
+        moved = False
+        Lt = L
+        for _ in range(halvings):
+            for i in range(k):
+                trial[i] = t[i]
+            for j in range(m):
+                i = free[j]
+                trial[i] = min(max(t[i] - alpha * step[j], 0.0), 1.0)
+            nt[0] = floor
+            Lt = _taut_length(O, I, A, U, trial, nt)
             if Lt < L:
                 moved = True
                 break
@@ -682,8 +747,12 @@ def _taut_parameters(O, I, A, U, t, movable, scale):
         if not moved:
             break
         gain = L - Lt
-        t, X, d, n, L = trial, Xt, dt, nt, Lt
-        if gain <= defaults.GLOBAL_POLISH_RTOL * L:
+        for i in range(k):
+            t[i] = trial[i]
+        for j in range(k + 1):
+            n[j] = nt[j]
+        L = Lt
+        if gain <= rtol * L:
             break
     return t
 
@@ -859,6 +928,51 @@ def field_path(graph: VisibilityGraph, field: DistanceField, Y: Any, found: tupl
         inner = inner[::-1]
     O, I = (Y, field.source) if field.at_insertion else (field.source, Y)
     return _candidate(graph, O, I, inner, float(np.linalg.norm(I - O)))
+
+
+def field_variants(graph: VisibilityGraph, field: DistanceField, Y: Any, variants: int) -> list[Candidate]:
+    """The shortest graph path between Y and the field's source and up to ``variants`` local
+    variants of it, shortest first: :func:`cable_candidates` (``count=1``) with the distances from
+    the source read from its field instead of searched again.
+
+    Only what lies within ``GLOBAL_VARIANT_EXCESS`` of the optimum is searched (the variants'
+    window): a path through the free move from Y to x is at least ``|Y - x| + field.dist[x]``, so
+    the moves above that window are not tested, and the search from Y stops there.  A warm step
+    whose other endpoint stays put (its field kept in the warm state) pays one bounded search.
+    """
+    g = graph
+    Y = _point("Y", Y)
+    X = field.source
+    O, I = (Y, X) if field.at_insertion else (X, Y)
+    chord = float(np.linalg.norm(I - O))
+    if chord == 0.0 or segments_clear(g.V, g.F, g.centroids, g.radii, O[None], I[None])[0]:
+        return [Candidate(chord, (), (), np.array([O, I]))]
+    found = field_bound(g, field, Y)
+    if found is None:
+        return []
+    excess = defaults.GLOBAL_VARIANT_EXCESS
+    moves = _FreeMoves(g, Y)
+    through = moves.length + field.dist[moves.nodes]
+    moves.state[(moves.state == 0) & ~(through <= (1.0 + excess) * found[0])] = -1
+    moves.check_all()
+    src, length = moves.usable(verified=True)
+    ends = np.flatnonzero((field.pred < 0) & np.isfinite(field.dist))  # the nodes the source sees
+    if len(src) == 0 or len(ends) == 0:
+        return []
+    d_y, p_y, best, last = bounded_dijkstra(g.indptr, g.indices, g.data, src, length, ends, field.dist[ends],
+                                            excess)
+    if last < 0:
+        return []
+    if field.at_insertion:  # Y = O: the search runs from O
+        d_o, p_o, d_i, p_i = d_y, p_y, field.dist, field.pred
+        path = _chain(last, p_o)[::-1]
+    else:
+        d_o, p_o, d_i, p_i = field.dist, field.pred, d_y, p_y
+        path = _chain(last, p_i)
+    out = [_candidate(g, O, I, path, chord)]
+    if variants:
+        out += _variants(g, O, I, path, d_o + d_i, p_o, p_i, best, chord, variants)
+    return sorted(out, key=lambda c: c.length)
 
 
 def reroute(graph: VisibilityGraph, O: Any, I: Any, nodes: Any) -> Candidate | None:

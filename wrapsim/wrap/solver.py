@@ -39,7 +39,8 @@ from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, union_graph_of
-from .global_stage import cable_candidates, distance_field, field_bound, field_path, inside, reroute, polish
+from .global_stage import (cable_candidates, distance_field, field_bound, field_path, field_variants, inside,
+                           polish, reroute)
 from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
@@ -838,7 +839,7 @@ class _Solver:
             return None
         graph, offsets = self._graph()
         if len(self.surfaces) > 1:
-            return self._shortest_over_several(graph, offsets, warm, O, I)
+            return self._shortest_over_several(graph, offsets, warm, warm_start, O, I)
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         field = warm.field
         moved = 0.0
@@ -879,7 +880,8 @@ class _Solver:
                 return got
         return None
 
-    def _shortest_over_several(self, graph, offsets, warm: MeshWarmState, O, I) -> _Settled | None:
+    def _shortest_over_several(self, graph, offsets, warm: MeshWarmState, warm_start: WrapResult, O, I
+                               ) -> _Settled | None:
         """:meth:`_shortest` over several meshes: the cold solve's candidates every step.
 
         Over two bones the shortest graph path is often not the one that pulls taut shortest
@@ -887,18 +889,33 @@ class _Solver:
         shortest path polished 0.9 % over a local variant 0.1 % longer in the graph), and a
         variant the warm step misses is taken later by a jump.  So each step pulls taut the
         shortest graph path and its local variants (as :meth:`cold` does), with the last taut
-        path's nodes rerouted to the new endpoints: cold and warm results then agree.
+        path's nodes rerouted to the new endpoints: cold and warm results then agree.  While one
+        endpoint stays put, its distance field (built once, kept in the warm state) spares half
+        of the search (:func:`~wrapsim.wrap.global_stage.field_variants`).
         """
-        candidates = [c for c in cable_candidates(graph, O, I, count=1, variants=defaults.MULTIWATCH_VARIANTS)
-                      if c.contacts]
+        n = defaults.MULTIWATCH_VARIANTS
+        field = warm.field
+        if field is not None and not np.array_equal(I if field.at_insertion else O, field.source):
+            field = None
+        if field is None:
+            still_o, still_i = np.array_equal(O, warm_start.origin), np.array_equal(I, warm_start.insertion)
+            if still_o != still_i:  # one endpoint moves: a field of the other (kept while it stays)
+                field = distance_field(graph, I if still_i else O, at_insertion=still_i)
+                self.diagnostics["watch_field"] = "I" if still_i else "O"
+        if field is not None:
+            self.field = field
+            candidates = field_variants(graph, field, O if field.at_insertion else I, n)
+        else:
+            candidates = cable_candidates(graph, O, I, count=1, variants=n)
+        candidates = [c for c in candidates if c.contacts]
         if candidates:
             self.diagnostics["watch"] = candidates[0].length
         previous = warm.taut
-        if previous is not None and not any(np.array_equal(c.nodes, previous.nodes) for c in candidates):
+        if previous is not None:
             again = reroute(graph, O, I, previous.nodes)
             if again is not None:
                 candidates.append(again)
-        return self._tautest(graph, offsets, candidates, O, I)
+        return self._tautest(graph, offsets, _distinct_edges(graph, candidates), O, I)
 
     def _watches(self) -> bool:
         """Whether warm steps compare their path with the shortest graph path (:meth:`_watch`): on one
@@ -1186,6 +1203,19 @@ class _Solver:
                 chained.append(Contact(c.obstacle, m.P, m.Q))
             yield "marching", tuple(chained)
             yield "crossing", tuple(crossing)
+
+
+def _distinct_edges(graph, candidates) -> list:
+    """The candidates through distinct sequences of mesh edges (the first of each): pulled taut
+    (:func:`~wrapsim.wrap.global_stage.polish`, each node sliding along its edge) those through the
+    same edges give the same path, whichever Steiner points they passed."""
+    seen, out = set(), []
+    for c in candidates:
+        key = graph.node_ends[np.asarray(c.nodes, np.int64)].tobytes()
+        if key not in seen:
+            seen.add(key)
+            out.append(c)
+    return out
 
 
 def _candidate_contacts(candidate, offsets=(0,)) -> tuple[Contact, ...]:
