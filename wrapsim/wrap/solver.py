@@ -838,7 +838,7 @@ class _Solver:
         if not self._watches():
             return None
         graph, offsets = self._graph()
-        if len(self.surfaces) > 1:
+        if len(self.surfaces) > 1 and not all(s.is_smooth_convex for s in self.surfaces):
             return self._shortest_over_several(graph, offsets, warm, warm_start, O, I)
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         field = warm.field
