@@ -162,3 +162,23 @@ def test_both_endpoints_moving_over_two_bones(knee):
     built = ["watch_field" in r.diagnostics for r in results[-4:]]
     assert built.count(True) <= 1 and results[-1].warm.field is not None
     assert np.array_equal(results[-1].warm.field.source, I)
+
+
+def test_contour_nodes_against_numpy(knee):
+    """The compiled contour (nodes whose faces are some facing the viewer, some not) against the
+    same rule written with numpy, from random viewpoints around the two bones."""
+    from wrapsim import defaults
+    from wrapsim.wrap.global_stage import _contour_nodes
+
+    graph, _ = union_graph_of(knee)
+    tol = defaults.GLOBAL_FACING_RTOL * graph.mean_edge_length
+    rng = np.random.default_rng(0)
+    lo, hi = graph.V.min(0) - 0.05, graph.V.max(0) + 0.05
+    for X in rng.uniform(lo, hi, size=(50, 3)):
+        h = np.einsum("fc,c->f", graph.face_normals, X) - graph.face_offsets
+        pad = graph.node_faces < 0
+        h_nodes = h[np.where(pad, 0, graph.node_faces)]
+        facing = np.where(pad, -np.inf, h_nodes).max(axis=1) >= -tol
+        away = np.where(pad, np.inf, h_nodes).min(axis=1) <= tol
+        assert np.array_equal(_contour_nodes(graph.node_faces, graph.face_normals, graph.face_offsets, X, tol),
+                              np.flatnonzero(facing & away))

@@ -343,11 +343,26 @@ def visibility_graph(V: Any, F: Any, *, edge_points: int | None = None) -> Visib
                            G.indices.astype(np.int64), G.data.astype(np.float64))
 
 
-def _contour_mask(facing: np.ndarray, pad: np.ndarray, tol: float) -> np.ndarray:
-    """Nodes on the contour: among their faces some face the viewer (>= -tol) and some do not (<= tol)."""
-    big = np.where(pad, -np.inf, facing)
-    small = np.where(pad, np.inf, facing)
-    return (big.max(axis=-1) >= -tol) & (small.min(axis=-1) <= tol)
+@kernel
+def _contour_nodes(node_faces, face_normals, face_offsets, X, tol):  # pragma: no cover - compiled
+    """The nodes on the contour seen from X: among their faces some face X (n . X - offset >= -tol)
+    and some do not (<= tol); one compiled pass over the nodes."""
+    n = node_faces.shape[0]
+    out = np.empty(n, np.int64)
+    count = 0
+    for i in range(n):
+        big, small = -np.inf, np.inf
+        for c in range(node_faces.shape[1]):
+            f = node_faces[i, c]
+            if f < 0:
+                continue
+            h = face_normals[f, 0] * X[0] + face_normals[f, 1] * X[1] + face_normals[f, 2] * X[2] - face_offsets[f]
+            big = max(big, h)
+            small = min(small, h)
+        if big >= -tol and small <= tol:
+            out[count] = i
+            count += 1
+    return out[:count]
 
 
 def _bridges(V, F, N_f, off, cen, rad, vertex_faces, h):
@@ -394,11 +409,8 @@ class _FreeMoves:
 
     def __init__(self, g: VisibilityGraph, X: np.ndarray):
         tol = defaults.GLOBAL_FACING_RTOL * g.mean_edge_length
-        facing = g.face_normals @ X - g.face_offsets
-        pad = g.node_faces < 0
-        fac = facing[np.where(pad, 0, g.node_faces)]
         self.g, self.X = g, X
-        self.nodes = np.flatnonzero(_contour_mask(fac, pad, tol))
+        self.nodes = _contour_nodes(g.node_faces, g.face_normals, g.face_offsets, X, tol)
         self.length = np.linalg.norm(g.nodes[self.nodes] - X, axis=1)
         self.state = np.zeros(len(self.nodes), np.int8)  # 0 unknown, 1 clear, -1 blocked or useless
         self.index = np.full(g.n_nodes, -1, np.int64)
@@ -885,7 +897,7 @@ def field_bound(graph: VisibilityGraph, field: DistanceField, Y: Any, below: flo
 
 @kernel
 def _field_candidates(nodes, dist, node_faces, face_normals, face_offsets, Y, below, tol):  # pragma: no cover
-    """The nodes on the contour seen from Y (as :func:`_contour_mask`) with |Y - x| + dist[x] < below,
+    """The nodes on the contour seen from Y (as :func:`_contour_nodes`) with |Y - x| + dist[x] < below,
     and those totals (compiled: one pass over the nodes)."""
     n = nodes.shape[0]
     out = np.empty(n, np.int64)
