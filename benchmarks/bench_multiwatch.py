@@ -22,8 +22,11 @@ Run from the repository root::
         [--order femur|tibia] [--endpoint origin|insertion] [--motions N] [--steps N] [--step M]
         [--no-bound]
 
-The default (seed 5, below, femur first, origin, 24 motions of up to 12 steps of 5 mm)
-is the figure of the session-3 closing note: 2 violations in 271 warm steps on main at 61536db.
+The default (seed 5, below, femur first, origin, 24 motions of up to 12 steps of 5 mm) measured
+on main at 61536db, before the watch ran over several meshes: 3 Lipschitz violations (-12.2,
+-8.1, -6.1 mm in 5 mm steps) and 34 warm results over the Steiner allowance in 230 warm steps
+(the session-3 closing note's one-off script, 2 violations in 271 steps, is not kept; with its
+cables, test_two_bones' HARD ones and 20 of seed 5, this motion rule gives 2 in 284).
 """
 
 from __future__ import annotations
