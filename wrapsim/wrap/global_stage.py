@@ -784,16 +784,38 @@ def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Cand
     what is left is where the path would leave the graph's edge sequence (at
     a vertex).
     """
-    g = graph
     O, I = _point("O", O), _point("I", I)
+    found = _polished(graph, O, I, candidate)
+    if found is None:
+        return candidate
+    return _candidate(graph, O, I, np.asarray(candidate.nodes, np.int64), float(np.linalg.norm(I - O)), found[1])
+
+
+def polished_in_order(graph: VisibilityGraph, O: Any, I: Any, candidates):
+    """The candidates pulled taut (:func:`polish`), shortest first, each built only when asked for
+    (a caller that takes the first one that verifies builds one or two)."""
+    O, I = _point("O", O), _point("I", I)
+    chord = float(np.linalg.norm(I - O))
+    ranked = []
+    for k, c in enumerate(candidates):
+        found = _polished(graph, O, I, c)
+        ranked.append((c.length if found is None else found[0], k, c, None if found is None else found[1]))
+    ranked.sort(key=lambda x: (x[0], x[1]))
+    for _, _, c, t in ranked:
+        yield c if t is None else _candidate(graph, O, I, np.asarray(c.nodes, np.int64), chord, t)
+
+
+def _polished(g: VisibilityGraph, O, I, candidate: Candidate):
+    """(length, edge parameters) of the candidate pulled taut (see :func:`polish`), or None when it
+    stays as it is."""
     inner = np.asarray(candidate.nodes, np.int64)
     if len(inner) == 0:
-        return candidate
+        return None
     ends = g.node_ends[inner]
     movable = np.flatnonzero(ends[:, 0] != ends[:, 1])
     t0 = g.node_t[inner].astype(np.float64)
     if len(movable) == 0:
-        return candidate
+        return None
     A = g.V[ends[:, 0]]
     U = g.V[ends[:, 1]] - A
     best = _taut_parameters(O, I, A, U, t0, movable, max(candidate.length, 1e-300))
@@ -806,11 +828,12 @@ def polish(graph: VisibilityGraph, O: Any, I: Any, candidate: Candidate) -> Cand
         X = _positions(g, inner[[0, -1]], t[[0, -1]])
         starts = X + (delta / np.maximum(np.linalg.norm([O, I] - X, axis=1), 1e-300))[:, None] * ([O, I] - X)
         if segments_clear(g.V, g.F, g.centroids, g.radii, starts, np.array([O, I])).all():
-            polished = _candidate(g, O, I, inner, chord, t)
-            if polished.length <= candidate.length:
-                return polished
+            pts = np.concatenate([O[None], _positions(g, inner, t), I[None]])
+            length = max(float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()), chord)  # as _candidate's
+            if length <= candidate.length:
+                return length, t
         step *= 0.5
-    return candidate
+    return None
 
 
 # --------------------------------------------------------------------------- warm steps: a per-step bound

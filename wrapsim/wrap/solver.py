@@ -40,7 +40,7 @@ from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, union_graph_of
 from .global_stage import (cable_candidates, distance_field, field_bound, field_path, field_variants, inside,
-                           polish, reroute)
+                           polish, polished_in_order, reroute)
 from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
@@ -888,8 +888,7 @@ class _Solver:
 
     def _tautest(self, graph, offsets, candidates, O, I) -> _Settled | None:
         """The shortest of the graph paths ``candidates`` pulled taut that verifies, or None."""
-        taut = sorted((polish(graph, O, I, c) for c in candidates), key=lambda c: c.length)
-        for cand in taut:
+        for cand in polished_in_order(graph, O, I, candidates):
             got = self._taut_path(cand, offsets, O=O, I=I)
             if got is not None:
                 return got
