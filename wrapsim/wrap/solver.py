@@ -750,8 +750,9 @@ class _Solver:
         followed to the end (a side switch between branches of equal length).
         None when the branch is lost: the caller then solves cold.
 
-        On one non-convex mesh every followed path is then compared with the
-        shortest graph path (:meth:`_watch`): a followed branch that has become
+        On one non-convex (or sharp) mesh, and over several meshes, every
+        followed path is then compared with the shortest graph path
+        (:meth:`_watch`, :meth:`_watches`): a followed branch that has become
         longer than another path is left for the shortest one as soon as it is
         (where their lengths meet), not when it ends.
         """
