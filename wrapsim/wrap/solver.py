@@ -39,15 +39,14 @@ from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, union_graph_of
-from .global_stage import (cable_candidates, distance_field, field_bound, field_path, field_variants, inside,
-                           polish, polished_in_order, reroute)
+from .global_stage import (cable_candidates, distance_field, field_bound, field_path, field_variants, polish,
+                           polished_in_order, reroute)
 from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
 from .marching import march
 from .silhouette import silhouette_starts
-from .verify import (clip_to_bounds, crossing_parameters, dip_allowance, face_spheres, free_segment_depth,
-                     nearest_faces, path_failure)
+from .verify import clip_to_bounds, crossing_parameters, dip_allowance, free_segment_depth, path_failure
 
 #: Names of the geodesic length interpolation; "hermite" is the old name of "gradient".
 LENGTH_METHODS = {"gradient": "gradient", "hermite": "gradient", "linear": "linear"}
@@ -145,12 +144,13 @@ class MeshWarmState:
         root): that graph path; the next warm step takes the taut path again
         instead of Newton, the shorter of the graph's shortest path and this
         one through the same nodes, both pulled taut.
-    packed : (faces, barys, previous, evals) or None
+    packed : (faces, barys, previous, evals, before) or None
         ``contacts`` and ``previous_contacts`` as the compiled warm step takes
-        them, and the chain's evaluation at ``contacts`` (read-only arrays,
-        set by that step): the next compiled step copies them instead of
-        packing the contacts again, and re-evaluates only what depends on the
-        endpoints (:func:`~wrapsim.wrap.chain.chain_ends`).  Not compared.
+        them, the chain's evaluation at ``contacts`` and the step's endpoints,
+        length and clearances (read-only arrays, set by that step): the next
+        compiled step copies them instead of packing the contacts again, and
+        re-evaluates only what depends on the endpoints
+        (:func:`~wrapsim.wrap.chain.chain_ends`).  Not compared.
     """
 
     surface_keys: tuple[str, ...]
@@ -344,12 +344,12 @@ def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_sta
     """The common warm step on one convex surface in one kernel (:mod:`wrapsim.wrap.warm_kernel`):
     the result, or why the Python path must take over (then it runs from the same inputs), or
     None where the kernel does not apply (row-cache mode)."""
-    model = model_of(surface)
-    if model.matrix_rows() is None:
+    step = warm_kernel.prepare(surface, opts)
+    if step is None:
         return None
-    step = warm_kernel.prepare(surface, model, opts)
-    state, previous, has_previous, seed_evals, faces, barys = _packed_warm(O, I, warm_start, warm)
-    out = step.run(state, previous, has_previous, seed_evals, warm.segment_hits[0], faces, barys)
+    before, previous, has_previous, seed_evals, faces, barys = _warm_arrays(warm_start, warm)
+    previous, faces, barys = previous.copy(), faces.copy(), barys.copy()  # the kernel writes them
+    out = step.run(O, I, before, previous, has_previous, seed_evals, warm.segment_hits[0], faces, barys)
     if isinstance(out, str):
         return out
     evals, inputs, geodesics, result, iresult = out
@@ -358,117 +358,163 @@ def _compiled_warm_step(surface: Surface, O: np.ndarray, I: np.ndarray, warm_sta
                             result.tolist(), iresult.tolist(), result, start)
 
 
-def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.ndarray, warm_starts, options: dict
-                        ) -> list[WrapResult | None] | None:
+class CompiledSteps:
+    """The warm steps of a batch that one kernel call solved (:func:`compiled_warm_steps`).
+
+    It keeps the kernel's read-only arrays; cable k's :class:`WrapResult` is
+    built only when asked for (:meth:`result`), and the next batch step reads
+    its warm start from the arrays directly (:meth:`warm_arrays`), so a batch
+    whose cables nobody looks at one by one creates no per-cable objects.
+
+    Attributes
+    ----------
+    done : (N,) bool
+        The cables the kernel solved; the others are the Python path's.
+    lengths : (N,) float
+        Path lengths of the done cables (other rows undefined).
+    in_contact : (N,) bool
+        Done cables whose path touches the surface (the others are the segment O-I).
+    directions : ((N, 3), (N, 3)) float
+        e_O and e_I (:attr:`WrapResult.directions`) of the cables ``in_contact`` (other rows undefined).
+    """
+
+    def __init__(self, key: str, origins, insertions, faces, barys, previous, evals, inputs, geodesics, results,
+                 iresults, bounds: list, done, seconds: float):
+        self.key, self.origins, self.insertions = key, origins, insertions
+        self._arrays = (faces, barys, previous, evals, inputs, geodesics, results, iresults)
+        self._bounds, self._seconds = bounds, seconds
+        self.done = done
+        self.in_contact = done & (iresults[:, warm_kernel.IR_CODE] == warm_kernel.OK) & (np.diff(bounds) > 0)
+        self.lengths = results[:, warm_kernel.R_LENGTH]
+        self.directions = (results[:, warm_kernel.R_EO:warm_kernel.R_EO + 3],
+                           results[:, warm_kernel.R_EI:warm_kernel.R_EI + 3])
+
+    def result(self, k: int) -> WrapResult:
+        """Cable k's result (a done cable), as :func:`wrapsim.wrap` gives it; its ``seconds`` is its
+        share of the batch's packing and kernel call."""
+        faces, barys, previous, evals, inputs, geodesics, results, iresults = self._arrays
+        a, b = self._bounds[k], self._bounds[k + 1]
+        return _compiled_result(self.key, self.origins[k], self.insertions[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
+                                previous[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], results[k].tolist(),
+                                iresults[k].tolist(), results[k], 0.0, self._seconds)
+
+    def warm_arrays(self, k: int) -> tuple:
+        """Cable k's warm start for the next step, as :func:`_warm_arrays` makes it from the result,
+        and the face its segment O-I met (a done cable)."""
+        faces, barys, previous, evals, inputs, geodesics, results, iresults = self._arrays
+        hit = int(iresults[k, warm_kernel.IR_HIT])
+        before = results[k, :warm_kernel.B_SIZE]
+        if not self.in_contact[k]:
+            return (before, _NO_POINTS, False, None, _NO_FACES, _NO_POINTS), hit
+        a, b = self._bounds[k], self._bounds[k + 1]
+        return (before, previous[2 * a:2 * b], True, evals[a:b], faces[2 * a:2 * b], barys[2 * a:2 * b]), hit
+
+
+_NO_FACES = np.zeros(0, np.int64)
+_NO_POINTS = np.zeros((0, 3))
+for _a in (_NO_FACES, _NO_POINTS):
+    _a.setflags(write=False)
+
+
+def compiled_warm_steps(surface: Surface, origins: np.ndarray, insertions: np.ndarray, warm_starts, options: dict,
+                        previous: CompiledSteps | None = None) -> CompiledSteps | None:
     """The warm steps of many cables on one convex surface in one kernel call
-    (:func:`wrapsim.wrap.warm_kernel.warm_steps_kernel`): per cable its result, or None where the
-    Python path must take over (a cable without contacts to follow, or anything but the plain case).
-    None when the kernel does not apply (not one convex surface in matrix mode, bad options: the
-    per-cable calls then say what is wrong)."""
+    (:func:`wrapsim.wrap.warm_kernel.warm_steps_kernel`): the cables it solved, or None when the kernel
+    does not apply (not one convex surface in matrix mode, bad options: the per-cable calls then say
+    what is wrong).  A cable it does not solve (no contacts to follow, or anything but the plain
+    case) is the Python path's.
+
+    ``warm_starts[k]`` is cable k's warm start (a WrapResult or None); where ``previous`` (the last
+    step's compiled steps) solved cable k, its arrays are read instead (``warm_starts[k]`` is not).
+    """
     start = time.perf_counter()
     try:
         opts = MeshOptions.from_options(options)
     except InputError:
         return None
-    model = model_of(surface)
-    if not surface.is_smooth_convex or model.matrix_rows() is None:
+    step = warm_kernel.prepare(surface, opts) if surface.is_smooth_convex else None
+    if step is None:
         return None
     key = surface.content_hash
     n = len(origins)
+    reuse = previous.done if previous is not None and previous.key == key and len(previous.done) == n else None
     alive = np.zeros(n, np.bool_)
     has_previous = np.zeros(n, np.bool_)
-    hits = np.full(n, -1, np.int64)
     has_seed = np.zeros(n, np.bool_)
-    starts, face_list, bary_list, previous_list, seed_list, before_rows = [0], [], [], [], [], []
-    for k in range(n):  # the warm starts packed for the kernel in one go (solver._packed_warm per cable)
-        w = warm_starts[k]
-        warm = w.warm if isinstance(w, WrapResult) else None
-        if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
-            starts.append(starts[-1])
-            continue
-        seed = warm.contacts
-        m = len(seed)
-        for c in seed:
-            face_list += (c.P[0], c.Q[0])
-            bary_list += (c.P[1], c.Q[1])
-        before = warm.previous_contacts
+    hits = np.full(n, -1, np.int64)
+    befores = np.zeros((n, warm_kernel.B_SIZE))
+    starts, pieces = [0], []
+    for k in range(n):  # the warm starts packed for the kernel in one go
+        if reuse is not None and reuse[k]:
+            arrays, hits[k] = previous.warm_arrays(k)
+        else:
+            w = warm_starts[k]
+            warm = w.warm if isinstance(w, WrapResult) else None
+            if not isinstance(warm, MeshWarmState) or warm.surface_keys != (key,) or warm.contacts is None:
+                starts.append(starts[-1])
+                continue
+            arrays, hits[k] = _warm_arrays(w, warm), warm.segment_hits[0]
+        before, previous_k, has_previous[k], seed_evals, faces, barys = arrays
+        m = len(faces) // 2
+        has_seed[k] = seed_evals is not None
+        pieces.append((faces, barys, previous_k, seed_evals if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE))))
         alive[k] = True
-        has_previous[k] = before is not None and len(before) == 2 * m
-        previous_list.extend(before if has_previous[k] else (_ZERO3,) * (2 * m))
-        has_seed[k] = warm.packed is not None
-        seed_list.append(warm.packed[3] if has_seed[k] else np.zeros((m, warm_kernel.OUT_SIZE)))
-        hits[k] = warm.segment_hits[0]
-        before_rows.append((k, w.origin, w.insertion, w.length, *warm.clearance[0]))
+        befores[k] = before
         starts.append(starts[-1] + m)
-    if not before_rows:
-        return [None] * n
-    states = np.zeros((n, warm_kernel.S_SIZE))
-    states[:, warm_kernel.S_O:warm_kernel.S_O + 3] = origins
-    states[:, warm_kernel.S_I:warm_kernel.S_I + 3] = insertions
-    rows_k = [row[0] for row in before_rows]
-    states[rows_k, warm_kernel.S_O0:warm_kernel.S_O0 + 3] = [row[1] for row in before_rows]
-    states[rows_k, warm_kernel.S_I0:warm_kernel.S_I0 + 3] = [row[2] for row in before_rows]
-    states[rows_k, warm_kernel.S_L0] = [row[3] for row in before_rows]
-    states[rows_k, warm_kernel.S_CLEAR] = [row[4] for row in before_rows]
-    states[rows_k, warm_kernel.S_CLEAR + 1] = [row[5] for row in before_rows]
-    faces = np.array(face_list, np.int64)
-    barys = np.array(bary_list, np.float64).reshape(len(face_list), 3)
-    previous = np.array(previous_list, np.float64).reshape(len(face_list), 3)
-    seed_evals = np.concatenate(seed_list)
+    if not pieces:
+        return None
+    faces, barys, previous_points, seed_evals = (np.concatenate(parts) for parts in zip(*pieces))
     seed_evals.setflags(write=False)
-    step = warm_kernel.prepare(surface, model, opts)
     starts = np.array(starts, np.int64)
-    evals, inputs, geodesics, results, iresults = step.run_many(alive, states, previous, has_previous, seed_evals,
-                                                                has_seed, hits, starts, faces, barys)
-    share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel
+    evals, inputs, geodesics, results, iresults = step.run_many(alive, origins, insertions, befores, previous_points,
+                                                                has_previous, seed_evals, has_seed, hits, starts,
+                                                                faces, barys)
     origins, insertions = origins.copy(), insertions.copy()  # the results' endpoints: read-only rows of these
-    for a in (faces, barys, previous, evals, inputs, geodesics, results, origins, insertions):
+    for a in (faces, barys, previous_points, evals, inputs, geodesics, results, iresults, origins, insertions):
         a.setflags(write=False)
-    codes = iresults[:, warm_kernel.IR_CODE].tolist()
-    rows, irows = results.tolist(), iresults.tolist()
-    out: list[WrapResult | None] = []
-    bounds = starts.tolist()
-    for k in range(n):
-        a, b = bounds[k], bounds[k + 1]
-        if not alive[k] or codes[k] != warm_kernel.OK:
-            out.append(None)
-            continue
-        out.append(_compiled_result(key, origins[k], insertions[k], faces[2 * a:2 * b], barys[2 * a:2 * b],
-                                    previous[2 * a:2 * b], evals[a:b], inputs[a:b], geodesics[a:b], rows[k], irows[k],
-                                    results[k], time.perf_counter() - share))
-    return out
+    codes = iresults[:, warm_kernel.IR_CODE]
+    done = alive & ((codes == warm_kernel.OK) | (codes == warm_kernel.LIFTED))
+    share = (time.perf_counter() - start) / n  # each cable's share of the packing and the kernel (its "seconds")
+    return CompiledSteps(key, origins, insertions, faces, barys, previous_points, evals, inputs, geodesics, results,
+                         iresults, starts.tolist(), done, share)
 
 
-_ZERO3 = np.zeros(3)
-
-
-def _packed_warm(O, I, warm_start: WrapResult, warm: MeshWarmState):
-    """The warm start as the warm-step kernel takes it: (state, previous, has_previous, seed_evals,
-    faces, barys); ``seed_evals`` is None unless the warm start was a compiled step."""
-    state = np.concatenate((O, I, warm_start.origin, warm_start.insertion, (warm_start.length,), warm.clearance[0]))
+def _warm_arrays(warm_start: WrapResult, warm: MeshWarmState):
+    """The warm start as the warm-step kernel takes it: (before, previous, has_previous, seed_evals,
+    faces, barys).  A compiled step's own read-only arrays when it was one (``MeshWarmState.packed``),
+    else made from the contacts (``seed_evals`` None)."""
     packed = warm.packed
-    if packed is not None:  # the last compiled step's own arrays (read-only): copies, as the kernel writes them
-        return state, packed[2].copy(), True, packed[3], packed[0].copy(), packed[1].copy()
+    if packed is not None:
+        faces, barys, previous, evals, before = packed
+        return before, previous, True, evals, faces, barys
+    before = np.array((*warm_start.origin.tolist(), *warm_start.insertion.tolist(), warm_start.length,
+                       *warm.clearance[0]))
+    before.setflags(write=False)  # as a compiled step's: one compiled signature
     seed = warm.contacts
     m = len(seed)
     faces = np.array([p[0] for c in seed for p in (c.P, c.Q)], np.int64)
     barys = np.array([p[1] for c in seed for p in (c.P, c.Q)], np.float64).reshape(2 * m, 3)
-    before = warm.previous_contacts
-    has_previous = before is not None and len(before) == 2 * m
-    previous = np.array(before, np.float64) if has_previous else np.zeros((2 * m, 3))
-    return state, previous, has_previous, None, faces, barys
+    previous = warm.previous_contacts
+    has_previous = previous is not None and len(previous) == 2 * m
+    previous = np.array(previous, np.float64) if has_previous else np.zeros((2 * m, 3))
+    return before, previous, has_previous, None, faces, barys
 
 
 def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geodesics, r: list, ir: list, result,
-                     start: float) -> WrapResult:
+                     start: float, seconds: float | None = None) -> WrapResult:
     """The :class:`WrapResult` of one cable's compiled warm step (read-only kernel output), as
     :func:`wrap_meshes`'s Python path builds it for the same path; its segments and residual are
-    built when first read (:func:`_compiled_segments`)."""
+    built when first read (:func:`_compiled_segments`).  ``diagnostics["seconds"]`` is ``seconds``,
+    or the time since ``start``."""
     clearance = ((r[warm_kernel.R_CLEAR], r[warm_kernel.R_CLEAR + 1]),)
-    if not len(evals):  # still straight
+    lifted = ir[warm_kernel.IR_CODE] == warm_kernel.LIFTED
+    if not len(evals) or lifted:  # still straight, or the one contact lifted off
         warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], (), None)
-        return straight_result(O, I, {"fallbacks": [], "newton_iterations": [], "seconds": time.perf_counter() - start},
-                               warm_out)
+        diagnostics = {"fallbacks": [], "newton_iterations": [ir[warm_kernel.IR_ITERATIONS]] if lifted else []}
+        if lifted and ir[warm_kernel.IR_STALLED]:
+            diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
+        diagnostics["seconds"] = time.perf_counter() - start if seconds is None else seconds
+        return straight_result(O, I, diagnostics, warm_out, (Event.LIFT_OFF,) if lifted else ())
     face_list = faces.tolist()
     contacts = tuple(Contact._unchecked(0, (face_list[2 * j], barys[2 * j]), (face_list[2 * j + 1], barys[2 * j + 1]))
                      for j in range(len(evals)))
@@ -476,8 +522,9 @@ def _compiled_result(key: str, O, I, faces, barys, previous, evals, inputs, geod
     diagnostics: dict[str, Any] = {"fallbacks": [], "newton_iterations": [it]}
     if ir[warm_kernel.IR_STALLED]:
         diagnostics["kink_stall"] = r[warm_kernel.R_RESIDUAL]
-    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], contacts, previous, (faces, barys, previous, evals))
-    diagnostics["seconds"] = time.perf_counter() - start
+    warm_out = _warm_out(key, clearance, ir[warm_kernel.IR_HIT], contacts, previous,
+                         (faces, barys, previous, evals, result[:warm_kernel.B_SIZE]))
+    diagnostics["seconds"] = time.perf_counter() - start if seconds is None else seconds
     diagnostics["heat_weight"] = r[warm_kernel.R_WEIGHT]
     if O.flags.writeable:
         O.setflags(write=False)
@@ -1330,8 +1377,7 @@ def _crossing_contact(surface: Surface, index: int, a: np.ndarray, b: np.ndarray
         return None
     if deepest or len(t) == 1:
         samples = a + np.linspace(0.0, 1.0, defaults.TOUCH_DOWN_SAMPLES)[1:-1, None] * (b - a)
-        V, F = face_spheres(surface)[:2]
-        depth = np.where(inside(V, F, samples), nearest_faces(surface, samples)[0], 0.0)
+        depth = np.maximum(-surface.locator.signed_distances(samples), 0.0)  # how far inside (0 outside)
         k = int(np.argmax(depth))
         if depth[k] <= 0.0:
             return None
@@ -1434,7 +1480,7 @@ def _predict(models: list[ContactModel], warm: MeshWarmState, seed, O, I):
             arrays.V, arrays.F, arrays.vertex_normals, arrays.face_normals, arrays.adjacency, arrays.bary_inverse,
             arrays.gv_ptr, arrays.gv_idx, arrays.gv_val, dists, row_of, arrays.vertex_base, arrays.blend, surf, faces,
             barys, previous.copy(), True, warm_kernel.NO_SEED, False, np.array(O, np.float64),
-            np.array(I, np.float64), int(defaults.WALK_MAX_CROSSINGS), evals, inputs)
+            np.array(I, np.float64), int(defaults.WALK_MAX_CROSSINGS), warm_kernel.NEVER, evals, inputs)
         if code >= 0:
             break
         j = -1 - code  # row-cache mode: the rows of both chains' faces at contact j, then again
