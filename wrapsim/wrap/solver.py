@@ -39,7 +39,8 @@ from ..mesh.locate import closest_on_triangles
 from ..mesh.surface import Surface
 from ..result import ContactPoint, ContactSegment, Event, Status, WrapResult
 from .cache import graph_of, model_of, union_graph_of
-from .global_stage import cable_candidates, distance_field, field_bound, field_path, reroute, polish
+from .global_stage import (cable_candidates, distance_field, field_bound, field_path, field_variants, polish,
+                           polished_in_order, reroute)
 from .chain import ChainEvaluation, Contact, chain_arrays, evaluate_chain, newton_chain, pack, position, unpack
 from . import warm_kernel
 from .contact_model import ContactModel
@@ -796,8 +797,9 @@ class _Solver:
         followed to the end (a side switch between branches of equal length).
         None when the branch is lost: the caller then solves cold.
 
-        On one non-convex mesh every followed path is then compared with the
-        shortest graph path (:meth:`_watch`): a followed branch that has become
+        On one non-convex (or sharp) mesh, and over several meshes, every
+        followed path is then compared with the shortest graph path
+        (:meth:`_watch`, :meth:`_watches`): a followed branch that has become
         longer than another path is left for the shortest one as soon as it is
         (where their lengths meet), not when it ends.
         """
@@ -811,10 +813,10 @@ class _Solver:
         seed = tuple(seed)
         O0, I0, L0 = warm_start.origin, warm_start.insertion, warm_start.length
         reach = L0 + float(np.linalg.norm(O - O0) + np.linalg.norm(I - I0)) * (1.0 + defaults.WARM_LIPSCHITZ_RTOL)
-        if seed and warm.taut is not None and len(self.surfaces) == 1:
+        if seed and warm.taut is not None and self._watches():
             # A taut warm start (P = Q on edges: Newton's residual is degenerate there): the taut path
-            # again, or the straight segment once O-I clears the obstacle.
-            got = self.settle((), O, I) if _segment_hit(self.surfaces[0], O, I) < 0 else None
+            # again, or the straight segment once O-I clears the obstacles.
+            got = self.settle((), O, I) if not self._segment_hits(O, I) else None
             got = got or self._shortest(warm, warm_start, O, I, reach)
             if got is not None and _continuous(got.length, L0, O0, I0, O, I):
                 if got.taut is not None:
@@ -870,13 +872,12 @@ class _Solver:
         step where another path is shorter, so the length changes by less than
         the step's bound.
         """
-        if len(self.surfaces) != 1 or self.surfaces[0].is_smooth_convex:
+        if not self._watches():
             return got
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         lag = defaults.WATCH_STEP_RTOL * step + defaults.WATCH_LENGTH_RTOL * got.length
-        if got.contacts and float(np.linalg.norm(I - O)) < got.length - lag and _segment_hit(
-                self.surfaces[0], O, I) < 0:
-            # O-I clears the bone (a contact pinned at an edge can outlive that): the straight segment
+        if got.contacts and float(np.linalg.norm(I - O)) < got.length - lag and not self._segment_hits(O, I):
+            # O-I clears the bones (a contact pinned at an edge can outlive that): the straight segment
             straight = self.settle((), O, I)
             if straight is not None:
                 self.diagnostics["shortcut"] = got.length - straight.length
@@ -892,13 +893,16 @@ class _Solver:
 
     def _shortest(self, warm: MeshWarmState, warm_start: WrapResult, O, I, below: float) -> _Settled | None:
         """The shortest graph path from O to I pulled taut and verified, if the graph path is
-        shorter than ``below`` (see :meth:`_watch`); None otherwise or off one non-convex mesh.
+        shorter than ``below`` (see :meth:`_watch`); None otherwise or where no watch runs
+        (:meth:`_watches`).  Over several meshes the graph is their union's (as the cold solve's).
 
         Keeps the distance field in ``self.field`` (handed on in the warm state).
         """
-        if len(self.surfaces) != 1 or self.surfaces[0].is_smooth_convex:
+        if not self._watches():
             return None
-        graph = graph_of(self.surfaces[0])
+        graph, offsets = self._graph()
+        if len(self.surfaces) > 1 and not all(s.is_smooth_convex for s in self.surfaces):
+            return self._shortest_over_several(graph, offsets, warm, warm_start, O, I)
         step = float(np.linalg.norm(O - warm_start.origin) + np.linalg.norm(I - warm_start.insertion))
         field = warm.field
         moved = 0.0
@@ -928,12 +932,69 @@ class _Solver:
             again = reroute(graph, O, I, previous.nodes)  # the last taut path's nodes: a variant kept warm
             if again is not None:
                 candidates.append(again)
-        taut = sorted((polish(graph, O, I, c) for c in candidates), key=lambda c: c.length)
-        for cand in taut:
-            got = self._taut_path(cand, O=O, I=I)
+        return self._tautest(graph, offsets, candidates, O, I)
+
+    def _tautest(self, graph, offsets, candidates, O, I) -> _Settled | None:
+        """The shortest of the graph paths ``candidates`` pulled taut that verifies, or None."""
+        for cand in polished_in_order(graph, O, I, candidates):
+            got = self._taut_path(cand, offsets, O=O, I=I)
             if got is not None:
                 return got
         return None
+
+    def _shortest_over_several(self, graph, offsets, warm: MeshWarmState, warm_start: WrapResult, O, I
+                               ) -> _Settled | None:
+        """:meth:`_shortest` over several meshes: the cold solve's candidates every step.
+
+        Over two bones the shortest graph path is often not the one that pulls taut shortest
+        (the Steiner zigzag ranks paths by their discretization; measured at the knee: the graph's
+        shortest path polished 0.9 % over a local variant 0.1 % longer in the graph), and a
+        variant the warm step misses is taken later by a jump.  So each step pulls taut the
+        shortest graph path and its local variants (as :meth:`cold` does), with the last taut
+        path's nodes rerouted to the new endpoints: cold and warm results then agree.  While one
+        endpoint stays put, its distance field (built once, kept in the warm state) spares half
+        of the search (:func:`~wrapsim.wrap.global_stage.field_variants`).
+        """
+        n = defaults.MULTIWATCH_VARIANTS
+        field = warm.field
+        if field is not None and not np.array_equal(I if field.at_insertion else O, field.source):
+            field = None
+        if field is None:
+            still_o, still_i = np.array_equal(O, warm_start.origin), np.array_equal(I, warm_start.insertion)
+            if still_o != still_i:  # one endpoint moves: a field of the other (kept while it stays)
+                field = distance_field(graph, I if still_i else O, at_insertion=still_i)
+                self.diagnostics["watch_field"] = "I" if still_i else "O"
+        if field is not None:
+            self.field = field
+            candidates = field_variants(graph, field, O if field.at_insertion else I, n)
+        else:
+            candidates = cable_candidates(graph, O, I, count=1, variants=n)
+        candidates = [c for c in candidates if c.contacts]
+        if candidates:
+            self.diagnostics["watch"] = candidates[0].length
+        previous = warm.taut
+        if previous is not None:
+            again = reroute(graph, O, I, previous.nodes)
+            if again is not None:
+                candidates.append(again)
+        return self._tautest(graph, offsets, _distinct_edges(graph, candidates), O, I)
+
+    def _watches(self) -> bool:
+        """Whether warm steps compare their path with the shortest graph path (:meth:`_watch`): on one
+        mesh unless it is smooth and convex (one locally shortest path per side), over several meshes
+        always (a cable's branches over two bodies can swap, convex or not)."""
+        return len(self.surfaces) > 1 or not self.surfaces[0].is_smooth_convex
+
+    def _graph(self):
+        """The global stage's visibility graph over the surfaces, and where each surface's faces
+        start in it: the surface's own graph on one mesh, their union's over several."""
+        if len(self.surfaces) == 1:
+            return graph_of(self.surfaces[0]), (0,)
+        return union_graph_of(self.surfaces)
+
+    def _segment_hits(self, O, I) -> bool:
+        """Whether the segment O-I meets a face of any surface."""
+        return any(_segment_hit(s, O, I) >= 0 for s in self.surfaces)
 
     def _follow(self, contacts, L, O0, I0, O, I, k0: int, n: int):
         """Sub-steps k0 + 1 .. n of n from (O0, I0) to (O, I), from ``contacts`` (length L at sub-step k0).
@@ -1133,11 +1194,15 @@ class _Solver:
         """The global stage on one surface: its candidates pulled taut, shortest first; the shortest
         that verifies becomes ``self._taut``.  Returns up to ``GLOBAL_STARTS`` of them from that one on
         (Newton starts)."""
-        graph = graph_of(surface)
+        return self._taut_starts(graph_of(surface), (0,), O, I)
+
+    def _taut_starts(self, graph, offsets, O, I) -> list:
+        """:meth:`_global_taut` on a graph over the surfaces (a union graph: ``offsets`` as in
+        :meth:`_taut_path`): the shortest graph path and its local variants pulled taut."""
         cands = cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS, variants=defaults.GLOBAL_VARIANTS)
         taut = sorted((polish(graph, O, I, c) for c in cands if c.contacts), key=lambda c: c.length)
         for k, cand in enumerate(taut):  # the shortest that verifies is the taut path
-            path = self._taut_path(cand)
+            path = self._taut_path(cand, offsets)
             if path is not None:
                 self._taut = path
                 return taut[k:k + defaults.GLOBAL_STARTS]
@@ -1186,15 +1251,10 @@ class _Solver:
                     yield "crossing", tuple(crossing)
             return
         # The global stage over all the meshes at once (one visibility graph over their union: its free
-        # moves also run from one mesh to the next); its taut paths bound the answer as on one mesh.
+        # moves also run from one mesh to the next); its taut paths, local variants included, bound the
+        # answer as on one mesh (a warm step's watch compares with them: cold and warm results agree).
         graph, offsets = union_graph_of(surfaces)
-        taut = sorted((polish(graph, O, I, c) for c in cable_candidates(graph, O, I, count=defaults.GLOBAL_STARTS)
-                       if c.contacts), key=lambda c: c.length)
-        for cand in taut:
-            path = self._taut_path(cand, offsets)
-            if path is not None and (self._taut is None or path.length < self._taut.length):
-                self._taut = path
-        for cand in taut:
+        for cand in self._taut_starts(graph, offsets, O, I):
             yield "global", _candidate_contacts(cand, offsets)
         crossing = crossing_chain()
         if crossing:
@@ -1205,6 +1265,19 @@ class _Solver:
                 chained.append(Contact(c.obstacle, m.P, m.Q))
             yield "marching", tuple(chained)
             yield "crossing", tuple(crossing)
+
+
+def _distinct_edges(graph, candidates) -> list:
+    """The candidates through distinct sequences of mesh edges (the first of each): pulled taut
+    (:func:`~wrapsim.wrap.global_stage.polish`, each node sliding along its edge) those through the
+    same edges give the same path, whichever Steiner points they passed."""
+    seen, out = set(), []
+    for c in candidates:
+        key = graph.node_ends[np.asarray(c.nodes, np.int64)].tobytes()
+        if key not in seen:
+            seen.add(key)
+            out.append(c)
+    return out
 
 
 def _candidate_contacts(candidate, offsets=(0,)) -> tuple[Contact, ...]:
