@@ -135,7 +135,8 @@ class MeshWarmState:
         Positions of the contact points (P_1, Q_1, P_2, ...) of this solve's own warm start,
         for the next step's predictor (read-only).
     field : DistanceField or None
-        One non-convex surface: the graph distances from one endpoint
+        One non-convex surface, or several surfaces (on their union graph):
+        the graph distances from one endpoint
         (:func:`~wrapsim.wrap.global_stage.distance_field`) that the warm steps
         use to bound the shortest path every step; shared between steps while
         that endpoint stays near its source.
