@@ -46,56 +46,15 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "wrap"))
 
 from _record import library_commit, record  # noqa: E402
 
 import wrapsim  # noqa: E402
 from invariants import SteinerBound, lipschitz_violations, shortest_allowance, violations  # noqa: E402
+from knee_scene import knee_bones, knee_cables  # noqa: E402
 
-MESHES = ROOT / "tests" / "data" / "meshes"
 CLEARANCE = 0.003  # a moving endpoint stops this close to a bone (m)
-
-
-def knee(scene: str):
-    """(femur, tibia): the tibia 1 cm below the condyles, or upside down 1 cm above the femoral head."""
-    femur = wrapsim.load_surface(MESHES / "femur_r.vtp")
-    tibia = wrapsim.load_surface(MESHES / "tibia_r.vtp")
-    V = tibia.vertices.copy()
-    F = tibia.faces
-    if scene == "above":
-        V[:, 1] *= -1.0  # turned upside down: half a turn about z (a rotation: the faces stay outward)
-        V[:, 0] *= -1.0
-        gap = femur.vertices[:, 1].max() - V[:, 1].min() + 0.01
-    else:
-        gap = femur.vertices[:, 1].min() - V[:, 1].max() - 0.01
-    shift = np.array([0.0, gap, 0.0]) + (femur.vertices.mean(0) - V.mean(0)) * [1.0, 0.0, 1.0]
-    return femur, wrapsim.Surface(V + shift, F, name=f"tibia_{scene}")
-
-
-def near(surface, rng, k):
-    """k points 0.5-4 cm off random surface points along their face normals."""
-    f = rng.integers(len(surface.faces), size=k)
-    b = rng.dirichlet([1.0, 1.0, 1.0], size=k)
-    X = np.einsum("kj,kjc->kc", b, surface.vertices[surface.faces[f]])
-    return X + surface.measures.face_normals[f] * rng.uniform(0.005, 0.04, size=(k, 1))
-
-
-def cables(femur, tibia, n, seed, scene):
-    """n cables near the joint whose O-I crosses a bone (tests/wrap/test_two_bones.py's _cases)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    joint = femur.vertices[:, 1].max() if scene == "above" else femur.vertices[:, 1].min()
-    sign = -1.0 if scene == "above" else 1.0
-    for O, I in zip(near(femur, rng, 4000), near(tibia, rng, 4000)):
-        if sign * (O[1] - joint) > 0.15 or sign * (I[1] - joint) < -0.15:
-            continue  # keep to the joint
-        if min(s.signed_distance(x) for s in (femur, tibia) for x in (O, I)) < CLEARANCE:
-            continue
-        if femur.locator.segment_hit_face(O, I) >= 0 or tibia.locator.segment_hit_face(O, I) >= 0:
-            out.append((O, I))
-        if len(out) == n:
-            break
-    return out
 
 
 def motion(obstacles, first, direction, steps, step, endpoint):
@@ -121,7 +80,7 @@ def motion(obstacles, first, direction, steps, step, endpoint):
 
 
 def run(args) -> dict:
-    femur, tibia = knee(args.scene)
+    femur, tibia = knee_bones(args.scene)
     obstacles = [femur, tibia] if args.order == "femur" else [tibia, femur]
     both = wrapsim.Surface(np.vstack([femur.vertices, tibia.vertices]),
                            np.vstack([femur.faces, tibia.faces + len(femur.vertices)]), name="both")
@@ -129,7 +88,7 @@ def run(args) -> dict:
     rng = np.random.default_rng(args.seed + 1000)
     out = {"cables": 0, "cold_failed": 0, "steps": 0, "failed": 0, "invalid": 0, "lipschitz": 0, "over": 0,
            "jumps": [], "seconds": [], "cold_seconds": []}
-    for O, I in cables(femur, tibia, args.motions, args.seed, args.scene):
+    for O, I in knee_cables(femur, tibia, args.motions, args.seed, args.scene, CLEARANCE):
         t0 = time.perf_counter()
         first = wrapsim.wrap(obstacles, O, I)
         out["cold_seconds"].append(time.perf_counter() - t0)

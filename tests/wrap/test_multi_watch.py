@@ -9,8 +9,8 @@ import pytest
 from scipy.optimize import minimize
 
 import wrapsim
-from conftest import bone_path
 from invariants import lipschitz_violations, violations
+from knee_scene import knee_bones
 from wrapsim.errors import InputError
 from wrapsim.mesh.builtin import icosphere
 from wrapsim.wrap.cache import graph_of, union_graph_of
@@ -20,11 +20,7 @@ from wrapsim.wrap.global_stage import _taut_parameters, cable_candidates, distan
 @pytest.fixture(scope="module")
 def knee():
     """The femur with the tibia 1 cm below its condyles (as tests/wrap/test_two_bones.py)."""
-    femur = wrapsim.load_surface(bone_path("femur_r"))
-    tibia = wrapsim.load_surface(bone_path("tibia_r"))
-    gap = femur.vertices[:, 1].min() - tibia.vertices[:, 1].max() - 0.01
-    shift = np.array([0.0, gap, 0.0]) + (femur.vertices.mean(0) - tibia.vertices.mean(0)) * [1.0, 0.0, 1.0]
-    return femur, wrapsim.Surface(tibia.vertices + shift, tibia.faces, name="tibia_below")
+    return knee_bones("below")
 
 
 #: Knee cables (O, I) whose O-I crosses a bone (bench_multiwatch's seed 5 cables).

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import wrapsim
-from conftest import bone_path
 from invariants import SteinerBound, lipschitz_violations, shortest_allowance, violations
+from knee_scene import knee_bones, knee_cables
 
 #: Cables whose cold solve used to fail (Newton, or O-I judged inside) or exceed the bound by 0.8-8.7 %
 #: before the global stage ran over both meshes together.
@@ -31,43 +31,15 @@ HARD = [
 
 @pytest.fixture(scope="module")
 def knee():
-    femur = wrapsim.load_surface(bone_path("femur_r"))
-    tibia = wrapsim.load_surface(bone_path("tibia_r"))
-    gap = femur.vertices[:, 1].min() - tibia.vertices[:, 1].max() - 0.01
-    shift = np.array([0.0, gap, 0.0]) + (femur.vertices.mean(0) - tibia.vertices.mean(0)) * [1.0, 0.0, 1.0]
-    tibia = wrapsim.Surface(tibia.vertices + shift, tibia.faces, name="tibia_below")
+    femur, tibia = knee_bones("below")
     V = np.vstack([femur.vertices, tibia.vertices])
     F = np.vstack([femur.faces, tibia.faces + len(femur.vertices)])
     return femur, tibia, SteinerBound(wrapsim.Surface(V, F, name="both"))
 
 
-def _near(surface, rng, k):
-    """k points 0.5-4 cm off random surface points along their face normals."""
-    f = rng.integers(len(surface.faces), size=k)
-    b = rng.dirichlet([1.0, 1.0, 1.0], size=k)
-    X = np.einsum("kj,kjc->kc", b, surface.vertices[surface.faces[f]])
-    return X + surface.measures.face_normals[f] * rng.uniform(0.005, 0.04, size=(k, 1))
-
-
-def _cases(femur, tibia, n, seed):
-    rng = np.random.default_rng(seed)
-    out = []
-    top = femur.vertices[:, 1].min()
-    for O, I in zip(_near(femur, rng, 4000), _near(tibia, rng, 4000)):
-        if O[1] > top + 0.15 or I[1] < top - 0.15:
-            continue  # keep to the knee
-        if min(s.signed_distance(x) for s in (femur, tibia) for x in (O, I)) < 0.003:
-            continue
-        if femur.locator.segment_hit_face(O, I) >= 0 or tibia.locator.segment_hit_face(O, I) >= 0:
-            out.append((O, I))
-        if len(out) == n:
-            break
-    return out
-
-
 def test_cold_solves_over_two_bones_are_valid_and_shortest(knee):
     femur, tibia, bound = knee
-    cases = [(np.array(O), np.array(I)) for O, I in HARD] + _cases(femur, tibia, 20, seed=5)
+    cases = [(np.array(O), np.array(I)) for O, I in HARD] + knee_cables(femur, tibia, 20, seed=5)
     bad = []
     for O, I in cases:
         r = wrapsim.wrap([femur, tibia], O, I)
