@@ -42,9 +42,13 @@ entries the paper derives, and the same rules for the entries it takes as
 zero (eq. 14, exactly zero only in the continuous limit) or estimates by
 finite differences (d f4 / d v_P and d f2 / d v_Q): moving P changes P's
 barycentric weights of phi_P, hence the tangent field at Q, and that
-derivative is linear algebra on the distance rows.  So the Jacobian is the
-exact derivative of the discrete residual, which is what gives Newton its
-quadratic convergence; tests check it against full finite differences.
+derivative is linear algebra on the distance rows (the residual's stencil
+pass keeps each row's vertex gradients apart, so it is a 3-term sum of
+those).  So the Jacobian is the exact derivative of the discrete residual,
+which is what gives Newton its quadratic convergence; tests check it against
+full finite differences.  The kernel makes it only when asked
+(``jacobian_from``: when |f| is at least that); the terms that depend on the
+endpoints alone can be made again for other endpoints (:func:`contact_ends`).
 
 Implementation.  :func:`contact_kernel` (numba, :mod:`wrapsim.compiled`) is the
 residual, the frames, the lengths and the Jacobian, over plain arrays that
