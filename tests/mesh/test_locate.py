@@ -237,3 +237,20 @@ def test_shared_corner_goes_to_the_nearest_centroid(ellipsoid):
         around = np.flatnonzero((F == v).any(1))
         centroid_d2 = ((V[F[around]].mean(1) - x) ** 2).sum(1)
         assert p.face == around[np.argmin(centroid_d2)]
+
+
+def test_signed_distances_of_many_points_are_each_points(mesh):
+    """``signed_distances`` (one kernel call for all points) against ``signed_distance`` point by point,
+    and its signs against the winding number (independent of the locator)."""
+    loc = mesh.locator
+    rng = np.random.default_rng(11)
+    X = np.array(list(_points(mesh, rng)))
+    many = loc.signed_distances(X)
+    assert many.shape == (len(X),)
+    np.testing.assert_array_equal(many, [loc.signed_distance(x)[0] for x in X])
+    size = float(np.ptp(mesh.vertices, axis=0).max())
+    for x, d in zip(X[::5], many[::5]):
+        if abs(d) > 1e-6 * size:
+            assert (d < 0) == (round(winding(x, mesh.vertices, mesh.faces)) == 1)
+    assert (many < 0).any() and (many > 0).any()
+    assert loc.signed_distances(np.zeros((0, 3))).shape == (0,)
