@@ -42,7 +42,6 @@ from scipy.spatial import cKDTree
 
 from .. import defaults
 from ..checks import point as _point
-from ..checks import points as _points
 from ..checks import positive_int as _positive_int
 from ..errors import InputError
 from ..geometry.operators import face_normals
